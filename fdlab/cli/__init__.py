@@ -1,0 +1,27 @@
+"""The ``fdlab`` command line: a thin layer over the library.
+
+Each command group lives in its own module and is registered here, in one place.
+"""
+
+from __future__ import annotations
+
+import click
+
+from fdlab import __version__
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="fdlab")
+def main() -> None:
+    """fdlab: friction-damper simulation, theory and rig-data processing."""
+
+
+def _register() -> None:
+    from fdlab.cli import simulate_cmd
+
+    for module in (simulate_cmd,):
+        for command in module.COMMANDS:
+            main.add_command(command)
+
+
+_register()
