@@ -17,7 +17,7 @@ def main() -> None:
 
 
 def _register() -> None:
-    from fdlab.cli import simulate_cmd
+    from fdlab.cli import simulate_cmd  # noqa: F401  (one import line per command module)
 
     for module in (simulate_cmd,):
         for command in module.COMMANDS:

@@ -1,0 +1,3 @@
+"""``fdlab simulate`` and ``fdlab curve`` (filled in by the simulator work)."""
+
+COMMANDS: list = []
