@@ -1,0 +1,54 @@
+"""``fdlab synth SCENE.toml -o CAMPAIGN_DIR``: a synthetic SigLab campaign with ground truth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from fdlab.errors import FdlabError
+
+
+def _print_keys(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
+    if not value or ctx.resilient_parsing:
+        return
+    from fdlab.synth.scene_file import describe_keys
+
+    click.echo(describe_keys())
+    ctx.exit()
+
+
+@click.command("synth")
+@click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("-o", "--output", "out_dir", required=True,
+              type=click.Path(file_okay=False, path_type=Path),
+              help="Campaign folder to create (records, rig.toml, manifest.csv, truth.csv).")
+@click.option("--seed", type=click.IntRange(min=0), default=None,
+              help="Seed of the random numbers; overrides [campaign] seed of the scene.")
+@click.option("--overwrite", is_flag=True, help="Replace an existing campaign folder.")
+@click.option("--no-progress", is_flag=True, help="No progress bar on stderr.")
+@click.option("--keys", is_flag=True, is_eager=True, expose_value=False, callback=_print_keys,
+              help="Print the scene keys with their defaults and exit.")
+def synth(scene_file: Path, out_dir: Path, seed: int | None, overwrite: bool,
+          no_progress: bool) -> None:
+    """Generate a synthetic SigLab campaign from SCENE_FILE (see synthetic/*.toml)."""
+    from fdlab.synth.generate import generate_campaign, plan_campaign
+    from fdlab.synth.scene_file import load_scene
+
+    try:
+        scene = load_scene(scene_file)
+        n = len(plan_campaign(scene))
+        with click.progressbar(length=n, label=f"synth {scene.name}", file=click.get_text_stream(
+                "stderr"), hidden=no_progress) as bar:
+            summary = generate_campaign(scene, out_dir, seed, overwrite=overwrite,
+                                        progress=lambda _rec: bar.update(1))
+    except FdlabError as exc:
+        raise click.ClickException(str(exc)) from None
+    per = summary.seconds / max(summary.records, 1)
+    click.echo(f"wrote {summary.records} records ({summary.vos} .vos, {summary.txt} .txt, "
+               f"{summary.overloaded} overloaded) to {summary.folder} in "
+               f"{summary.seconds:.1f} s ({per * 1e3:.0f} ms per record); "
+               f"ground truth: {summary.folder / 'truth.csv'}")
+
+
+COMMANDS = [synth]

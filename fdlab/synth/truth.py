@@ -1,0 +1,97 @@
+"""Ground truth of one synthetic record, from the periodic solution (never from a record).
+
+All quantities are over one period of the steady periodic state, evaluated on a dense
+grid of :data:`DENSE` instants (the solution is exact between events, so this grid only
+serves the integrals and to bracket the extremes):
+
+* ``E_d``: friction energy per cycle, ``int F_r v dt`` (Eq. 7), from the simulator;
+* ``F0``: force amplitude by Eq. 20 on the noise-free force-cell signal. The steady
+  state is periodic, so every period has the same ``max - min`` and Eq. 20 is half the
+  ``max - min`` of one period. Each extreme is refined by a bounded scalar search
+  around the best grid point, so it does not depend on the grid;
+* ``e_d = m_s w^2 E_d / F0^2`` (Eq. 10) with the sledge mass of ``rig.toml`` and
+  ``f_r = Fs / F0`` (Eq. 2) with the static friction force;
+* ``E_eq19 = E_d + c_b int v^2 dt``: what Eq. 19 gives on the noise-free record, since
+  ``F_cell - m_s a = F_r + c_b v + k x`` and ``k x v`` integrates to zero over a period.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from fdlab.friction import FrictionLaw
+from fdlab.normalise import normalised_energy, normalised_friction
+from fdlab.synth.shaker import Rig
+
+#: Instants per period of the dense grid. The periodic rectangle rule of int v^2 dt has an
+#: error O(DENSE^-2) at the kinks of v (stick onsets): below 1e-6 relative for 4096.
+DENSE = 4096
+
+
+def dynamic_force(law: FrictionLaw) -> float:
+    """The sliding friction force ``Fd`` [N] of a law (``gamma Fs`` where it has gamma)."""
+    params = law.describe()
+    if "Fd" in params:
+        return float(params["Fd"])
+    if "gamma" in params:
+        return float(params["gamma"]) * law.static_force
+    return law.static_force
+
+
+def period_grid(period: float, n: int = DENSE) -> np.ndarray:
+    """``n`` equidistant instants of one period, the end point not repeated."""
+    return np.arange(n) * (period / n)
+
+
+def eq20_amplitude(signal, period: float, n: int = DENSE) -> float:
+    """Half of ``max - min`` over one period of a periodic ``signal(t)`` (Eq. 20).
+
+    The extremes of the grid are refined by a bounded search within one grid step on
+    each side (``xatol`` = 1e-12 of the period), which also finds a one-sided limit at a
+    jump of the signal.
+    """
+    t = period_grid(period, n)
+    y = signal(t)
+    dt = period / n
+    out = []
+    for sign, i in ((1.0, int(np.argmax(y))), (-1.0, int(np.argmin(y)))):
+        res = minimize_scalar(lambda s, sign=sign: -sign * float(signal(np.array([s]))[0]),
+                              bounds=(t[i] - dt, t[i] + dt), method="bounded",
+                              options={"xatol": 1e-12 * period})
+        out.append(max(sign * y[i], -res.fun))
+    return 0.5 * (out[0] + out[1])
+
+
+def record_truth(sol, rig: Rig, law: FrictionLaw, f: float, drive_v: float) -> dict[str, Any]:
+    """The ground-truth columns of one record (see the module docstring).
+
+    ``sol`` is the :class:`PeriodicSolution` of ``rig.scene(drive_v, f, law)``.
+    """
+    T = sol.period
+    t = period_grid(T)
+    state = sol.sample(t)
+    v2 = float(np.sum(state["v"] ** 2) * (T / DENSE))  # periodic rectangle rule
+    F0 = eq20_amplitude(lambda s: rig.force_cell(sol.sample(s)), T)
+    w = 2.0 * math.pi * f
+    Fs = law.static_force
+    return {
+        "law": law.name,
+        "Fs_N": Fs,
+        "Fd_N": dynamic_force(law),
+        "coil_force_N": rig.gain(f) * drive_v,
+        "F0_N": F0,
+        "E_d_J": float(sol.E_d),
+        "E_eq19_J": float(sol.E_d) + rig.bearing_damping * v2,
+        "E_shaker_J": rig.back_emf_damping * v2,
+        "W_in_J": float(sol.W_in),
+        "e_d": normalised_energy(float(sol.E_d), rig.sledge_mass, w, F0),
+        "f_r": normalised_friction(Fs, F0),
+        "regime": sol.regime,
+        "stick_fraction": float(sol.stick_fraction),
+        "converged": bool(sol.converged),
+        "residual": float(sol.residual),
+    }
