@@ -1,0 +1,83 @@
+"""Event-driven integration of set-valued friction laws with exact stick.
+
+Stick starts when the velocity reaches zero and the applied force
+``|F_ex(t) - k x|`` does not exceed the static force ``Fs``; it ends exactly when that
+force reaches ``Fs``. No velocity window, no chattering: during stick ``v = 0`` holds
+exactly and the friction force is whatever balances the applied force (Eq. 1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fdlab.errors import FdlabConvergenceError
+from fdlab.simulation.phases import Phase, slip_until_rest, stick_phase
+from fdlab.simulation.roots import first_nonpositive
+
+#: A period with more phases than this is refused (it would mean chattering).
+MAX_PHASES_PER_PERIOD = 2000
+
+
+def grid_step(scene) -> float:
+    """Grid step on which events are bracketed before they are located exactly."""
+    return scene.period / (64.0 * scene.excitation.n_harmonics)
+
+
+def integrate(scene, t0: float, x0: float, v0: float, t1: float, rtol: float = 1e-12,
+              keep: bool = True) -> tuple[list[Phase], float, float]:
+    """Integrate a scene with a set-valued law from ``t0`` to ``t1``.
+
+    Parameters
+    ----------
+    scene : Scene
+        Its law must be set-valued (Coulomb, Stribeck, Stribeck + viscous).
+    t0, x0, v0 : float
+        Initial instant and state.
+    t1 : float
+        Final instant.
+    rtol : float
+        Relative tolerance of the numerical slip phases (closed-form phases are exact).
+    keep : bool
+        Keep the phases (False to save memory when only the end state is wanted).
+
+    Returns
+    -------
+    phases, x1, v1
+        The phases in order and the state at ``t1``.
+    """
+    law, exc = scene.law, scene.excitation
+    k = scene.stiffness
+    Fs = float(law.static_force)
+    h = grid_step(scene)
+    xtol = 1e-15 * scene.period
+    phases: list[Phase] = []
+    t, x, v = float(t0), float(x0), float(v0)
+    n = 0
+    while t < t1:
+        n += 1
+        if n > MAX_PHASES_PER_PERIOD * max(1, int(np.ceil((t1 - t0) / scene.period))):
+            raise FdlabConvergenceError(
+                f"event-driven integration: more than {MAX_PHASES_PER_PERIOD} stick/slip phases "
+                f"per period near t = {t:.6g} s (chattering); check the scene parameters"
+            )
+        if v == 0.0:
+            xs = x
+            applied = float(exc.force(np.array([t]))[0]) - k * xs
+            if abs(applied) <= Fs:
+                t_break = first_nonpositive(lambda tt: Fs - np.abs(exc.force(tt) - k * xs), t, t1, h, xtol)
+                if t_break is None:
+                    if keep:
+                        phases.append(stick_phase(t, t1, xs))
+                    return phases, xs, 0.0
+                if t_break > t and keep:
+                    phases.append(stick_phase(t, t_break, xs))
+                t = t_break
+                applied = float(exc.force(np.array([t]))[0]) - k * xs
+            direction = 1 if applied > 0 else -1
+        else:
+            direction = 1 if v > 0 else -1
+        phase, x, v, _ = slip_until_rest(scene, t, x, v, direction, t1, rtol, h, xtol)
+        if keep:
+            phases.append(phase)
+        t = phase.t_end
+    return phases, x, v

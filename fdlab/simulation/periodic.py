@@ -1,0 +1,398 @@
+"""Stable periodic solutions of a scene, their energy balance and regime (sections 2-3).
+
+:func:`find_periodic_solution` is the entry point: single-point shooting (Newton on the
+period map, :mod:`fdlab.simulation.shooting`) on top of the event-driven integrator for
+set-valued laws or the stiff integrator for smooth laws.
+
+For the free mass (Fig. 1b) the position is neutral: the period map acts on the velocity
+(and the LuGre bristle state) only, and the drift of the position over one period is
+reported as ``drift``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fdlab.errors import FdlabInputError
+from fdlab.harmonics import crossing_lag
+from fdlab.normalise import normalised_energy
+from fdlab.simulation import event_driven, smooth
+from fdlab.simulation.phases import Phase
+from fdlab.simulation.shooting import shoot
+
+#: Gauss-Legendre nodes used per smooth sub-interval of a phase for the energy integrals.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(12)
+
+
+@dataclass
+class PeriodicSolution:
+    """A periodic solution over one period ``[0, T)`` and what follows from it.
+
+    Attributes
+    ----------
+    scene : Scene
+    state0 : numpy.ndarray
+        State at t = 0 (``[x, v]`` plus ``z`` for LuGre).
+    converged : bool
+        Whether shooting met its tolerance.
+    residual : float
+        ``max |P(z) - z| / scale`` at the returned state.
+    iterations : int
+        Newton iterations.
+    floquet : numpy.ndarray
+        Floquet multipliers (eigenvalues of the monodromy matrix of the shot state;
+        the neutral position multiplier 1 of the free mass is not included).
+    E_d : float
+        Energy dissipated by friction per period, Eq. 7 [J].
+    W_in : float
+        Work of the excitation per period [J].
+    E_damper : float
+        Energy dissipated by the damper c per period [J].
+    drift : float
+        Change of the position over one period [m] (free mass: neutral direction).
+    regime : str
+        ``"stick"``, ``"stick-slip"`` or ``"continuous"``.
+    stick_fraction : float
+        Fraction of the period spent at rest.
+    method : str
+        Integrator used.
+    alternatives : list of dict
+        Other stable periodic solutions found from other starts (Fs > Fd can have two).
+    """
+
+    scene: object
+    state0: np.ndarray
+    converged: bool
+    residual: float
+    iterations: int
+    floquet: np.ndarray
+    E_d: float
+    W_in: float
+    E_damper: float
+    drift: float
+    regime: str
+    stick_fraction: float
+    method: str
+    message: str = ""
+    alternatives: list = field(default_factory=list)
+    _phases: list | None = field(default=None, repr=False)
+    _dense: object | None = field(default=None, repr=False)
+
+    # --------------------------------------------------------------- derived values
+    @property
+    def period(self) -> float:
+        return self.scene.period
+
+    @property
+    def e_d(self) -> float:
+        """Normalised energy dissipation, Eq. 10."""
+        sc = self.scene
+        return float(normalised_energy(self.E_d, sc.m, sc.w0, sc.F0))
+
+    @property
+    def f_r(self) -> float:
+        """Normalised (static) friction force, Eq. 2."""
+        return float(self.scene.f_r)
+
+    @property
+    def energy_mismatch(self) -> float:
+        """``W_in - E_d - E_damper``, relative to ``max(W_in, F0 v0 T / 1e3)`` (accuracy check)."""
+        sc = self.scene
+        ref = max(abs(self.W_in), 1e-3 * sc.F0 * sc.v0 * sc.period)
+        return float((self.W_in - self.E_d - self.E_damper) / ref)
+
+    @property
+    def multiple_solutions(self) -> bool:
+        return bool(self.alternatives)
+
+    @property
+    def phase_lag(self) -> float:
+        """Phase shift from the force's to the velocity's upward zero crossing [rad]
+        (:func:`fdlab.harmonics.crossing_lag`; pi/4 at the Coulomb optimum); NaN in stick."""
+        if self.regime == "stick":
+            return float("nan")
+        t = np.arange(2 * 8192 + 1) * self.period / 8192
+        s = self.sample(t)
+        return crossing_lag(t, s["force"], s["v"], self.period)
+
+    # --------------------------------------------------------------- sampling
+    def sample(self, t) -> dict[str, np.ndarray]:
+        """The solution at any instants (periodic extension; t = 0 is excitation phase 0).
+
+        Returns a dict of arrays: ``x`` (with the drift of the free mass added period by
+        period), ``v``, ``a``, ``friction`` (F_r), ``force`` (F_ex).
+        """
+        sc = self.scene
+        t = np.asarray(t, dtype=float)
+        T = self.period
+        n_per = np.floor(t / T)
+        tau = t - n_per * T
+        tau = np.where(tau >= T, tau - T, tau)
+        if self._phases is not None:
+            x, v, fr = self._sample_phases(tau)
+        else:
+            y = self._dense(tau.ravel())
+            x, v = y[0].reshape(tau.shape), y[1].reshape(tau.shape)
+            z = y[2].reshape(tau.shape) if y.shape[0] > 2 else None
+            fr = smooth.friction_force(sc, tau, x, v, z)
+        F = sc.excitation.force(t)
+        a = (F - sc.damping * v - sc.stiffness * x - fr) / sc.m
+        return {"x": x + n_per * self.drift, "v": v, "a": a, "friction": fr, "force": F}
+
+    def _sample_phases(self, tau):
+        sc = self.scene
+        starts = np.array([p.t_start for p in self._phases])
+        idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(starts) - 1)
+        x = np.empty(tau.shape)
+        v = np.empty(tau.shape)
+        fr = np.empty(tau.shape)
+        for i in np.unique(idx):
+            sel = idx == i
+            p = self._phases[i]
+            xs, vs = p.state(tau[sel])
+            x[sel], v[sel] = xs, vs
+            if p.kind == "stick":
+                v[sel] = 0.0
+                fr[sel] = sc.excitation.force(tau[sel]) - sc.stiffness * xs
+            else:
+                fr[sel] = p.direction * sc.law.slip_force(np.abs(vs)) + 0.0 * vs
+        return x, v, fr
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain-type summary (the JSON of ``fdlab simulate --json``)."""
+        sc = self.scene
+        return {
+            "e_d": self.e_d, "E_d": self.E_d, "f_r": self.f_r, "regime": self.regime,
+            "stick_fraction": self.stick_fraction,
+            "floquet": [abs(complex(m)) if abs(complex(m).imag) > 0 else float(np.real(m)) for m in self.floquet],
+            "residual": self.residual, "converged": self.converged, "iterations": self.iterations,
+            "W_in": self.W_in, "E_damper": self.E_damper, "energy_mismatch": self.energy_mismatch,
+            "drift": self.drift, "phase_lag_rad": self.phase_lag, "v0": sc.v0, "F0": sc.F0,
+            "period": self.period, "method": self.method, "message": self.message,
+            "multiple_solutions": self.multiple_solutions, "alternatives": self.alternatives,
+            "state0": [float(s) for s in self.state0], "scene": sc.describe(),
+        }
+
+
+# --------------------------------------------------------------------------- energies
+
+
+def _quad(fun, breakpoints):
+    bp = np.asarray(breakpoints, dtype=float)
+    if len(bp) < 2:
+        return 0.0
+    a, b = bp[:-1], bp[1:]
+    mid, half = 0.5 * (a + b), 0.5 * (b - a)
+    t = (mid[:, None] + half[:, None] * _GL_X[None, :]).ravel()
+    w = (half[:, None] * _GL_W[None, :]).ravel()
+    return float(np.sum(w * fun(t)))
+
+
+def _phase_energies(scene, phases: list[Phase]):
+    """E_d, W_in and damper energy of the phases by Gauss-Legendre on smooth pieces."""
+    E = W = C = 0.0
+    law, exc = scene.law, scene.excitation
+    c = scene.damping
+    for p in phases:
+        if p.kind != "slip" or p.duration <= 0:
+            continue
+
+        def fr_v(t, p=p):
+            _, v = p.state(t)
+            return p.direction * law.slip_force(np.abs(v)) * v
+
+        def f_v(t, p=p):
+            return exc.force(t) * p.state(t)[1]
+
+        E += _quad(fr_v, p.breakpoints)
+        W += _quad(f_v, p.breakpoints)
+        if c:
+            C += _quad(lambda t, p=p: c * p.state(t)[1] ** 2, p.breakpoints)
+    return E, W, C
+
+
+# --------------------------------------------------------------------------- shooting
+
+
+def _start_state(scene, start) -> np.ndarray:
+    n = 2 + scene.law.n_states
+    if start is None:
+        return np.zeros(n)
+    z = np.zeros(n)
+    vals = np.asarray(start, dtype=float).ravel()
+    if len(vals) > n or not np.all(np.isfinite(vals)):
+        raise FdlabInputError(f"start state: give up to {n} finite values (x, v{', z' if n > 2 else ''})")
+    z[: len(vals)] = vals
+    return z
+
+
+def _frictionless_start(scene) -> np.ndarray:
+    """The frictionless free-mass steady state at t = 0 (a start on the sliding branch)."""
+    exc = scene.excitation
+    n = exc._n
+    v = -float(np.sum(exc.sin / (scene.m * n * exc.w0)))
+    z = np.zeros(2 + scene.law.n_states)
+    z[1] = v
+    return z
+
+
+def _shoot_indices(scene) -> np.ndarray:
+    n = 2 + scene.law.n_states
+    return np.arange(1, n) if scene.free_mass else np.arange(n)
+
+
+def _scales(scene) -> np.ndarray:
+    s = [scene.v0 / scene.w0, scene.v0]
+    if scene.law.n_states:
+        s.append(scene.law.Fs / scene.law.sigma0)
+    return np.array(s)
+
+
+def _solve_from(scene, start, tol, rtol, method, max_iter):
+    T = scene.period
+    full0 = _start_state(scene, start)
+    idx = _shoot_indices(scene)
+    scale = _scales(scene)[idx]
+    set_valued = scene.law.set_valued
+
+    def full_from(zr):
+        y = full0.copy()
+        y[idx] = zr
+        return y
+
+    if set_valued:
+        def pmap(zr):
+            y = full_from(zr)
+            _, x1, v1 = event_driven.integrate(scene, 0.0, y[0], y[1], T, rtol=rtol, keep=False)
+            return np.array([x1, v1])[idx]
+    else:
+        def pmap(zr):
+            sol = smooth.integrate_smooth(scene, 0.0, full_from(zr), T, rtol=rtol, method=method)
+            return sol.y[:, -1][idx]
+
+    # one forward period first: with a stick phase it already lands on the solution
+    z1 = pmap(full0[idx])
+    res = shoot(pmap, z1, scale, tol=tol, max_iter=max_iter,
+                fd_step=1e-7 if set_valued else max(1e-6, np.sqrt(rtol)))
+    y0 = full_from(res.state)
+    return res, y0
+
+
+def _finish(scene, res, y0, rtol, method) -> PeriodicSolution:
+    T = scene.period
+    if scene.law.set_valued:
+        phases, x1, v1 = event_driven.integrate(scene, 0.0, y0[0], y0[1], T, rtol=rtol, keep=True)
+        E, W, C = _phase_energies(scene, phases)
+        stick = sum(p.duration for p in phases if p.kind == "stick")
+        frac = stick / T
+        dense = None
+        drift = x1 - y0[0]
+        used = "event-driven (closed-form slip)" if scene.law.constant_slip else "event-driven (DOP853 slip)"
+    else:
+        sol = smooth.integrate_smooth(scene, 0.0, y0, T, rtol=rtol, method=method, energies=True, dense=True)
+        yend = sol.y[:, -1]
+        E, W, C = yend[-3], yend[-2], yend[-1]
+        n = 2 + scene.law.n_states
+        full = sol.sol
+
+        def dense(t):
+            return full(t)[:n]
+
+        frac = _smooth_stick_fraction(scene, dense)
+        phases = None
+        drift = yend[0] - y0[0]
+        used = method
+    if frac >= 1 - 1e-12:
+        regime = "stick"
+    elif frac > 0:
+        regime = "stick-slip"
+    else:
+        regime = "continuous"
+    fl = res.floquet
+    return PeriodicSolution(
+        scene=scene, state0=y0, converged=res.converged, residual=res.residual,
+        iterations=res.iterations, floquet=fl, E_d=float(E), W_in=float(W), E_damper=float(C),
+        drift=float(drift), regime=regime, stick_fraction=float(frac), method=used,
+        message=res.message, _phases=phases, _dense=dense,
+    )
+
+
+#: A smooth law counts as sticking where |v| <= min(band, STICK_V * v0) and
+#: |a| <= STICK_A * F0 / m: velocity at zero while the acceleration is zero, the paper's
+#: criterion (section 4.2). Continuous sliding crosses v = 0 with |a| >= (|F| - Fd)/m.
+STICK_V, STICK_A = 1e-3, 1e-2
+
+
+def stick_velocity(scene) -> float:
+    """Velocity below which a smooth law may count as sticking."""
+    return float(min(getattr(scene.law, "eta", np.inf), STICK_V * scene.v0))
+
+
+def _smooth_stick_fraction(scene, dense) -> float:
+    t = (np.arange(8192) + 0.5) * scene.period / 8192
+    y = dense(t)
+    x, v = y[0], y[1]
+    z = y[2] if y.shape[0] > 2 else None
+    fr = smooth.friction_force(scene, t, x, v, z)
+    a = (scene.excitation.force(t) - scene.damping * v - scene.stiffness * x - fr) / scene.m
+    stuck = (np.abs(v) <= stick_velocity(scene)) & (np.abs(a) <= STICK_A * scene.F0 / scene.m)
+    return float(np.mean(stuck))
+
+
+def find_periodic_solution(
+    scene,
+    start=None,
+    tol: float = 1e-12,
+    rtol: float | None = None,
+    method: str | None = None,
+    max_iter: int = 40,
+    check_alternatives: bool = False,
+) -> PeriodicSolution:
+    """The stable periodic solution of a scene by single-point shooting.
+
+    Parameters
+    ----------
+    scene : Scene
+    start : sequence of float, optional
+        Initial state ``(x, v[, z])`` at t = 0; default: at rest at x = 0. Where several
+        stable periodic solutions exist (Fs > Fd), the start picks one.
+    tol : float
+        Shooting tolerance on ``|P(z) - z|`` relative to ``v0`` (and ``v0/w0``).
+    rtol : float, optional
+        Integrator tolerance: numerical slip phases (default 1e-12) or smooth laws
+        (default 1e-9).
+    method : str, optional
+        Smooth laws only: a ``solve_ivp`` method (default Radau).
+    max_iter : int
+        Newton iterations at most.
+    check_alternatives : bool
+        Also shoot from the frictionless sliding state and report a different stable
+        solution in ``alternatives``.
+
+    Returns
+    -------
+    PeriodicSolution
+    """
+    set_valued = scene.law.set_valued
+    if rtol is None:
+        rtol = 1e-12 if set_valued else 1e-9
+    if method is None:
+        method = smooth.DEFAULT_METHOD
+    if set_valued and method != smooth.DEFAULT_METHOD:
+        raise FdlabInputError(f"method {method!r} applies to smooth laws only; {scene.law.name} is integrated event-driven")
+    tol_eff = max(tol, 10 * rtol) if not set_valued else tol
+    res, y0 = _solve_from(scene, start, tol_eff, rtol, method, max_iter)
+    sol = _finish(scene, res, y0, rtol, method)
+    if check_alternatives:
+        res2, y2 = _solve_from(scene, _frictionless_start(scene), tol_eff, rtol, method, max_iter)
+        if res2.converged:
+            alt = _finish(scene, res2, y2, rtol, method)
+            scale = max(abs(sol.E_d), 1e-12 * scene.F0 * scene.v0 * scene.period)
+            if abs(alt.E_d - sol.E_d) > 1e-6 * scale or alt.regime != sol.regime:
+                sol.alternatives.append({
+                    "start": [float(s) for s in _frictionless_start(scene)], "e_d": alt.e_d,
+                    "E_d": alt.E_d, "regime": alt.regime, "stick_fraction": alt.stick_fraction,
+                })
+    return sol

@@ -1,0 +1,138 @@
+"""Integration of the smooth (regularised) friction laws with a stiff solver.
+
+Viscous stick (Eq. 11), arctan (Eq. 12), the switch model (Eq. 13) and LuGre are stiff
+when their parameter is tight (arctan eps up to 1e6, eta down to 1e-6 v0, a large
+bristle stiffness). They are integrated by Radau IIA (order 5, L-stable) with the
+analytic Jacobian; the energies of Eq. 7 are integrated as extra states.
+
+State vector: ``[x, v]`` plus ``z`` for LuGre, and in energy runs
+``[E_friction, W_input, E_damper]`` after them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from fdlab.errors import FdlabConvergenceError
+from fdlab.friction import LuGre, Switch
+
+#: Default solver for the smooth laws (the work-precision report justifies it).
+DEFAULT_METHOD = "Radau"
+
+
+def n_states(law) -> int:
+    return 2 + law.n_states
+
+
+def friction_force(scene, t, x, v, z=None):
+    """Friction force of a smooth law at the given state (arrays)."""
+    law = scene.law
+    if isinstance(law, LuGre):
+        return law.force_state(v, z)
+    if isinstance(law, Switch):
+        applied = scene.excitation.force(t) - scene.damping * v - scene.stiffness * x
+        return law.force(v, applied)
+    return law.force(v)
+
+
+def make_rhs(scene, energies: bool):
+    law, exc, m = scene.law, scene.excitation, scene.m
+    k, c = scene.stiffness, scene.damping
+    lugre = isinstance(law, LuGre)
+    switch = isinstance(law, Switch)
+
+    def rhs(t, y):
+        x, v = y[0], y[1]
+        F = float(exc.force(np.array([t]))[0])
+        if lugre:
+            z = y[2]
+            zd = law.bristle_rate(v, z)
+            fr = law.sigma0 * z + law.sigma1 * zd + law.sigma2 * v
+        elif switch:
+            fr = float(law.force(v, F - c * v - k * x))
+        else:
+            fr = float(law.force(v))
+        a = (F - c * v - k * x - fr) / m
+        out = [v, a]
+        if lugre:
+            out.append(zd)
+        if energies:
+            out += [fr * v, F * v, c * v * v]
+        return np.array(out)
+
+    def jac(t, y):
+        x, v = y[0], y[1]
+        n = len(y)
+        J = np.zeros((n, n))
+        J[0, 1] = 1.0
+        F = float(exc.force(np.array([t]))[0])
+        if lugre:
+            z = y[2]
+            g = float(law.stribeck_curve(v))
+            speed = abs(v)
+            sgn = np.sign(v)
+            s = speed / law.vs
+            dg = -law.Fs * (1 - law.gamma) * law.delta * s ** (law.delta - 1) * np.exp(-(s**law.delta)) / law.vs if s > 0 else 0.0
+            d_ratio = sgn / g - speed * dg * sgn / g**2
+            dzd_dv = 1.0 - law.sigma0 * z * d_ratio
+            dzd_dz = -law.sigma0 * speed / g
+            dfr_dv = law.sigma1 * dzd_dv + law.sigma2
+            dfr_dz = law.sigma0 + law.sigma1 * dzd_dz
+            J[1, 0] = -k / m
+            J[1, 1] = (-c - dfr_dv) / m
+            J[1, 2] = -dfr_dz / m
+            J[2, 1] = dzd_dv
+            J[2, 2] = dzd_dz
+            fr = law.force_state(v, z)
+            dfr_dx = 0.0
+        else:
+            applied = F - c * v - k * x
+            if switch:
+                da = float(law.force_da(v, applied))
+                dfr_dv = float(law.force_dv(v, applied)) - c * da
+                dfr_dx = -k * da
+                fr = float(law.force(v, applied))
+            else:
+                dfr_dv = float(law.force_dv(v))
+                dfr_dx = 0.0
+                fr = float(law.force(v))
+            J[1, 0] = (-k - dfr_dx) / m
+            J[1, 1] = (-c - dfr_dv) / m
+        if energies:
+            ie = n - 3
+            J[ie, 0] = dfr_dx * v
+            J[ie, 1] = fr + dfr_dv * v
+            if lugre:
+                J[ie, 2] = dfr_dz * v
+            J[ie + 1, 1] = F
+            J[ie + 2, 1] = 2 * c * v
+        return J
+
+    return rhs, jac
+
+
+def atol_vector(scene, rtol: float, energies: bool) -> np.ndarray:
+    v0 = scene.v0
+    tol = [rtol * v0 / scene.w0, rtol * v0]
+    if isinstance(scene.law, LuGre):
+        tol.append(rtol * scene.law.Fs / scene.law.sigma0)
+    if energies:
+        e = scene.F0 * v0 / scene.w0
+        tol += [rtol * e] * 3
+    return np.array(tol)
+
+
+def integrate_smooth(scene, t0: float, y0: np.ndarray, t1: float, rtol: float = 1e-9,
+                     method: str = DEFAULT_METHOD, energies: bool = False, dense: bool = False):
+    """Integrate a smooth-law scene from ``t0`` to ``t1``; returns the solve_ivp result."""
+    rhs, jac = make_rhs(scene, energies)
+    y0 = np.asarray(y0, dtype=float)
+    if energies:
+        y0 = np.concatenate([y0, np.zeros(3)])
+    kw = {"jac": jac} if method in ("Radau", "BDF", "LSODA") else {}
+    sol = solve_ivp(rhs, (t0, t1), y0, method=method, rtol=rtol,
+                    atol=atol_vector(scene, rtol, energies), dense_output=dense, **kw)
+    if sol.status != 0:
+        raise FdlabConvergenceError(f"smooth integration ({method}) failed: {sol.message}")
+    return sol
