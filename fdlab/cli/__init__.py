@@ -17,9 +17,12 @@ def main() -> None:
 
 
 def _register() -> None:
-    from fdlab.cli import simulate_cmd  # noqa: F401  (one import line per command module)
+    from fdlab.cli import (
+        ingest_cmd,  # noqa: F401
+        simulate_cmd,  # noqa: F401  (one import line per command module)
+    )
 
-    for module in (simulate_cmd,):
+    for module in (simulate_cmd, ingest_cmd):
         for command in module.COMMANDS:
             main.add_command(command)
 

@@ -1,0 +1,95 @@
+"""``fdlab ingest``, ``fdlab validate`` and ``fdlab info``: thin layers over the library."""
+
+from __future__ import annotations
+
+import sys
+from collections import Counter
+from pathlib import Path
+
+import click
+
+from fdlab.errors import FdlabInputError
+from fdlab.ingest import ingest, plan
+from fdlab.runfile import open_run, validate_run
+
+
+@click.command("ingest")
+@click.argument("campaign_dir", type=click.Path(path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="run file to write (HDF5), outside the campaign folder")
+@click.option("--strict", is_flag=True,
+              help="refuse records with overload or clipping instead of flagging them")
+@click.option("--no-progress", is_flag=True, help="no progress bar")
+def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, no_progress: bool) -> None:
+    """Read a SigLab campaign folder into one HDF5 run file."""
+    try:
+        campaign = plan(campaign_dir)
+        with click.progressbar(length=len(campaign.present), label="ingest", file=sys.stderr,
+                               hidden=no_progress) as bar:
+            report = ingest(campaign, output, strict=strict, on_record=lambda _: bar.update(1))
+    except FdlabInputError as exc:
+        raise click.ClickException(str(exc)) from None
+    for line in report.notes:
+        click.echo(f"note: {line}", err=True)
+    for line in report.warnings:
+        click.echo(f"warning: {line}", err=True)
+    for line in report.refused:
+        click.echo(f"refused: {line}", err=True)
+    roles = ", ".join(f"{r}={lab!r}" for r, lab in report.channels.items())
+    freqs = ", ".join(f"{f:g}" for f in sorted(report.frequencies))
+    click.echo(f"{output}: {report.n_records} records, channels {roles}")
+    click.echo(f"series {', '.join(report.series)}; frequencies {freqs} Hz")
+    click.echo(f"problems: {len(report.refused)} refused, {len(report.warnings)} warnings "
+               f"(flagged records kept{'' if not strict else '; --strict: none kept'})")
+    if not report.ok:
+        sys.exit(1)
+
+
+@click.command("validate")
+@click.argument("run_file", type=click.Path(path_type=Path))
+def validate_cmd(run_file: Path) -> None:
+    """Check a run file against raw_data_schema; list what is wrong."""
+    problems = validate_run(run_file)
+    for line in problems:
+        click.echo(f"{run_file}: {line}")
+    if problems:
+        click.echo(f"{run_file}: INVALID ({len(problems)} problems)", err=True)
+        sys.exit(1)
+    click.echo(f"{run_file}: valid")
+
+
+@click.command("info")
+@click.argument("run_file", type=click.Path(path_type=Path))
+def info_cmd(run_file: Path) -> None:
+    """Summary of a run file: series x frequency x direction, rates, lengths, flags."""
+    try:
+        with open_run(run_file) as run:
+            c = run.campaign
+            rows = [run.record_attrs(n) for n in run.record_names]
+    except FdlabInputError as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(f"{run_file}: {len(rows)} records from {c.source_folder}")
+    click.echo(f"fdlab {c.fdlab_version}, format {c.format_version}, ingested {c.created_utc}"
+               f"{' (strict)' if c.strict else ''}; sledge mass {c.sledge_mass_kg:g} kg")
+    click.echo("roles: " + ", ".join(f"{r}={lab!r}" for r, lab in c.roles.items()))
+    table = Counter((r["series"], r["excitation_hz"], r["direction"]) for r in rows)
+    click.echo(f"{'series':<8}{'f [Hz]':>8}{'up':>6}{'down':>6}")
+    for s, f in sorted({(s, f) for s, f, _ in table}):
+        click.echo(f"{s:<8}{f:>8g}{table[(s, f, 'up')]:>6}{table[(s, f, 'down')]:>6}")
+    rates = Counter(r["sample_rate_hz"] for r in rows)
+    lengths = Counter(r["n_samples"] for r in rows)
+    click.echo("sample rates: " + ", ".join(f"{k:g} Hz x{v}" for k, v in sorted(rates.items())))
+    click.echo("lengths: " + ", ".join(f"{k} samples x{v}" for k, v in sorted(lengths.items())))
+    flagged = [r for r in rows if r["flagged"]]
+    click.echo(f"flagged: {len(flagged)} (overload {sum(r['overload'] for r in rows)}, "
+               f"clipped {sum(r['clipped'] for r in rows)})")
+    for r in flagged:
+        what = " ".join(k for k in ("overload", "clipped") if r[k])
+        click.echo(f"  {r['source_file']}: {what}")
+    if c.refused:
+        click.echo(f"refused at ingest: {len(c.refused)}")
+        for line in c.refused:
+            click.echo(f"  {line}")
+
+
+COMMANDS = [ingest_cmd, validate_cmd, info_cmd]

@@ -1,0 +1,48 @@
+"""Find samples at the analyzer's range limit (clipping)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fdlab.record import Clipping
+
+#: Relative tolerance to the range: a sample with |v| >= Vrng * (1 - RANGE_RTOL) counts as
+#: clipped. 1e-4 is about three steps of a 16-bit converter (2 / 65536 = 3.05e-5 of the
+#: range), so a signal that really sits at the rail is caught while one that peaks at
+#: 99.9 % of the range is not.
+RANGE_RTOL = 1e-4
+
+#: A plateau (no range known) is at least this many equal consecutive samples at the
+#: channel's maximum or minimum: a sampled sine repeats its extreme sample at most twice.
+PLATEAU_MIN_RUN = 3
+
+
+def _runs(mask: np.ndarray, min_run: int = 1) -> tuple[int, int]:
+    """Return (samples in runs, number of runs) of True values at least min_run long."""
+    if not mask.any():
+        return 0, 0
+    padded = np.concatenate(([False], mask, [False])).astype(np.int8)
+    edges = np.flatnonzero(np.diff(padded))
+    lengths = edges[1::2] - edges[0::2]
+    keep = lengths >= min_run
+    return int(lengths[keep].sum()), int(keep.sum())
+
+
+def clipping_from_range(volts: np.ndarray, vrng: float) -> Clipping:
+    """Samples with ``|v| >= vrng (1 - RANGE_RTOL)``; ``volts`` at the analyzer input."""
+    samples, runs = _runs(np.abs(volts) >= vrng * (1.0 - RANGE_RTOL))
+    return Clipping(samples=samples, runs=runs, method="vrng")
+
+
+def clipping_from_plateau(values: np.ndarray, quantum: float) -> Clipping:
+    """Runs of >= PLATEAU_MIN_RUN samples within ``quantum`` of the channel's max or min.
+
+    Used when the range is unknown (``.txt`` export); ``quantum`` is the text
+    resolution. A constant channel is not reported as clipped.
+    """
+    hi, lo = float(values.max()), float(values.min())
+    if hi - lo <= 2 * quantum:
+        return Clipping(samples=0, runs=0, method="plateau")
+    s_hi, r_hi = _runs(values >= hi - quantum, PLATEAU_MIN_RUN)
+    s_lo, r_lo = _runs(values <= lo + quantum, PLATEAU_MIN_RUN)
+    return Clipping(samples=s_hi + s_lo, runs=r_hi + r_lo, method="plateau")

@@ -1,0 +1,189 @@
+"""The core data model: one SigLab record as SI channels with their metadata.
+
+Every reader in :mod:`fdlab.io` returns a :class:`Record`. Samples are float64 and
+in SI (N, m/s^2, m/s, m) when the channel was recorded with engineering units on;
+a channel recorded with EU off stays in volts (``quantity == "voltage"``) until
+:func:`fdlab.campaign.assign_roles` applies the sensitivity from ``rig.toml``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fdlab.errors import FdlabInputError
+from fdlab.units import SI_UNIT
+
+
+@dataclass(frozen=True)
+class Clipping:
+    """Samples found at the analyzer's range limit.
+
+    Attributes
+    ----------
+    samples : int
+        Number of samples at +-range (within the detector's tolerance).
+    runs : int
+        Number of runs of consecutive such samples.
+    method : str
+        ``"vrng"`` (compared with the channel's Vrng in volts) or ``"plateau"`` (no Vrng
+        known, as in a ``.txt`` export: runs of equal samples at the channel's extremes).
+    """
+
+    samples: int = 0
+    runs: int = 0
+    method: str = "vrng"
+
+    @property
+    def clipped(self) -> bool:
+        return self.samples > 0
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One channel of a record.
+
+    Attributes
+    ----------
+    label : str
+        ``ChanLabel`` text (before the first ``~``) or the ``.txt`` column label.
+    number : int
+        Analyzer channel number (``ChanStat`` column 1).
+    data : numpy.ndarray
+        Samples, float64, in ``unit``.
+    quantity : str
+        ``force``, ``acceleration``, ``velocity``, ``displacement`` or ``voltage``.
+    source_unit : str
+        The unit label as written in the file (``EULabel`` or ``.txt`` column unit).
+    eu_on : bool
+        Engineering units applied by the analyzer.
+    eu_value : float
+        Engineering units (``source_unit``) per volt; NaN when the file does not say
+        (``.txt`` export), 1 for an EU-off channel.
+    scale_to_si : float
+        The factor that took the file's numbers to ``data`` (volts or engineering
+        units to SI); ``data / scale_to_si`` gives back the file's numbers.
+    vrng : float
+        Input range in volts (``ChanStat`` column 5); NaN when unknown.
+    overload : bool
+        Overload flag written by the analyzer.
+    clipping : Clipping
+        Samples at the range limit found by the reader.
+    sensitivity_source : str
+        ``"file"`` (EU value from the record), ``"rig.toml"`` (applied by the campaign
+        for an EU-off channel), ``"export"`` (the ``.txt`` export was already scaled)
+        or ``"none"`` (still in volts).
+    """
+
+    label: str
+    number: int
+    data: np.ndarray
+    quantity: str
+    source_unit: str
+    eu_on: bool
+    eu_value: float
+    scale_to_si: float
+    vrng: float
+    overload: bool
+    clipping: Clipping = field(default_factory=Clipping)
+    sensitivity_source: str = "file"
+
+    @property
+    def unit(self) -> str:
+        """The SI unit of ``data``."""
+        return SI_UNIT[self.quantity]
+
+    def replace(self, **changes) -> Channel:
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Record:
+    """One time record: channels of equal length sampled together.
+
+    Attributes
+    ----------
+    source : pathlib.Path
+        The file it was read from.
+    format : str
+        Reader format name (``vos`` or ``siglab-txt``) plus detail in ``format_detail``.
+    sample_rate : float
+        Samples per second.
+    trig_delay : int
+        Trigger delay in samples; the first sample is at ``t0 = trig_delay / sample_rate``
+        seconds (negative for pre-trigger).
+    channels : tuple of Channel
+        In file column order.
+    sha256 : str
+        Hex SHA-256 of the source file's bytes.
+    format_detail : str
+        E.g. ``MAT level 5`` / ``MAT level 4`` / ``ASCII export``.
+    acquired : str
+        Acquisition time, ISO 8601 without zone, or ``""`` when the file has none.
+    out_function : str
+        Generator function (``OutFunction``), ``""`` when absent.
+    out_f1 : float
+        Generator frequency in Hz (``OutF1``), NaN when absent.
+    """
+
+    source: Path
+    format: str
+    sample_rate: float
+    trig_delay: int
+    channels: tuple[Channel, ...]
+    sha256: str
+    format_detail: str = ""
+    acquired: str = ""
+    out_function: str = ""
+    out_f1: float = math.nan
+
+    def __post_init__(self) -> None:
+        labels = [c.label for c in self.channels]
+        for label in labels:
+            if labels.count(label) > 1:
+                raise FdlabInputError(
+                    f"{self.source}: ChanLabel: two channels are labelled {label!r}; "
+                    "give each channel its own label in SigLab and export again"
+                )
+        lengths = {c.data.shape for c in self.channels}
+        if len(lengths) > 1:
+            raise FdlabInputError(
+                f"{self.source}: channels have different lengths {sorted(lengths)}"
+            )
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.channels[0].data.shape[0]) if self.channels else 0
+
+    @property
+    def t0(self) -> float:
+        """Time of the first sample in seconds (negative for pre-trigger)."""
+        return self.trig_delay / self.sample_rate
+
+    @property
+    def duration(self) -> float:
+        """``n_samples / sample_rate`` in seconds."""
+        return self.n_samples / self.sample_rate
+
+    def time(self) -> np.ndarray:
+        """Sample instants in seconds, ``(trig_delay + k) / sample_rate``."""
+        return (self.trig_delay + np.arange(self.n_samples)) / self.sample_rate
+
+    def channel(self, label: str) -> Channel:
+        """The channel with this label; FdlabInputError naming the labels present."""
+        for c in self.channels:
+            if c.label == label:
+                return c
+        present = ", ".join(repr(c.label) for c in self.channels)
+        raise FdlabInputError(
+            f"{self.source}: ChanLabel: no channel labelled {label!r} (labels: {present})"
+        )
+
+    def replace(self, **changes) -> Record:
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)

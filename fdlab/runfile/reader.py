@@ -1,0 +1,223 @@
+"""Read ``run.h5`` one record at a time (for the processing step).
+
+Example
+-------
+>>> from fdlab.runfile import open_run
+>>> with open_run("run.h5") as run:                                   # doctest: +SKIP
+...     m = run.campaign.sledge_mass_kg
+...     for rec in run.iter_records(series="B"):
+...         if rec.flagged:
+...             continue                       # overload or clipping: decide explicitly
+...         F_r = rec.force - m * rec.acceleration            # Eq. 18
+...         t = rec.time()                                   # seconds, t0 may be < 0
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from fdlab.errors import FdlabInputError
+from fdlab.runfile.schema import format_version
+from fdlab.units import ROLES
+
+
+@dataclass(frozen=True)
+class CampaignInfo:
+    """Campaign metadata of a run file (group ``/campaign`` and root attributes)."""
+
+    sledge_mass_kg: float
+    source_folder: str
+    roles: dict[str, str]
+    fdlab_version: str
+    created_utc: str
+    format_version: str
+    strict: bool
+    n_records: int
+    refused: tuple[str, ...]
+    warnings: tuple[str, ...]
+    rig_toml: str
+    manifest_csv: str
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """One record of a run file, all arrays in SI.
+
+    Attributes
+    ----------
+    name : str
+        Group name = source file name.
+    file, sha256 : str
+        Source file name and SHA-256.
+    series, direction : str
+    excitation_hz, drive_v : float
+    sequence, manifest_index : int
+    sample_rate : float
+        Hz.
+    t0 : float
+        Time of the first sample, s (negative = pre-trigger).
+    force, acceleration, velocity : numpy.ndarray
+        N, m/s^2, m/s.
+    displacement : numpy.ndarray or None
+        m; None when the rig has no displacement channel.
+    overload, clipped : dict
+        role -> bool, per channel.
+    """
+
+    name: str
+    file: str
+    sha256: str
+    series: str
+    excitation_hz: float
+    drive_v: float
+    direction: str
+    sequence: int
+    manifest_index: int
+    sample_rate: float
+    t0: float
+    force: np.ndarray
+    acceleration: np.ndarray
+    velocity: np.ndarray
+    displacement: np.ndarray | None
+    overload: dict[str, bool]
+    clipped: dict[str, bool]
+
+    @property
+    def flagged(self) -> bool:
+        """True when any channel has the overload flag or was clipped."""
+        return any(self.overload.values()) or any(self.clipped.values())
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.force.shape[0])
+
+    def time(self) -> np.ndarray:
+        """Sample instants in s: ``t0 + k / sample_rate``."""
+        return self.t0 + np.arange(self.n_samples) / self.sample_rate
+
+
+def _text(v) -> str:
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+class RunFile:
+    """An open run file; use :func:`open_run`."""
+
+    def __init__(self, h5: h5py.File, path: Path) -> None:
+        self._f = h5
+        self.path = path
+        a, c = h5.attrs, h5["campaign"].attrs
+        self.campaign = CampaignInfo(
+            sledge_mass_kg=float(c["sledge_mass_kg"]),
+            source_folder=_text(c["source_folder"]),
+            roles={r: _text(c[f"role_{r}"]) for r in ROLES if _text(c.get(f"role_{r}", ""))},
+            fdlab_version=_text(a["fdlab_version"]),
+            created_utc=_text(a["created_utc"]),
+            format_version=_text(a["format_version"]),
+            strict=bool(c["strict"]),
+            n_records=int(c["n_records"]),
+            refused=tuple(_text(s) for s in h5["campaign/refused"][()]),
+            warnings=tuple(_text(s) for s in h5["campaign/warnings"][()]),
+            rig_toml=_text(c["rig_toml"]),
+            manifest_csv=_text(c["manifest_csv"]),
+        )
+
+    @property
+    def record_names(self) -> list[str]:
+        """Record group names in manifest order."""
+        recs = self._f["records"]
+        return sorted(recs, key=lambda n: int(recs[n].attrs["manifest_index"]))
+
+    def record_attrs(self, name: str) -> dict:
+        """The attributes of one record group (no samples read)."""
+        return {k: (_text(v) if isinstance(v, bytes | str) else v.item() if hasattr(v, "item")
+                    else v) for k, v in self._f["records"][name].attrs.items()}
+
+    def read_record(self, name: str) -> RunRecord:
+        """Read one record's samples and metadata."""
+        g = self._f["records"][name]
+        a = g.attrs
+        present = [r for r in ROLES if r in g]
+        return RunRecord(
+            name=name, file=_text(a["source_file"]), sha256=_text(a["source_sha256"]),
+            series=_text(a["series"]), excitation_hz=float(a["excitation_hz"]),
+            drive_v=float(a["drive_v"]), direction=_text(a["direction"]),
+            sequence=int(a["sequence"]), manifest_index=int(a["manifest_index"]),
+            sample_rate=float(a["sample_rate_hz"]), t0=float(a["t0_s"]),
+            force=g["force"][()], acceleration=g["acceleration"][()],
+            velocity=g["velocity"][()],
+            displacement=g["displacement"][()] if "displacement" in g else None,
+            overload={r: bool(g[r].attrs["overload"]) for r in present},
+            clipped={r: bool(g[r].attrs["clipped"]) for r in present},
+        )
+
+    def iter_records(self, *, series: str | None = None, excitation_hz: float | None = None,
+                     include_flagged: bool = True) -> Iterator[RunRecord]:
+        """Yield records one at a time in manifest order (only one is held in memory).
+
+        Parameters
+        ----------
+        series : str or None
+            Only this series.
+        excitation_hz : float or None
+            Only this frequency (compared to 1e-9 relative).
+        include_flagged : bool
+            False skips records with overload or clipping.
+        """
+        recs = self._f["records"]
+        for name in self.record_names:
+            a = recs[name].attrs
+            if series is not None and _text(a["series"]) != series:
+                continue
+            if excitation_hz is not None and not math.isclose(
+                    float(a["excitation_hz"]), excitation_hz, rel_tol=1e-9):
+                continue
+            if not include_flagged and int(a["flagged"]):
+                continue
+            yield self.read_record(name)
+
+    def __len__(self) -> int:
+        return len(self._f["records"])
+
+
+@contextlib.contextmanager
+def open_run(path: str | os.PathLike) -> Iterator[RunFile]:
+    """Open a run file for reading.
+
+    Yields
+    ------
+    RunFile
+        ``.campaign`` (:class:`CampaignInfo`: ``sledge_mass_kg``, roles, provenance,
+        refusals), ``.record_names``, ``.read_record(name)`` and
+        ``.iter_records(series=..., excitation_hz=..., include_flagged=...)`` yielding
+        :class:`RunRecord` one at a time.
+
+    Raises
+    ------
+    FdlabInputError
+        Not an HDF5 file, or not a run file of a format version this fdlab reads.
+    """
+    path = Path(path)
+    try:
+        h5 = h5py.File(path, "r")
+    except OSError as exc:
+        raise FdlabInputError(f"{path}: not a readable HDF5 run file ({exc})") from None
+    try:
+        if _text(h5.attrs.get("format", "")) != "fdlab-run" or "campaign" not in h5:
+            raise FdlabInputError(f"{path}: format: not an fdlab run file (run "
+                                  "`fdlab validate` on it)")
+        version = _text(h5.attrs.get("format_version", ""))
+        if version.split(".")[0] != format_version().split(".")[0]:
+            raise FdlabInputError(f"{path}: format_version {version!r}: this fdlab reads "
+                                  f"version {format_version()}")
+        yield RunFile(h5, path)
+    finally:
+        h5.close()

@@ -1,0 +1,68 @@
+"""The run-file schema (``raw_data_schema/run_file.schema.json``) and HDF5 -> JSON description.
+
+The schema is JSON Schema (draft 2020-12) of a JSON *description* of the HDF5 file:
+every group is ``{"attrs", "datasets", "groups"}``, every dataset is
+``{"dtype", "shape", "attrs"}``. The canonical file is ``fdlab/data/run_file.schema.json``
+(package data); ``raw_data_schema/run_file.schema.json`` is a symlink to it. The writer
+and the validator both load it from here.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+from importlib import resources
+from typing import Any
+
+import h5py
+import numpy as np
+
+SCHEMA_RESOURCE = "run_file.schema.json"
+
+
+@functools.cache
+def load_schema() -> dict[str, Any]:
+    """The run-file JSON Schema, from the package data."""
+    text = resources.files("fdlab").joinpath("data", SCHEMA_RESOURCE).read_text("utf-8")
+    return json.loads(text)
+
+
+def format_version() -> str:
+    """The format version the schema fixes (``format_version`` root attribute)."""
+    return load_schema()["properties"]["attrs"]["properties"]["format_version"]["const"]
+
+
+def attr_value(v: Any) -> Any:
+    """An attribute value as it appears in the JSON description (NaN -> None)."""
+    if isinstance(v, bytes):
+        return v.decode("utf-8", "replace")
+    if isinstance(v, np.ndarray):
+        return [attr_value(x) for x in v.tolist()]
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and math.isnan(v):
+        return None
+    if isinstance(v, list):
+        return [attr_value(x) for x in v]
+    return v
+
+
+def _dtype_name(ds: h5py.Dataset) -> str:
+    return "string" if h5py.check_string_dtype(ds.dtype) is not None else str(ds.dtype)
+
+
+def describe(obj: h5py.Group) -> dict[str, Any]:
+    """JSON-able description of an HDF5 group (recursively), without sample data."""
+    attrs = {k: attr_value(v) for k, v in obj.attrs.items()}
+    datasets, groups = {}, {}
+    for name, item in obj.items():
+        if isinstance(item, h5py.Dataset):
+            datasets[name] = {
+                "dtype": _dtype_name(item),
+                "shape": list(item.shape),
+                "attrs": {k: attr_value(v) for k, v in item.attrs.items()},
+            }
+        elif isinstance(item, h5py.Group):
+            groups[name] = describe(item)
+    return {"attrs": attrs, "datasets": datasets, "groups": groups}

@@ -1,0 +1,263 @@
+"""Write ``run.h5``: the layout of ``raw_data_schema/run_file.schema.json``.
+
+The file is built under a temporary name in the output folder, checked against the
+schema, and only then renamed to its final name (``os.replace``), so an interrupted
+or failed write leaves no partial run file.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import math
+import os
+import re
+import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+from h5py import h5a, h5s, h5t
+
+from fdlab import __version__
+from fdlab.campaign import ManifestRow
+from fdlab.errors import FdlabError, FdlabInputError
+from fdlab.record import Channel, Record
+from fdlab.runfile.schema import attr_value, format_version
+from fdlab.runfile.validate import consistency_problems, schema_problems
+from fdlab.units import ROLES
+
+
+@dataclass(frozen=True)
+class CampaignMeta:
+    """What the run file records about the campaign (group ``/campaign``)."""
+
+    source_folder: str
+    sledge_mass_kg: float
+    roles: dict[str, str]
+    rig_toml: str
+    manifest_csv: str
+    strict: bool = False
+
+
+@dataclass(frozen=True)
+class RecordEntry:
+    """One record to store: the record, its manifest row and its channels by role."""
+
+    record: Record
+    row: ManifestRow
+    roles: dict[str, Channel]
+    extra: tuple[Channel, ...] = ()
+
+    @property
+    def overload(self) -> bool:
+        return any(c.overload for c in self.roles.values())
+
+    @property
+    def clipped(self) -> bool:
+        return any(c.clipping.clipped for c in self.roles.values())
+
+
+@dataclass
+class RunSummary:
+    """What :func:`write_run` wrote."""
+
+    path: Path
+    n_records: int = 0
+    names: list[str] = field(default_factory=list)
+
+
+def _nan(x: float) -> float:
+    return float(x) if x is not None and math.isfinite(x) else math.nan
+
+
+def _channel_attrs(ch: Channel) -> dict:
+    return {
+        "quantity": ch.quantity,
+        "unit": ch.unit,
+        "label": ch.label,
+        "channel_number": np.int64(ch.number),
+        "source_unit": ch.source_unit,
+        "eu_on": np.int8(ch.eu_on),
+        "eu_value": _nan(ch.eu_value),
+        "scale_to_si": float(ch.scale_to_si),
+        "sensitivity_source": ch.sensitivity_source,
+        "vrng_v": _nan(ch.vrng),
+        "overload": np.int8(ch.overload),
+        "clipped": np.int8(ch.clipping.clipped),
+        "clipped_samples": np.int64(ch.clipping.samples),
+        "clip_runs": np.int64(ch.clipping.runs),
+        "clip_method": ch.clipping.method,
+    }
+
+
+def _record_attrs(e: RecordEntry) -> dict:
+    r, m = e.record, e.row
+    return {
+        "source_file": m.file,
+        "source_sha256": r.sha256,
+        "source_format": r.format,
+        "source_format_detail": r.format_detail,
+        "series": m.series,
+        "excitation_hz": float(m.excitation_hz),
+        "drive_v": float(m.drive_v),
+        "direction": m.direction,
+        "sequence": np.int64(m.sequence),
+        "manifest_index": np.int64(m.index),
+        "sample_rate_hz": float(r.sample_rate),
+        "trig_delay_samples": np.int64(r.trig_delay),
+        "t0_s": float(r.t0),
+        "n_samples": np.int64(r.n_samples),
+        "acquired": r.acquired,
+        "out_function": r.out_function,
+        "out_f1_hz": _nan(r.out_f1),
+        "overload": np.int8(e.overload),
+        "clipped": np.int8(e.clipped),
+        "flagged": np.int8(e.overload or e.clipped),
+    }
+
+
+def _dataset_name(label: str) -> str:
+    """An HDF5-safe dataset name for an extra channel's label."""
+    return re.sub(r"[/.]", "_", label) or "_"
+
+
+_SCALAR = h5s.create(h5s.SCALAR)
+_STR = h5py.string_dtype()
+_STR_TID = h5t.py_create(_STR, logical=True)
+
+
+def _set_attrs(obj: h5py.HLObject, attrs: dict) -> dict:
+    """Create scalar attributes (new names only) and return their description.
+
+    The same HDF5 types as ``obj.attrs[k] = v`` (variable-length UTF-8 strings, native
+    numbers), through the low-level API: h5py's ``attrs.__setitem__`` writes each
+    attribute under a temporary name and renames it, which doubles the cost.
+    """
+    for key, value in attrs.items():
+        if isinstance(value, str):
+            h5a.create(obj.id, key.encode(), _STR_TID, _SCALAR).write(np.array(value, dtype=_STR))
+        else:
+            arr = np.asarray(value)
+            h5a.create(obj.id, key.encode(), h5t.py_create(arr.dtype), _SCALAR).write(arr)
+    return {k: attr_value(v) for k, v in attrs.items()}
+
+
+def _node(attrs: dict) -> dict:
+    return {"attrs": attrs, "datasets": {}, "groups": {}}
+
+
+def _put_channel(group: h5py.Group, node: dict, name: str, ch: Channel) -> None:
+    # Contiguous float64, no compression: measurement noise makes gzip/lzf gain little on
+    # float64 samples while they cost write and read time (scripts/bench_ingest.py).
+    data = np.ascontiguousarray(ch.data, dtype=np.float64)
+    ds = group.create_dataset(name, data=data)
+    node["datasets"][name] = {"dtype": "float64", "shape": list(data.shape),
+                              "attrs": _set_attrs(ds, _channel_attrs(ch))}
+
+
+def _lines(group: h5py.Group, node: dict, name: str, lines: Sequence[str]) -> None:
+    group.create_dataset(name, data=np.array(list(lines), dtype=object),
+                         dtype=_STR, shape=(len(lines),))
+    node["datasets"][name] = {"dtype": "string", "shape": [len(lines)], "attrs": {}}
+
+
+def write_run(
+    path: str | os.PathLike,
+    campaign: CampaignMeta,
+    records: Iterable[RecordEntry],
+    *,
+    refused: Sequence[str] = (),
+    warnings: Sequence[str] = (),
+) -> RunSummary:
+    """Write a run file, streaming: ``records`` is consumed one entry at a time.
+
+    Parameters
+    ----------
+    path : path-like
+        The run file to create (replaced if it exists, only once complete and valid).
+    campaign : CampaignMeta
+    records : iterable of RecordEntry
+        Consumed lazily, so a generator that reads one file at a time keeps memory
+        bounded by one record.
+    refused, warnings : sequence of str
+        One line each; read *after* ``records`` is exhausted, so a generator may append
+        to these lists while it runs.
+
+    Raises
+    ------
+    FdlabInputError
+        When no record was given (no file is written).
+    FdlabError
+        When the written file does not pass the schema (a bug; no file is written).
+
+    Notes
+    -----
+    Before the rename the file's description (see :func:`fdlab.runfile.describe`),
+    collected while writing, is checked against ``raw_data_schema`` and
+    :func:`fdlab.runfile.validate.consistency_problems`; the tests check that
+    :func:`fdlab.runfile.validate_run`, which reads the file back, agrees.
+    """
+    path = Path(path)
+    summary = RunSummary(path=path)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        with h5py.File(tmp, "w", track_order=True) as f:
+            now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0)
+            root = _node(_set_attrs(f, {
+                "format": "fdlab-run",
+                "format_version": format_version(),
+                "fdlab_version": __version__,
+                "created_utc": now.strftime("%Y-%m-%dT%H:%M:%SZ"),
+                "provenance": f"fdlab {__version__}: ingest(source_folder="
+                              f"{campaign.source_folder!r}, strict={campaign.strict})",
+            }))
+            camp = f.create_group("campaign")
+            recs = f.create_group("records", track_order=True)
+            recs_node = root["groups"]["records"] = _node({})
+            for entry in records:
+                name = entry.row.file
+                g = recs.create_group(name)
+                node = recs_node["groups"][name] = _node(_set_attrs(g, _record_attrs(entry)))
+                for role in ROLES:
+                    if role in entry.roles:
+                        _put_channel(g, node, role, entry.roles[role])
+                if entry.extra:
+                    x = g.create_group("extra")
+                    x_node = node["groups"]["extra"] = _node({})
+                    for ch in entry.extra:
+                        _put_channel(x, x_node, _dataset_name(ch.label), ch)
+                summary.n_records += 1
+                summary.names.append(name)
+            if summary.n_records == 0:
+                raise FdlabInputError(
+                    f"{campaign.source_folder}: no record could be stored; see the refusals "
+                    "above - no run file written"
+                )
+            camp_node = root["groups"]["campaign"] = _node(_set_attrs(camp, {
+                "source_folder": campaign.source_folder,
+                "sledge_mass_kg": float(campaign.sledge_mass_kg),
+                **{f"role_{r}": campaign.roles.get(r, "") for r in ROLES},
+                "rig_toml": campaign.rig_toml,
+                "rig_toml_sha256": hashlib.sha256(campaign.rig_toml.encode()).hexdigest(),
+                "manifest_csv": campaign.manifest_csv,
+                "manifest_csv_sha256":
+                    hashlib.sha256(campaign.manifest_csv.encode()).hexdigest(),
+                "strict": np.int8(campaign.strict),
+                "n_records": np.int64(summary.n_records),
+            }))
+            _lines(camp, camp_node, "refused", refused)
+            _lines(camp, camp_node, "warnings", warnings)
+        problems = schema_problems(root) + consistency_problems(root)
+        if problems:
+            raise FdlabError(f"{path}: the written run file fails its schema (a bug in fdlab, "
+                             f"please report): {problems[0]}")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return summary
