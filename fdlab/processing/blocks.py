@@ -1,0 +1,276 @@
+"""Blocks of whole excitation periods cut from a uniformly sampled record (section 4.2).
+
+A record holds samples ``y[i]`` at ``t0 + i / fs``; ``fs / f`` is rarely an integer, so a
+period is not a whole number of samples. Instead of rounding the period to ``P`` samples
+(Eq. 19 as written, which biases E_d by up to ``0.5 / P`` relative), every period here
+is the exact time interval ``[t_k, t_k + T]`` and integrals over it are the exact
+integrals of the piecewise-linear interpolant of the samples, the two partial sample
+intervals at the ends included. For a smooth periodic integrand the error of that rule
+over ``N`` whole periods is ``O(h^3 f'')`` per block (the Euler-Maclaurin ``h^2`` term
+``f'(b) - f'(a)`` vanishes for whole periods), i.e. a relative error of order
+``(w h)^3 / (2 pi N)``: about 2e-7 at 197 samples per period and 25 periods, 2e-4 at
+20 samples per period (measured in ``tests/test_processing_blocks.py``).
+
+Blocks are laid out from the end of the record backwards (the end is the most settled
+part of a record acquired after the drive level was set) and, where the record leaves
+room, start at an upward zero crossing of the force fundamental, so that the maxima and
+minima of the force (Eq. 20) fall well inside each period.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: default number of whole excitation periods per block (the paper records 25)
+PERIODS_PER_BLOCK = 25
+
+
+@dataclass(frozen=True)
+class SampleGrid:
+    """The time axis of a record: ``n`` samples at ``t0 + i / sample_rate``."""
+
+    n: int
+    sample_rate: float
+    t0: float = 0.0
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.sample_rate
+
+    @property
+    def t_end(self) -> float:
+        """Time of the last sample."""
+        return self.t0 + (self.n - 1) / self.sample_rate
+
+    def times(self) -> np.ndarray:
+        return self.t0 + np.arange(self.n) / self.sample_rate
+
+
+@dataclass(frozen=True)
+class Block:
+    """``n_periods`` whole periods of length ``period`` starting at ``t_start``."""
+
+    index: int
+    t_start: float
+    period: float
+    n_periods: int
+    aligned: bool
+
+    @property
+    def t_end(self) -> float:
+        return self.t_start + self.n_periods * self.period
+
+    def boundaries(self) -> np.ndarray:
+        """The ``n_periods + 1`` period boundaries in seconds."""
+        return self.t_start + self.period * np.arange(self.n_periods + 1)
+
+    def sample_slice(self, grid: SampleGrid) -> slice:
+        """The samples with ``t_start <= t <= t_end`` (the interior of the block)."""
+        lo = max(0, math.ceil((self.t_start - grid.t0) * grid.sample_rate - 1e-9))
+        hi = min(grid.n, math.floor((self.t_end - grid.t0) * grid.sample_rate + 1e-9) + 1)
+        return slice(lo, hi)
+
+
+@dataclass
+class DropLog:
+    """Why blocks or records were rejected, in the order it happened (cf. MNE's drop_log)."""
+
+    entries: list[tuple[str, str]] = field(default_factory=list)
+
+    def add(self, what: str, reason: str) -> None:
+        self.entries.append((what, reason))
+
+    def reasons(self) -> list[str]:
+        return [reason for _, reason in self.entries]
+
+    def __len__(self) -> int:
+        return len(self.entries)
+
+
+def cumulative_integral(y: np.ndarray, dt: float) -> np.ndarray:
+    """Cumulative trapezoidal integral of ``y`` (first element 0), same length as ``y``."""
+    y = np.asarray(y)
+    out = np.empty(y.shape, dtype=np.result_type(y.dtype, float))
+    out[0] = 0.0
+    np.cumsum(0.5 * dt * (y[1:] + y[:-1]), out=out[1:])
+    return out
+
+
+def integral_at(y: np.ndarray, cum: np.ndarray, grid: SampleGrid, t: np.ndarray) -> np.ndarray:
+    """Integral from the first sample to ``t`` of the piecewise-linear interpolant of ``y``.
+
+    ``cum`` is :func:`cumulative_integral` of ``y``; ``t`` must lie within the samples.
+    """
+    u = (np.asarray(t, dtype=float) - grid.t0) * grid.sample_rate
+    i = np.clip(np.floor(u).astype(np.intp), 0, grid.n - 2)
+    alpha = u - i
+    dy = y[i + 1] - y[i]
+    return cum[i] + grid.dt * (alpha * y[i] + 0.5 * alpha * alpha * dy)
+
+
+def period_integrals(y: np.ndarray, grid: SampleGrid, block: Block) -> np.ndarray:
+    """Integral of ``y`` over each whole period of ``block`` (exact period boundaries)."""
+    cum = cumulative_integral(y, grid.dt)
+    return np.diff(integral_at(y, cum, grid, block.boundaries()))
+
+
+def block_mean(y: np.ndarray, grid: SampleGrid, block: Block) -> float:
+    """Time average of ``y`` over the whole periods of ``block``."""
+    return float(period_integrals(y, grid, block).sum() / (block.n_periods * block.period))
+
+
+def fundamental(y: np.ndarray, grid: SampleGrid, block: Block, t_ref: float | None = None) -> complex:
+    """Complex amplitude ``Y`` of the fundamental, ``y ~ Re(Y exp(i w (t - t_ref)))``.
+
+    ``Y = (2 / (N T)) * integral y(t) exp(-i w (t - t_ref)) dt`` over the block's whole
+    periods, ``w = 2 pi / T``; ``t_ref`` defaults to the block start. A sine
+    ``A sin(w (t - t_ref))`` has ``Y = -i A``.
+    """
+    t_ref = block.t_start if t_ref is None else t_ref
+    w = 2.0 * np.pi / block.period
+    phasor = np.exp(-1j * w * (grid.times() - t_ref))
+    total = period_integrals(y * phasor, grid, block).sum()
+    return complex(2.0 * total / (block.n_periods * block.period))
+
+
+def whole_periods(grid: SampleGrid, frequency: float) -> int:
+    """Number of whole excitation periods between the first and last sample."""
+    return int(math.floor((grid.t_end - grid.t0) * frequency + 1e-9))
+
+
+def plan_blocks(
+    grid: SampleGrid,
+    frequency: float,
+    periods_per_block: int = PERIODS_PER_BLOCK,
+    align_time: float | None = None,
+) -> list[Block]:
+    """Lay out non-overlapping blocks of whole periods, from the end of the record back.
+
+    Parameters
+    ----------
+    grid : SampleGrid
+        The record's time axis.
+    frequency : float
+        Excitation frequency in Hz (the manifest's ``excitation_hz``).
+    periods_per_block : int
+        Whole periods per block.
+    align_time : float, optional
+        A time at which a block may start (e.g. an upward zero crossing of the force
+        fundamental); blocks then start at ``align_time + k T`` when the record leaves
+        room, otherwise (a record shorter than ``periods_per_block + 1`` periods) the only
+        block ends at the last sample and ``aligned`` is False.
+
+    Returns
+    -------
+    list of Block
+        Earliest block first; empty when the record is shorter than one block.
+    """
+    if periods_per_block < 1:
+        raise ValueError(f"periods_per_block must be >= 1, got {periods_per_block}")
+    period = 1.0 / frequency
+    length = periods_per_block * period
+    t_first, t_last = grid.t0, grid.t_end
+    latest = t_last - length
+    if latest < t_first - 1e-9 * period:
+        return []
+    aligned = False
+    start = latest
+    if align_time is not None:
+        k = math.floor((latest - align_time) / period + 1e-9)
+        candidate = align_time + k * period
+        if candidate >= t_first - 1e-9 * period:
+            start, aligned = max(candidate, t_first), True
+    starts = []
+    while start >= t_first - 1e-9 * period:
+        starts.append(max(start, t_first))
+        start -= length
+    starts.reverse()
+    return [Block(i, s, period, periods_per_block, aligned) for i, s in enumerate(starts)]
+
+
+def upward_zero_crossing(y: np.ndarray, grid: SampleGrid, frequency: float) -> float | None:
+    """A time where the fundamental of ``y`` crosses zero upwards, from all whole periods.
+
+    Returns None when the record holds no whole period or ``y`` has no fundamental.
+    """
+    n = whole_periods(grid, frequency)
+    if n < 1:
+        return None
+    span = Block(0, grid.t_end - n / frequency, 1.0 / frequency, n, False)
+    Y = fundamental(y, grid, span)
+    if abs(Y) == 0.0:
+        return None
+    # y ~ |Y| cos(w (t - t_s) + arg Y) = |Y| sin(w (t - t_s) + arg Y + pi/2): zero, rising,
+    # where w (t - t_s) = -(arg Y + pi/2)
+    w = 2.0 * np.pi * frequency
+    return span.t_start - (np.angle(Y) + 0.5 * np.pi) / w
+
+
+def periods_max_min(
+    y: np.ndarray, grid: SampleGrid, block: Block, halfwidth: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Maximum and minimum of ``y`` in each whole period of ``block``.
+
+    Parameters
+    ----------
+    halfwidth : int
+        0: the largest and smallest sample of the period (Eq. 20 as written). ``w > 0``:
+        the extreme is located on a ``2 w + 1``-sample moving average (so that one noisy
+        sample does not choose it), and a least-squares parabola through the ``2 w + 1``
+        raw samples around it, re-centred once on its vertex, gives the extreme value
+        (neighbouring periods' samples included). This removes the sampling bias of the
+        sample maximum (up to ``(pi / P)^2 / 2`` relative) and the upward bias that
+        noise gives a sample maximum (about ``2 sigma`` for a few hundred samples). Where
+        the parabola is not concave (convex) or its vertex leaves the window, the
+        sample extreme is kept.
+    """
+    b = block.boundaries()
+    u = (b - grid.t0) * grid.sample_rate
+    lo = np.clip(np.ceil(u[:-1] - 1e-9).astype(np.intp), 0, grid.n - 1)
+    hi = np.clip(np.ceil(u[1:] - 1e-9).astype(np.intp), 1, grid.n)  # exclusive
+    width = int((hi - lo).max())
+    idx = lo[:, None] + np.arange(width)[None, :]
+    valid = idx < hi[:, None]
+    idx = np.minimum(idx, grid.n - 1)
+    rows = np.arange(len(lo))
+    located = y
+    if halfwidth > 0:
+        located = np.convolve(y, np.full(2 * halfwidth + 1, 1.0 / (2 * halfwidth + 1)), mode="same")
+    vals = located[idx]
+    jmax = idx[rows, np.argmax(np.where(valid, vals, -np.inf), axis=1)]
+    jmin = idx[rows, np.argmin(np.where(valid, vals, np.inf), axis=1)]
+    if halfwidth == 0:
+        return y[jmax].astype(float), y[jmin].astype(float)
+    ymax = _refine_extreme(y, jmax, halfwidth, sign=1.0)
+    ymin = _refine_extreme(y, jmin, halfwidth, sign=-1.0)
+    return ymax, ymin
+
+
+def _parabola_vertex(y: np.ndarray, j: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertex offset, vertex value and concavity of the LS parabola through y[j-w : j+w+1]."""
+    s = np.arange(-w, w + 1)
+    design = np.stack([np.ones_like(s), s, s * s], axis=1).astype(float)
+    c0, c1, c2 = np.linalg.pinv(design) @ y[j[:, None] + s[None, :]].T
+    concave = c2 < 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        offset = np.where(concave, -c1 / (2.0 * c2), np.inf)
+        value = c0 - c1 * c1 / (4.0 * c2)
+    return offset, value, concave
+
+
+def _refine_extreme(y: np.ndarray, j: np.ndarray, w: int, sign: float) -> np.ndarray:
+    out = y[j].astype(float)
+    ys = sign * y
+    n = len(y)
+    inside = (j - w >= 0) & (j + w < n)
+    jj = j[inside]
+    offset, _, ok = _parabola_vertex(ys, jj, w)
+    ok &= np.abs(offset) <= w
+    j2 = np.clip(jj + np.where(ok, np.round(offset), 0).astype(np.intp), w, n - 1 - w)
+    offset2, value2, ok2 = _parabola_vertex(ys, j2, w)
+    ok2 &= ok & (np.abs(offset2) <= w)
+    out[inside] = np.where(ok2, sign * value2, out[inside])
+    return out

@@ -1,0 +1,188 @@
+"""Per-block quantities of section 4.2: F_r (Eq. 18), E_d (Eq. 19), F0 (Eq. 20), phase.
+
+DC offsets. The force cell and the accelerometer carry DC offsets, the LDV velocity may
+carry a small one. A constant offset ``c`` in F_r (from the force, or ``-m`` times the
+acceleration offset) changes ``integral F_r v dt`` by ``c * integral v dt``, i.e. by ``c``
+times the net displacement over the block, and an offset ``u`` in v changes it by
+``u * integral F_r dt``. Both vanish when the mean of F_r over the block's whole periods is
+removed before integrating, because ``integral (F_r - mean F_r)(v + u) dt = integral
+(F_r - mean F_r) v dt`` exactly for whole periods. That is what :func:`block_quantities`
+does. It assumes the true friction force has no mean over a period, which holds for the
+free mass in periodic steady state (``m * mean(a) = 0`` over whole periods, so a mean of
+F_r would have to be a DC load from the shaker, which the rig of Fig. 7 has none of). F0
+by Eq. 20 is a peak-to-peak measure and ignores offsets anyway.
+
+The LDV displacement is not used for any quantity; its drift (the straight line through
+its values at the period boundaries) is reported and removed for plotting only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fdlab.processing.blocks import (
+    Block,
+    SampleGrid,
+    block_mean,
+    fundamental,
+    period_integrals,
+    periods_max_min,
+)
+
+
+def friction_force(force: np.ndarray, acceleration: np.ndarray, mass: float) -> np.ndarray:
+    """F_r(t) = F0(t) - m a(t), the friction force on the free mass (Eq. 18)."""
+    return force - mass * acceleration
+
+
+@dataclass(frozen=True)
+class BlockQuantities:
+    """What one block of whole periods gives.
+
+    Attributes
+    ----------
+    F0 : float
+        Force amplitude, mean over the periods of half of max minus min (Eq. 20), N.
+    F0_periods : numpy.ndarray
+        The per-period values.
+    Ed : float
+        Dissipated energy per period, mean over the block (Eq. 19), J.
+    Ed_periods : numpy.ndarray
+        The per-period values (their scatter is the period-to-period variation).
+    phase : float
+        Lag of the velocity's fundamental behind the force's fundamental, rad, in
+        (-pi, pi]; 0 for a pure damper, pi/2 for the mass without friction, about pi/4
+        at the optimum (section 4.1).
+    phase_friction : float
+        Lag of the fundamental of F_r behind the force's fundamental, rad. For Coulomb
+        sliding the friction force reverses with the velocity's zero crossings, so this
+        is the lag of those crossings, the phase the paper reads off Fig. 9
+        (``theory.coulomb_phase_shift``; pi/4 at the optimum, Eq. 8).
+    friction_direct : float
+        Friction force read directly from F_r while sliding fast: half the difference of
+        the medians of F_r over the samples with ``v > 0.5 max v`` and ``v < -0.5 max|v|``
+        (offsets cancel), N. NaN when the block never slides that fast.
+    Fr_mean : float
+        Mean of F_r over the block (what the offset treatment removed), N.
+    force_mean, accel_mean, velocity_mean : float
+        Means over the block (the channels' DC offsets for a periodic motion).
+    """
+
+    F0: float
+    F0_periods: np.ndarray
+    Ed: float
+    Ed_periods: np.ndarray
+    phase: float
+    phase_friction: float
+    friction_direct: float
+    Fr_mean: float
+    force_mean: float
+    accel_mean: float
+    velocity_mean: float
+
+    @property
+    def Ed_std(self) -> float:
+        """Standard deviation of E_d between the periods, J."""
+        return float(np.std(self.Ed_periods, ddof=1)) if len(self.Ed_periods) > 1 else 0.0
+
+    @property
+    def F0_std(self) -> float:
+        """Standard deviation of F0 between the periods, N."""
+        return float(np.std(self.F0_periods, ddof=1)) if len(self.F0_periods) > 1 else 0.0
+
+
+def force_amplitude_periods(
+    force: np.ndarray, grid: SampleGrid, block: Block, peak_halfwidth: int = 0
+) -> np.ndarray:
+    """Half of max minus min of the force in each period of the block (Eq. 20)."""
+    fmax, fmin = periods_max_min(force, grid, block, halfwidth=peak_halfwidth)
+    return 0.5 * (fmax - fmin)
+
+
+def energy_periods(Fr: np.ndarray, velocity: np.ndarray, grid: SampleGrid, block: Block) -> np.ndarray:
+    """Integral of F_r v over each whole period (Eq. 19 / Eq. 7 with exact boundaries), J."""
+    return period_integrals(Fr * velocity, grid, block)
+
+
+def block_phase_lag(force: np.ndarray, other: np.ndarray, grid: SampleGrid, block: Block) -> float:
+    """Lag of the fundamental of ``other`` behind the force's fundamental, rad in (-pi, pi].
+
+    Unlike :func:`fdlab.harmonics.phase_lag` the block need not hold a whole number of
+    samples per period (exact period boundaries, :func:`fdlab.processing.blocks.fundamental`).
+    """
+    F = fundamental(force, grid, block)
+    V = fundamental(other, grid, block)
+    if F == 0 or V == 0:
+        return float("nan")
+    return float(np.angle(F / V))
+
+
+def sliding_friction(Fr: np.ndarray, velocity: np.ndarray, fraction: float = 0.5) -> float:
+    """Friction force read from F_r while sliding at more than ``fraction`` of the peak speed.
+
+    Half the difference of the medians of F_r over ``v > fraction * max(v)`` and over
+    ``v < fraction * min(v)``, so that a DC offset of F_r cancels. NaN when either side has
+    no samples (the block does not slide both ways).
+    """
+    vmax, vmin = float(np.max(velocity)), float(np.min(velocity))
+    if not (vmax > 0 > vmin):
+        return float("nan")
+    pos = Fr[velocity > fraction * vmax]
+    neg = Fr[velocity < fraction * vmin]
+    if len(pos) == 0 or len(neg) == 0:
+        return float("nan")
+    return float(0.5 * (np.median(pos) - np.median(neg)))
+
+
+def block_quantities(
+    force: np.ndarray,
+    acceleration: np.ndarray,
+    velocity: np.ndarray,
+    mass: float,
+    grid: SampleGrid,
+    block: Block,
+    peak_halfwidth: int = 0,
+) -> BlockQuantities:
+    """F0 (Eq. 20), E_d (Eqs. 18-19), phase and direct friction force of one block.
+
+    The mean of F_r over the block is removed before E_d is integrated (see the module
+    docstring: this makes E_d insensitive to DC offsets of all three channels).
+    """
+    Fr = friction_force(force, acceleration, mass)
+    Fr_mean = block_mean(Fr, grid, block)
+    Ed_periods = energy_periods(Fr - Fr_mean, velocity, grid, block)
+    F0_periods = force_amplitude_periods(force, grid, block, peak_halfwidth)
+    s = block.sample_slice(grid)
+    v_mean = block_mean(velocity, grid, block)
+    return BlockQuantities(
+        F0=float(F0_periods.mean()),
+        F0_periods=F0_periods,
+        Ed=float(Ed_periods.mean()),
+        Ed_periods=Ed_periods,
+        phase=block_phase_lag(force, velocity, grid, block),
+        phase_friction=block_phase_lag(force, Fr, grid, block),
+        friction_direct=sliding_friction(Fr[s] - Fr_mean, velocity[s] - v_mean),
+        Fr_mean=Fr_mean,
+        force_mean=block_mean(force, grid, block),
+        accel_mean=block_mean(acceleration, grid, block),
+        velocity_mean=v_mean,
+    )
+
+
+def displacement_drift(displacement: np.ndarray, grid: SampleGrid, block: Block) -> tuple[float, np.ndarray]:
+    """Drift rate (m/s) of the LDV displacement over the block and the detrended samples.
+
+    The displacement is interpolated at the block's ``N + 1`` period boundaries, where a
+    periodic motion takes one and the same value; the least-squares slope through those
+    points is the drift (exact for a linear drift, whatever the phase of the motion),
+    and the line through them and then the mean are removed from the block's samples.
+    """
+    b = block.boundaries()
+    xb = np.interp(b, grid.times(), displacement)
+    slope, intercept = np.polyfit(b - b.mean(), xb, 1)
+    s = block.sample_slice(grid)
+    t = grid.times()[s]
+    detrended = displacement[s] - (intercept + slope * (t - b.mean()))
+    return float(slope), detrended - detrended.mean()

@@ -1,0 +1,202 @@
+"""Stick-slip or continuous sliding, per record, from acceleration and velocity (section 4.2).
+
+The paper's test: stick is the velocity at zero *while* the acceleration is zero;
+continuous sliding shows a non-zero acceleration where the velocity crosses zero. Both
+conditions are evaluated against the noise of the record:
+
+* the noise of each channel is estimated robustly from its 4th differences
+  (``var(d4) = 70 sigma^2`` for white noise; the median absolute deviation ignores the
+  jumps of the acceleration at the stick/slip switches), with a floor of the
+  quantisation step over sqrt(12) (the smallest step between distinct sample values) and
+  a relative floor for noise-free signals;
+* a sample is *at rest* when ``|v| <= k sigma_v`` and ``|a| <= k sigma_a`` (``k = 4``:
+  a sample of pure Gaussian noise passes with probability 6e-5), the velocity after a
+  light moving average (about 1/64 of a period; the velocity is continuous), the
+  acceleration raw (it jumps to zero where a stick starts, and smoothing would eat a
+  sample of every stick there); gaps of up to two samples in a run of rest are closed,
+  and runs shorter than ``min_run`` (3) samples are ignored;
+* every passage of the velocity through its noise band (``|v| <= k sigma_v``, or a
+  direct sign change between two samples outside it) is one *event*: a stick when it
+  holds a run of rest, a sliding crossing otherwise. Its *margin* is the run length over
+  ``min_run`` for a stick and ``min |a| / (k sigma_a)`` over the passage for a crossing.
+
+Bias of the stick fraction: where a stick ends with Fs = Fd the acceleration ramps up from
+zero, so each stick is lengthened by ``k sigma_a / (da/dt)``; with 1 % noise on the
+acceleration that is about 1.5 % of the period (0.3 % noise: 0.3 %), measured in
+``tests/test_processing_stickslip.py``. Sticks shorter than ``min_run`` samples are not
+seen at all: one drive step below the transition a record can read as continuous.
+
+The record is ``stick`` when the velocity never leaves its band (or rests for more than
+98 % of the block), otherwise ``stick-slip`` when most events are sticks and
+``continuous`` when most are crossings. The confidence is the share of events that agree
+with that decision times ``min(1, median margin / 2)``: 1 for a clear record, small at
+the transition, where no measurement can tell the regimes apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: noise band half-width in standard deviations
+K_SIGMA = 4.0
+#: relative floor of the noise estimate (fraction of the channel's peak magnitude)
+REL_FLOOR = 2.5e-4
+#: fraction of the block at rest above which a record is "stick"
+STICK_ALL = 0.98
+#: moving-average width for the acceleration (1: none, see above)
+SMOOTH_A = 1
+
+REGIMES = ("stick", "stick-slip", "continuous")
+
+
+@dataclass(frozen=True)
+class RegimeResult:
+    """Regime of one block.
+
+    Attributes
+    ----------
+    regime : str
+        ``stick``, ``stick-slip`` or ``continuous``.
+    stick_fraction : float
+        Fraction of the block's duration at rest (runs of rest only).
+    confidence : float
+        In [0, 1]; see the module docstring.
+    n_stick, n_cross : int
+        Events of each kind in the block.
+    crossing_accel : float
+        Median over sliding crossings of ``min |a|`` at the crossing divided by the
+        acceleration's peak magnitude; NaN when there is no crossing. Near 0 at the
+        transition, large in clear continuous sliding.
+    sigma_v, sigma_a : float
+        Noise estimates used (after smoothing), m/s and m/s^2.
+    """
+
+    regime: str
+    stick_fraction: float
+    confidence: float
+    n_stick: int
+    n_cross: int
+    crossing_accel: float
+    sigma_v: float
+    sigma_a: float
+
+
+def quantisation_step(x: np.ndarray) -> float:
+    """The step of the grid that a quantised record's values lie on (0 for float data).
+
+    A 16-bit record has values on a grid; its step is the smallest difference between
+    sorted distinct values. Differences below 1e-6 of the largest one (text rounding of
+    an export) are ignored. A record with more distinct values than half its length
+    is not quantised at a step that matters.
+    """
+    u = np.unique(x)
+    if len(u) < 3 or len(u) > len(x) // 2:
+        return 0.0
+    d = np.diff(u)
+    d = d[d > 1e-6 * d.max()]
+    return float(d.min())
+
+
+def noise_sigma(x: np.ndarray) -> float:
+    """Robust standard deviation of white noise on ``x`` (see the module docstring)."""
+    x = np.asarray(x, dtype=float)
+    d4 = x[4:] - 4 * x[3:-1] + 6 * x[2:-2] - 4 * x[1:-3] + x[:-4]
+    mad = float(np.median(np.abs(d4 - np.median(d4))))
+    sigma = 1.4826 * mad / np.sqrt(70.0)
+    q = quantisation_step(x)
+    floor = REL_FLOOR * float(np.max(np.abs(x))) if len(x) else 0.0
+    return float(max(sigma, q / np.sqrt(12.0), floor))
+
+
+def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
+    if width <= 1:
+        return x
+    kernel = np.full(width, 1.0 / width)
+    return np.convolve(x, kernel, mode="same")
+
+
+def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Start (inclusive) and end (exclusive) indices of the runs of True in ``mask``."""
+    m = np.concatenate(([False], mask, [False]))
+    d = np.diff(m.astype(np.int8))
+    return np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+
+
+def _close_gaps(mask: np.ndarray, gap: int) -> np.ndarray:
+    starts, ends = _runs(~mask)
+    out = mask.copy()
+    for s, e in zip(starts, ends, strict=True):
+        if e - s <= gap and s > 0 and e < len(mask):
+            out[s:e] = True
+    return out
+
+
+def classify_regime(
+    acceleration: np.ndarray,
+    velocity: np.ndarray,
+    samples_per_period: float,
+    k_sigma: float = K_SIGMA,
+) -> RegimeResult:
+    """Decide stick / stick-slip / continuous for one block of whole periods.
+
+    Parameters
+    ----------
+    acceleration, velocity : numpy.ndarray
+        The block's samples, DC offsets removed (their means over whole periods).
+    samples_per_period : float
+        ``sample_rate / excitation_hz``.
+    k_sigma : float
+        Noise band half-width in standard deviations.
+    """
+    a = np.asarray(acceleration, dtype=float)
+    v = np.asarray(velocity, dtype=float)
+    n = len(v)
+    smooth = max(1, int(round(samples_per_period / 64.0)) | 1)
+    min_run = max(3, int(round(samples_per_period / 200.0)))
+    sig_v = noise_sigma(v) / np.sqrt(smooth)
+    sig_a = noise_sigma(a) / np.sqrt(SMOOTH_A)
+    vs, as_ = _moving_average(v, smooth), _moving_average(a, SMOOTH_A)
+    v_tol, a_tol = k_sigma * sig_v, k_sigma * sig_a
+    band = np.abs(vs) <= v_tol
+    rest = _close_gaps(band & (np.abs(as_) <= a_tol), 2)
+    r_start, r_end = _runs(rest)
+    keep = (r_end - r_start) >= min_run
+    r_start, r_end = r_start[keep], r_end[keep]
+    stick_fraction = float((r_end - r_start).sum() / n) if n else 0.0
+    a_peak = float(np.max(np.abs(as_))) if n else 0.0
+
+    if band.all() or stick_fraction >= STICK_ALL:
+        return RegimeResult("stick", stick_fraction, 1.0, 0, 0, float("nan"), sig_v, sig_a)
+
+    # events: passages of v through its band between two samples outside it
+    side = np.where(vs > v_tol, 1, np.where(vs < -v_tol, -1, 0))
+    out = np.flatnonzero(side != 0)
+    p, q = out[:-1], out[1:]
+    is_event = (q - p > 1) | (side[p] != side[q])
+    p, q = p[is_event], q[is_event]
+    if len(p) == 0:
+        return RegimeResult("continuous", 0.0, 0.0, 0, 0, float("nan"), sig_v, sig_a)
+    # longest run of rest inside each passage
+    longest = np.zeros(len(p), dtype=np.intp)
+    owner = np.searchsorted(p, r_start, side="right") - 1
+    inside = (owner >= 0) & (r_end <= q[np.clip(owner, 0, None)] + 1)
+    np.maximum.at(longest, owner[inside], (r_end - r_start)[inside])
+    is_stick = longest >= min_run
+    # smallest |a| over each passage, its end samples included
+    abs_a = np.abs(as_)
+    seg = np.minimum.reduceat(abs_a, np.ravel(np.column_stack([p, q])))[::2]
+    min_a = np.minimum(seg, abs_a[q])
+    n_stick = int(is_stick.sum())
+    n_cross = int((~is_stick).sum())
+    cross_margin = min_a[~is_stick] / a_tol if a_tol > 0 else np.full(n_cross, np.inf)
+    crossing_accel = float(np.median(min_a[~is_stick]) / a_peak) if n_cross and a_peak > 0 else float("nan")
+    if n_stick > n_cross:
+        regime, share = "stick-slip", n_stick / len(p)
+        margin = float(np.median(longest[is_stick] / min_run))
+    else:
+        regime, share = "continuous", n_cross / len(p)
+        margin = float(np.median(cross_margin))
+    confidence = float(share * min(1.0, margin / 2.0))
+    return RegimeResult(regime, stick_fraction, confidence, n_stick, n_cross, crossing_accel, sig_v, sig_a)
