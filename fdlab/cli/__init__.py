@@ -20,9 +20,10 @@ def _register() -> None:
     from fdlab.cli import (
         ingest_cmd,  # noqa: F401
         simulate_cmd,  # noqa: F401  (one import line per command module)
+        synth_cmd,  # noqa: F401
     )
 
-    for module in (simulate_cmd, ingest_cmd):
+    for module in (simulate_cmd, ingest_cmd, synth_cmd):
         for command in module.COMMANDS:
             main.add_command(command)
 

@@ -45,6 +45,12 @@ MANIFEST_FILE = "manifest.csv"
 TRUTH_FILE = "truth.csv"
 PROVENANCE_FILE = "synth.json"
 
+#: Shooting tolerance on |P(z) - z| relative to v0. The rig's scene has a damper but no
+#: spring, so the position is neutral while the shooting runs on (x, v); Newton then
+#: stalls near 1e-11 on some levels instead of the default 1e-12. 1e-10 of v0 is far below
+#: anything a record resolves (a 16-bit step is 3e-5 of the range).
+SHOOTING_TOL = 1e-10
+
 MANIFEST_COLUMNS = ("file", "series", "excitation_hz", "drive_v", "direction", "sequence")
 TRUTH_COLUMNS = MANIFEST_COLUMNS + (
     "format", "law", "Fs_N", "Fd_N", "coil_force_N", "F0_N", "E_d_J", "E_eq19_J",
@@ -110,7 +116,8 @@ def record_rng(seed: int, index: int) -> np.random.Generator:
 
 def solve_record(scene: SynthScene, rec: PlannedRecord):
     """The steady periodic state of one record; FdlabConvergenceError when not found."""
-    sol = find_periodic_solution(scene.rig.scene(rec.drive_v, rec.excitation_hz, rec.law))
+    sol = find_periodic_solution(scene.rig.scene(rec.drive_v, rec.excitation_hz, rec.law),
+                                 tol=SHOOTING_TOL)
     if not sol.converged:
         raise FdlabConvergenceError(
             f"{rec.file}: no periodic solution at {rec.excitation_hz:g} Hz, {rec.drive_v:g} V "
@@ -134,6 +141,22 @@ def clean_signals(scene: SynthScene, sol, t: np.ndarray) -> dict[str, np.ndarray
     }
 
 
+def _stamp_mat5_header(path: Path, when: _dt.datetime) -> None:
+    """Put the acquisition time into the 116-byte text header of a MAT Level 5 file.
+
+    ``scipy.io.savemat`` writes the wall-clock time there, which would make two runs of
+    the same scene differ; the header is free text (MAT-file format, section 1-6), so the
+    record's own acquisition time is written instead. To be dropped once
+    :func:`fdlab.io.siglab_write.save_mat` takes the header time itself.
+    """
+    text = f"MATLAB 5.0 MAT-file, Platform: SigLab, Created on: {when:%a %b %d %H:%M:%S %Y}"
+    with open(path, "r+b") as fh:
+        if not fh.read(19) == b"MATLAB 5.0 MAT-file":  # pragma: no cover - scipy's own header
+            raise RuntimeError(f"{path}: not a MAT Level 5 header")
+        fh.seek(0)
+        fh.write(text.encode("ascii").ljust(116, b" "))
+
+
 def render_record(scene: SynthScene, rec: PlannedRecord, sol, seed: int, folder: Path) -> dict:
     """Sample, acquire and write one record into ``folder``; return its truth row."""
     rng = record_rng(seed, rec.index)
@@ -150,6 +173,8 @@ def render_record(scene: SynthScene, rec: PlannedRecord, sol, seed: int, folder:
         write_vos(path, specs, acq.sample_rate, acq.trig_delay,
                   level=5 if rec.format == "vos5" else 4, system_clk=acq.system_clock,
                   acquired=rec.acquired, out_function="sine1", out_f1=rec.excitation_hz)
+        if rec.format == "vos5":
+            _stamp_mat5_header(path, rec.acquired)
     row = {
         "file": rec.file, "series": rec.series, "excitation_hz": rec.excitation_hz,
         "drive_v": rec.drive_v, "direction": rec.direction, "sequence": rec.sequence,

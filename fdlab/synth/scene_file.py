@@ -40,6 +40,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from fdlab.campaign import MIN_PERIODS  # shortest record the ingest accepts, in periods
 from fdlab.errors import FdlabInputError
 from fdlab.friction import LAWS, FrictionLaw
 from fdlab.scene import build_law
@@ -52,9 +53,6 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
-
-#: Shortest record the ingest accepts, in excitation periods (issue 3; the paper's 25).
-MIN_PERIODS = 25
 
 #: (default, description) of every scalar key, per table. The single source of the
 #: defaults: the parser and ``fdlab synth --keys`` both read it.
