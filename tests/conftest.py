@@ -1,0 +1,85 @@
+"""Shared fixtures. Names are prefixed by the part of fdlab they serve."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fdlab.io.siglab_write import ChannelSpec, write_txt, write_vos
+
+# ---- raw data (issue 3): SigLab records and campaign folders -----------------------------
+
+RAWDATA_FS = 2560.0  # Hz, 51200 / 20
+RAWDATA_N = 8192  # samples: 8192 / 2560 s x 13 Hz = 41.6 periods (>= 25)
+RAWDATA_TRIG = -20  # samples of pre-trigger
+RAWDATA_RIG = (
+    '[rig]\nsledge_mass_kg = 1.32\n\n[channels]\nforce = "Force"\nacceleration = "Accel"\n'
+    'velocity = "LDV vel"\ndisplacement = "LDV disp"\n'
+)
+
+
+def rawdata_volts(f_hz: float = 13.0, n: int = RAWDATA_N, fs: float = RAWDATA_FS):
+    """Four closed-form channels in volts: offsets kept, all well inside 1 V."""
+    t = (RAWDATA_TRIG + np.arange(n)) / fs
+    w = 2 * np.pi * f_hz
+    return [
+        0.5 * np.sin(w * t) + 0.02,  # force, with a DC offset
+        0.3 * np.cos(w * t) - 0.01,  # acceleration
+        0.2 * np.sin(w * t - 0.7),  # velocity
+        0.1 * np.sin(w * t) + 0.05 * t,  # displacement with drift
+    ]
+
+
+def rawdata_channels(volts=None, **over) -> list[ChannelSpec]:
+    """ChannelSpecs Force (N, 10 N/V), Accel (g, 1 g/V), LDV vel (mm/s, 100), LDV disp (um, 1000)."""
+    v = rawdata_volts() if volts is None else volts
+    specs = [
+        ChannelSpec("Force", "N", eu_value=10.0, vrng=1.0, volts=v[0]),
+        ChannelSpec("Accel", "g", eu_value=1.0, vrng=1.0, volts=v[1]),
+        ChannelSpec("LDV vel", "mm/s", eu_value=100.0, vrng=1.0, volts=v[2]),
+        ChannelSpec("LDV disp", "um", eu_value=1000.0, vrng=1.0, volts=v[3]),
+    ]
+    return [s if s.label not in over else over[s.label] for s in specs]
+
+
+#: the SI factor per volt of each channel above, from the unit definitions (independent
+#: of fdlab.units): N, g = 9.80665 m/s^2, mm/s = 1e-3 m/s, um = 1e-6 m
+RAWDATA_SI_PER_VOLT = (10.0, 9.80665, 100.0 * 1e-3, 1000.0 * 1e-6)
+
+
+def rawdata_make_campaign(folder: Path, formats=("vos5", "vos4", "txt"), rig: str = RAWDATA_RIG,
+                          freqs=(13.0, 14.0, 13.0)) -> Path:
+    """A campaign folder with one record per entry of ``formats`` and its manifest."""
+    folder.mkdir(parents=True, exist_ok=True)
+    rows = ["file,series,excitation_hz,drive_v,direction,sequence"]
+    for i, (fmt, f) in enumerate(zip(formats, freqs, strict=True)):
+        ch = rawdata_channels(rawdata_volts(f))
+        name = f"B{int(f)}_{i + 1:03d}." + ("txt" if fmt == "txt" else "vos")
+        if fmt == "txt":
+            write_txt(folder / name, ch, RAWDATA_FS, RAWDATA_TRIG)
+        else:
+            write_vos(folder / name, ch, RAWDATA_FS, RAWDATA_TRIG, level=int(fmt[-1]), out_f1=f)
+        rows.append(f"{name},B,{f:g},{0.06 + 0.005 * i:.3f},{'up' if i < 2 else 'down'},{i + 1}")
+    (folder / "manifest.csv").write_text("\n".join(rows) + "\n")
+    (folder / "rig.toml").write_text(rig)
+    return folder
+
+
+@pytest.fixture
+def rawdata_campaign(tmp_path: Path) -> Path:
+    """A good three-record campaign (MAT 5, MAT 4, .txt) in ``tmp_path / 'campaign'``."""
+    return rawdata_make_campaign(tmp_path / "campaign")
+
+
+@pytest.fixture
+def rawdata():
+    """The raw-data helpers above as one namespace (tests do not import conftest)."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(
+        fs=RAWDATA_FS, n=RAWDATA_N, trig=RAWDATA_TRIG, rig=RAWDATA_RIG,
+        si_per_volt=RAWDATA_SI_PER_VOLT, volts=rawdata_volts, channels=rawdata_channels,
+        make_campaign=rawdata_make_campaign,
+    )

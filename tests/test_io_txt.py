@@ -1,0 +1,145 @@
+"""The SigLab ASCII export reader against records written by the writer."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fdlab.errors import FdlabInputError
+from fdlab.io.mat_vos import read_vos
+from fdlab.io.siglab_txt import is_siglab_txt, read_siglab_txt
+from fdlab.io.siglab_write import ChannelSpec, write_txt, write_vos
+
+
+def test_txt_and_vos_read_back_to_the_same_si_samples(tmp_path, rawdata):
+    volts = rawdata.volts()
+    ch = rawdata.channels(volts)
+    vos = read_vos(write_vos(tmp_path / "r.vos", ch, rawdata.fs, rawdata.trig))
+    txt = read_siglab_txt(write_txt(tmp_path / "r.txt", ch, rawdata.fs, rawdata.trig))
+    assert txt.sample_rate == vos.sample_rate and txt.trig_delay == vos.trig_delay
+    assert [c.label for c in txt.channels] == [c.label for c in vos.channels]
+    assert [c.source_unit for c in txt.channels] == ["N", "g", "mm/s", "um"]
+    eu_per_volt = (10.0, 1.0, 100.0, 1000.0)
+    for a, b, v, eu, k in zip(txt.channels, vos.channels, volts, eu_per_volt,
+                              rawdata.si_per_volt, strict=True):
+        # %6.8f rounds the engineering value to 5e-9; the SI value by 5e-9 x (SI per EU)
+        tol = 5e-9 * (k / eu) * (1 + 1e-9)
+        np.testing.assert_allclose(a.data, v * k, rtol=0, atol=tol)
+        np.testing.assert_allclose(a.data, b.data, rtol=0, atol=tol)
+        assert np.isnan(a.eu_value) and np.isnan(a.vrng) and a.clipping.method == "plateau"
+    assert txt.acquired == "2007-03-14T15:41:07"
+
+
+def test_overload_line_and_eu_off_column(tmp_path, rawdata):
+    v = rawdata.volts()
+    specs = rawdata.channels(v, Accel=ChannelSpec("Accel", "Volts", eu_on=False, overload=True,
+                                                  volts=v[1]),
+                             **{"LDV disp": ChannelSpec("LDV disp", "um", eu_value=1000.0,
+                                                        overload=True, volts=v[3])})
+    path = write_txt(tmp_path / "o.txt", specs, rawdata.fs)
+    lines = path.read_text().splitlines()
+    assert lines[7] == "Channels overloaded: 2,4" and "Accel (Volts)" in lines[11]
+    rec = read_siglab_txt(path)
+    assert [c.overload for c in rec.channels] == [False, True, False, True]
+    assert rec.channel("Accel").quantity == "voltage"
+
+
+def test_plateau_clipping(tmp_path, rawdata):
+    t = np.arange(rawdata.n) / rawdata.fs
+    force = np.clip(1.3 * np.sin(2 * np.pi * 13 * t), -1.0, 1.0)  # flat tops at +-1 V
+    v = rawdata.volts()
+    rec = read_siglab_txt(write_txt(tmp_path / "c.txt", rawdata.channels([force, *v[1:]]),
+                                    rawdata.fs))
+    f = rec.channel("Force").clipping
+    # independent count: samples of the unclipped sine at or beyond the rail
+    expected = int(np.sum(np.abs(1.3 * np.sin(2 * np.pi * 13 * t)) >= 1.0))
+    assert f.samples == expected and f.runs >= 2 * 41  # 41.6 periods, two flat tops each
+    assert not any(c.clipping.clipped for c in rec.channels[1:])
+
+
+def test_is_siglab_txt_never_raises(tmp_path, rawdata):
+    good = write_txt(tmp_path / "g.txt", rawdata.channels(), rawdata.fs)
+    vos = write_vos(tmp_path / "g.vos", rawdata.channels(), rawdata.fs)
+    other = tmp_path / "notes.txt"
+    other.write_text("hello\n")
+    assert is_siglab_txt(good)
+    for p in (vos, other, tmp_path / "missing.txt", tmp_path):
+        assert is_siglab_txt(p) is False
+
+
+# ---- bad input ----------------------------------------------------------------------------
+
+def _edit(tmp_path, rawdata, fn):
+    good = write_txt(tmp_path / "g.txt", rawdata.channels(), rawdata.fs, rawdata.trig)
+    lines = good.read_text().splitlines()
+    fn(lines)
+    bad = tmp_path / "bad.txt"
+    bad.write_text("\n".join(lines) + "\n")
+    return bad
+
+
+def _refused(path, *words):
+    with pytest.raises(FdlabInputError) as info:
+        read_siglab_txt(path)
+    msg = str(info.value)
+    assert "\n" not in msg and str(path) in msg
+    for w in words:
+        assert w in msg, msg
+
+
+@pytest.mark.parametrize("line, text, where", [
+    (0, "SigLab data", "line 1"),
+    (3, "Acquired data on four channels", "line 4"),
+    (4, "Acquired many points per channel", "line 5"),
+    (5, "Sampled at fast Hz", "line 6"),
+    (7, "Some channels overloaded", "line 8"),
+    (9, "Zoom Center Frequency = off", "line 10"),
+    (11, "Time(sec)\tForce N\tAccel (g)\tLDV vel (mm/s)\tLDV disp (um)\t", "line 12"),
+    (11, "Time(sec)\tForce (N)\tAccel (g)\tLDV vel (mm/s)\t", "line 12"),
+])
+def test_malformed_header(tmp_path, rawdata, line, text, where):
+    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(line, text)), where,
+             "malformed header")
+
+
+def test_header_missing_a_line(tmp_path, rawdata):
+    _refused(_edit(tmp_path, rawdata, lambda ls: ls.pop(4)), "malformed header")
+
+
+def test_ragged_row(tmp_path, rawdata):
+    def cut(ls):
+        ls[20] = "\t".join(ls[20].split("\t")[:3]) + "\t"
+    _refused(_edit(tmp_path, rawdata, cut), "line 21", "ragged row")
+
+
+def test_non_numeric_value(tmp_path, rawdata):
+    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(30, ls[30].replace(".", ",", 1))),
+             "line 31", "non-numeric")
+
+
+def test_truncated_rows(tmp_path, rawdata):
+    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__delitem__(slice(-100, None))),
+             "line 5", "truncated")
+
+
+def test_nan_value(tmp_path, rawdata):
+    def put(ls):
+        f = ls[40].split("\t")
+        f[2] = "NaN"
+        ls[40] = "\t".join(f)
+    _refused(_edit(tmp_path, rawdata, put), "line 41", "'Accel'", "NaN/Inf")
+
+
+def test_unknown_unit(tmp_path, rawdata):
+    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(11, ls[11].replace("(g)", "(G)"))),
+             "'Accel'", "unknown unit 'G'")
+
+
+def test_time_column_off_the_sample_rate(tmp_path, rawdata):
+    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(5, "Sampled at 5120 Hz")),
+             "Time(sec)", "5120 Hz")
+
+
+def test_zoom_refused(tmp_path, rawdata):
+    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(9, "Zoom Center Frequency = 50 Hz")),
+             "line 10", "zoom")
