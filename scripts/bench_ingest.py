@@ -16,10 +16,12 @@ import tempfile
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 import scipy.io
 
 from fdlab.ingest import ingest
+from fdlab.io import read_record
 from fdlab.io.siglab_write import ChannelSpec, write_vos
 
 
@@ -66,6 +68,28 @@ def time_ingest(folder: Path, out: Path) -> float:
     return elapsed
 
 
+def time_reader(folder: Path) -> float:
+    """fdlab's reader alone (checks, SHA-256, SI conversion, clipping search)."""
+    files = sorted(folder.glob("*.vos"))
+    t = time.perf_counter()
+    for p in files:
+        read_record(p)
+    return time.perf_counter() - t
+
+
+def time_hdf5_floor(folder: Path, out: Path) -> float:
+    """HDF5 alone: one group and four float64 datasets per record, no attributes."""
+    files = sorted(folder.glob("*.vos"))
+    data = np.zeros(scipy.io.loadmat(files[0])["TimeDat"].shape[0])
+    t = time.perf_counter()
+    with h5py.File(out, "w") as f:
+        for p in files:
+            g = f.create_group(p.name)
+            for role in ("force", "acceleration", "velocity", "displacement"):
+                g.create_dataset(role, data=data)
+    return time.perf_counter() - t
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--records", type=int, default=200)
@@ -78,16 +102,22 @@ def main() -> None:
         make_campaign(camp, args.records, args.samples)
         out = Path(tmp) / "run.h5"
         time_loadmat(camp)  # warm the page cache and imports for both
-        t_load, t_ingest = [], []
+        t_load, t_ingest, t_read, t_h5 = [], [], [], []
         for _ in range(args.repeat):
             t_load.append(time_loadmat(camp))
             t_ingest.append(time_ingest(camp, out))
+            t_read.append(time_reader(camp))
+            t_h5.append(time_hdf5_floor(camp, Path(tmp) / "floor.h5"))
         mb = sum(p.stat().st_size for p in camp.glob("*.vos")) / 1e6
         bl, bi = min(t_load), min(t_ingest)
         print(f"{args.records} records x {args.samples} samples x 4 channels, {mb:.1f} MB")
         print(f"scipy.io.loadmat alone : {bl:.3f} s  ({1e3 * bl / args.records:.2f} ms/record)")
         print(f"fdlab ingest           : {bi:.3f} s  ({1e3 * bi / args.records:.2f} ms/record)")
         print(f"ratio ingest/loadmat   : {bi / bl:.2f}  (target <= 2)")
+        print("breakdown, each also relative to loadmat:")
+        for what, t in (("fdlab reader alone", min(t_read)),
+                         ("HDF5 group + 4 datasets, no attributes", min(t_h5))):
+            print(f"  {what:<40}: {t:.3f} s  ratio {t / bl:.2f}")
 
 
 if __name__ == "__main__":
