@@ -10,15 +10,20 @@ stick-slip (low F0) to continuous sliding (high F0) at ``F0|threshold``, where
   one that misclassifies the least confidence-weighted records (a clean sweep has a
   split with no misclassification; a noisy one is reported as non-monotone). The bracket
   is the F0 (and drive voltage) of the records on either side of the split.
-* **Interpolation.** For Coulomb friction the stick fraction of the period is, to
-  within 3 % of its value, linear in ``f_r = F_r / F0`` from the threshold up to
-  ``f_r = 0.65`` (slope 1.31 at the threshold, 1.34 at 0.65; from the closed-form
-  solution), hence linear in ``1 / F0``. A straight line through the stick fractions of
-  the (up to) three stick-slip records closest to the split, in ``1 / F0``, is taken to
-  zero; that is ``F0|threshold``. It may lie beyond the bracket's records when those have
-  a low regime confidence (a stick of one or two samples per half period is below what
-  the detector resolves), but not beyond a confident record: there it is clamped; with fewer than two usable stick-slip records the threshold is the
-  middle of the bracket (in ``1 / F0``). The method used is recorded.
+* **Interpolation.** Eq. 21 rests on the Coulomb model (Eq. 6), and so does the
+  interpolation: the Coulomb stick fraction ``s(f_r)`` of the period
+  (``fdlab.theory.coulomb_stick_fraction``) rises from 0 at the threshold, steeply and
+  with some curvature (slope 1.31 at the threshold, 1.43 at ``f_r = 0.73``). Each
+  stick-slip record near the split with ``0 < s < 0.6`` gives, through the inverse of
+  that curve, the friction force ``F_r = s^-1(s_meas) F0`` that its stick fraction
+  implies; the median over the (up to) three records closest to the split is the
+  friction force and ``F0|threshold = F_r / f_r|threshold``. (A straight line through
+  two stick fractions at ``f_r`` = 0.73 and 0.64, the curvature ignored, would miss by
+  6 %.) The result may lie beyond the bracket's records when those have a low regime
+  confidence (a stick of one or two samples per half period is below what the detector
+  resolves), but not beyond a confident record: there it is clamped. Without a usable
+  stick-slip record the threshold is the middle of the bracket (in ``1 / F0``). The
+  method used is recorded, with the friction force implied by each record.
 * **Scaling.** The friction force is ``f_r|threshold * F0|threshold`` and each record
   gets ``f_r = friction / F0`` (Eq. 21). A sweep without a visible transition (all
   stick-slip, or all continuous as in the paper's Fig. 10d) is reported so and its
@@ -27,15 +32,18 @@ stick-slip (low F0) to continuous sliding (high F0) at ``F0|threshold``, where
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from fdlab.theory import THRESHOLD
+from fdlab.theory import THRESHOLD, coulomb_stick_fraction
 
 #: how many stick-slip records nearest the split the interpolation uses
 N_INTERPOLATE = 3
+#: stick fractions above this are too far from the threshold to interpolate from
+MAX_STICK = 0.6
 #: how many records either side of the split are listed as evidence
 N_EVIDENCE = 3
 #: regime confidence from which a record limits the interpolated threshold
@@ -65,7 +73,7 @@ class SweepThreshold:
         Records on the wrong side of the chosen split (0 for a monotone sweep).
     evidence : list of dict
         The records nearest the split: file, drive_v, F0_N, regime, stick_fraction,
-        confidence, crossing_accel.
+        confidence, crossing_accel, implied_friction_N (NaN where not used), side.
     """
 
     status: str
@@ -99,17 +107,28 @@ def _split(F0: np.ndarray, sliding: np.ndarray, weight: np.ndarray) -> tuple[int
     return j, float(cost[j])
 
 
-def _interpolate(F0: np.ndarray, stick_fraction: np.ndarray) -> float | None:
-    """Zero of the straight line through (1/F0, stick fraction); None if it cannot be fitted."""
-    ok = np.isfinite(F0) & np.isfinite(stick_fraction) & (stick_fraction > 0)
-    x, s = 1.0 / F0[ok], stick_fraction[ok]
-    if len(np.unique(x)) < 2:
-        return None
-    slope, intercept = np.polyfit(x, s, 1)
-    if not slope > 0:  # the stick fraction must grow as F0 falls
-        return None
-    x0 = -intercept / slope
-    return float(1.0 / x0) if x0 > 0 else None
+@functools.lru_cache(maxsize=1)
+def _coulomb_stick_inverse() -> tuple[np.ndarray, np.ndarray]:
+    """(stick fraction, f_r) table of the Coulomb curve on [threshold, 1), increasing.
+
+    401 points: the curve is smooth with slope ~1.3-2, so linear interpolation between
+    points 1.2e-3 apart in f_r is off by < 1e-6 in f_r.
+    """
+    f = np.linspace(THRESHOLD, 0.999, 401)
+    return np.asarray(coulomb_stick_fraction(f), dtype=float), f
+
+
+def implied_friction(F0: ArrayLike, stick_fraction: ArrayLike) -> np.ndarray:
+    """Friction force each stick-slip record implies through the Coulomb stick fraction.
+
+    ``F_r = s^-1(s_meas) F0`` with ``s(f_r)`` the stick fraction of the Coulomb free mass;
+    NaN outside ``0 < s < MAX_STICK``.
+    """
+    s_tab, f_tab = _coulomb_stick_inverse()
+    F0 = np.asarray(F0, dtype=float)
+    s = np.asarray(stick_fraction, dtype=float)
+    ok = (s > 0) & (s < MAX_STICK)
+    return np.where(ok, np.interp(s, s_tab, f_tab) * F0, np.nan)
 
 
 def find_threshold(
@@ -164,8 +183,11 @@ def find_threshold(
     misclassified = int((sliding[:j]).sum() + (~sliding[j:]).sum())
     lo, hi = j - 1, j
     F0_low, F0_high = float(F0[lo]), float(F0[hi])
-    stick_side = np.flatnonzero((regime[:j] == "stick-slip") & (sf[:j] > 0))[-N_INTERPOLATE:]
-    F0_thr = _interpolate(F0[stick_side], sf[stick_side]) if len(stick_side) >= 2 else None
+    implied = np.full(len(F0), np.nan)
+    stick_side = np.flatnonzero((regime[:j] == "stick-slip") & (sf[:j] > 0) & (sf[:j] < MAX_STICK))
+    stick_side = stick_side[-N_INTERPOLATE:]
+    implied[stick_side] = implied_friction(F0[stick_side], sf[stick_side])
+    F0_thr = float(np.median(implied[stick_side])) / threshold if len(stick_side) else None
     # the interpolation may pass an unconfident record next to the split (a stick run of
     # a sample or two is below what the detector can resolve), not a confident one
     sure = conf >= CONFIDENT
@@ -175,13 +197,13 @@ def find_threshold(
     limit_low = float(F0[sure_low[-1]]) if len(sure_low) else F0_low
     if F0_thr is None:
         F0_thr = 2.0 / (1.0 / F0_low + 1.0 / F0_high)
-        method = "middle of the bracket (fewer than two stick-slip records to interpolate)"
+        method = "middle of the bracket (no stick-slip record to interpolate from)"
     elif F0_thr < limit_low:
         F0_thr, method = limit_low, "stick fraction extrapolated below the bracket; clamped"
     elif F0_thr > limit_high:
         F0_thr, method = limit_high, "stick fraction extrapolated beyond the first confident sliding record; clamped"
     else:
-        method = f"stick fraction -> 0, linear in 1/F0 through {len(stick_side)} records"
+        method = f"Coulomb stick-fraction curve through {len(stick_side)} record(s)"
     window = range(max(0, j - N_EVIDENCE), min(len(F0), j + N_EVIDENCE))
     evidence = [
         {
@@ -192,6 +214,7 @@ def find_threshold(
             "stick_fraction": float(sf[i]),
             "confidence": float(conf[i]),
             "crossing_accel": float(xacc[i]),
+            "implied_friction_N": float(implied[i]),
             "side": "stick-slip" if i < j else "sliding",
         }
         for i in window

@@ -1,0 +1,291 @@
+"""``run.h5`` in, tables, threshold report and plots out (sections 4.2 and 5).
+
+The run file is streamed: one record is read, processed (:mod:`fdlab.processing.record`)
+and released before the next, so memory stays bounded by one record plus one row per
+record. A short snippet of each processed record (two periods, offsets removed) goes
+straight into the results file for the time plots. Then, per sweep (series, frequency,
+direction), the threshold is found and Eq. 21 scales f_r; e_d follows from Eq. 10.
+
+Outputs in ``out_dir``, each written under a temporary name and renamed when complete:
+``records.csv``, ``results.h5`` (the same table, the thresholds, the snippets and the
+provenance: fdlab version, parameters, input SHA-256), ``threshold.json``,
+``threshold.md`` and the plots.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pandas as pd
+
+from fdlab import __version__
+from fdlab.atomic import atomic_path, write_text_atomic
+from fdlab.errors import FdlabInputError
+from fdlab.normalise import normalised_energy, normalised_friction
+from fdlab.processing.record import OK, ProcessParams, process_arrays
+from fdlab.processing.threshold import find_threshold, measured_optimum, scaled_friction
+from fdlab.runfile import open_run
+from fdlab.theory import ED_MAX, F_OPT, PHASE_OPT, THRESHOLD
+
+#: the columns of records.csv, in order (more may follow)
+COLUMNS = (
+    "file", "series", "excitation_hz", "direction", "drive_v", "sequence",
+    "F0_N", "F0_std_N", "Ed_J", "Ed_std_J", "e_d", "f_r", "f_r_scaling", "f_r_direct",
+    "regime", "stick_fraction", "regime_confidence", "crossing_accel",
+    "phase_rad", "phase_friction_rad", "friction_N_direct",
+    "force_offset_N", "accel_offset_m_s2", "velocity_offset_m_s", "drift_m_s",
+    "n_blocks", "n_periods", "samples_per_period", "status",
+)
+SWEEP_KEYS = ("series", "excitation_hz", "direction")
+
+
+@dataclass
+class ProcessResult:
+    """What :func:`process_run` produced."""
+
+    out_dir: Path
+    records: pd.DataFrame
+    summary: dict
+    drop_log: list[tuple[str, str]] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+
+
+def default_out_dir(run_path: str | os.PathLike) -> Path:
+    """The folder beside the run file, named after it: ``run.h5`` -> ``run/``.
+
+    ``run_processed/`` instead when a file called ``run`` is in the way.
+    """
+    run_path = Path(run_path)
+    out = run_path.with_suffix("")
+    return out if not out.is_file() else run_path.with_name(run_path.stem + "_processed")
+
+
+def file_sha256(path: str | os.PathLike, chunk: int = 1 << 22) -> str:
+    """Hex SHA-256 of a file, read in 4 MiB chunks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while block := fh.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _flag_reason(rec) -> str | None:
+    bad = [r for r in rec.overload if rec.overload[r]] + [r for r in rec.clipped if rec.clipped[r]]
+    if not bad:
+        return None
+    return ("rejected: overload/clipping on " + ", ".join(sorted(set(bad)))
+            + " (process with keep_flagged to use it anyway)")
+
+
+def _meta(rec) -> dict:
+    return {"file": rec.file, "series": rec.series, "excitation_hz": rec.excitation_hz,
+            "direction": rec.direction, "drive_v": rec.drive_v, "sequence": rec.sequence}
+
+
+def process_run(
+    run_path: str | os.PathLike,
+    out_dir: str | os.PathLike | None = None,
+    params: ProcessParams | None = None,
+    *,
+    plots: bool = True,
+    pdf: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> ProcessResult:
+    """Process a run file into ``out_dir`` (see the module docstring).
+
+    Parameters
+    ----------
+    run_path : path
+        ``run.h5`` written by ``fdlab ingest``.
+    out_dir : path, optional
+        Output folder; default :func:`default_out_dir`.
+    params : ProcessParams
+        Processing parameters.
+    plots, pdf : bool
+        Make the PNG plots; also PDF copies.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each record.
+    """
+    params = ProcessParams() if params is None else params
+    run_path = Path(run_path)
+    if not run_path.is_file():
+        raise FdlabInputError(f"{run_path}: no such run file; give the run.h5 that "
+                              "`fdlab ingest` wrote")
+    if params.periods_per_block < 1:
+        raise FdlabInputError(f"--periods-per-block {params.periods_per_block}: give a "
+                              "whole number >= 1")
+    out = Path(out_dir) if out_dir is not None else default_out_dir(run_path)
+    if out.exists() and not out.is_dir():
+        raise FdlabInputError(f"{out}: exists and is not a folder; choose another -o")
+    out.mkdir(parents=True, exist_ok=True)
+    sha = file_sha256(run_path)
+    rows: list[dict] = []
+    drop_log: list[tuple[str, str]] = []
+    with open_run(run_path) as run, atomic_path(out / "results.h5") as tmp_h5:
+        mass = run.campaign.sledge_mass_kg
+        total = len(run)
+        with h5py.File(tmp_h5, "w") as h5:
+            snippets = h5.create_group("snippets")
+            for i, rec in enumerate(run.iter_records()):
+                reason = None if params.keep_flagged else _flag_reason(rec)
+                if reason is not None:
+                    rows.append({**_meta(rec), "status": reason})
+                    drop_log.append((rec.file, reason))
+                elif not (rec.excitation_hz > 0 and rec.sample_rate > 0):
+                    reason = (f"rejected: excitation_hz {rec.excitation_hz} / sample rate "
+                              f"{rec.sample_rate}: both must be > 0")
+                    rows.append({**_meta(rec), "status": reason})
+                    drop_log.append((rec.file, reason))
+                else:
+                    res = process_arrays(rec.force, rec.acceleration, rec.velocity,
+                                         rec.displacement, rec.sample_rate, rec.t0,
+                                         rec.excitation_hz, mass, params, _meta(rec))
+                    rows.append(res.row)
+                    drop_log.extend((rec.file, d) for d in res.drops)
+                    if res.snippet is not None:
+                        g = snippets.create_group(rec.name)
+                        for k, v in res.snippet.items():
+                            g.create_dataset(k, data=v.astype(np.float32))
+                if progress is not None:
+                    progress(i + 1, total)
+            table = pd.DataFrame(rows)
+            table = _finish_table(table, mass)
+            summary = _summarise(table, mass, run_path, sha, params, drop_log)
+            _write_h5_table(h5, table, summary)
+    files = [out / "results.h5"]
+    files.append(_write_csv(out / "records.csv", table))
+    files.append(write_text_atomic(out / "threshold.json", json.dumps(summary, indent=2, default=_json_default) + "\n"))
+    from fdlab.processing.report import render_markdown
+
+    files.append(write_text_atomic(out / "threshold.md", render_markdown(summary)))
+    if plots:
+        from fdlab.plots.process_plots import make_all_plots
+
+        files.extend(make_all_plots(out, table, out / "results.h5", pdf=pdf))
+    return ProcessResult(out, table, summary, drop_log, files)
+
+
+def _finish_table(table: pd.DataFrame, mass: float) -> pd.DataFrame:
+    """Add e_d (Eq. 10), f_r (Eq. 21) per sweep and the direct f_r; order the columns."""
+    for col in COLUMNS:
+        if col not in table:
+            table[col] = math.nan if col not in ("regime", "status", "f_r_scaling") else ""
+    ok = table["status"] == OK
+    w = 2 * np.pi * table["excitation_hz"].astype(float)
+    table["e_d"] = np.where(ok, normalised_energy(table["Ed_J"].to_numpy(float), mass,
+                                                  w.to_numpy(), table["F0_N"].to_numpy(float)),
+                            np.nan)
+    table["f_r_direct"] = np.where(ok, normalised_friction(table["friction_N_direct"].to_numpy(float),
+                                                           table["F0_N"].to_numpy(float)), np.nan)
+    table["f_r"] = np.nan
+    table["f_r_scaling"] = ""
+    return table[list(COLUMNS) + [c for c in table.columns if c not in COLUMNS]]
+
+
+def _sweeps(table: pd.DataFrame):
+    ok = table[table["status"] == OK]
+    for key, sub in ok.groupby(list(SWEEP_KEYS), sort=True):
+        yield dict(zip(SWEEP_KEYS, key, strict=True)), sub
+
+
+def _summarise(table: pd.DataFrame, mass: float, run_path: Path, sha: str,
+               params: ProcessParams, drop_log) -> dict:
+    """Thresholds and optima per sweep; fills f_r and f_r_scaling in ``table``."""
+    sweeps = []
+    for key, sub in _sweeps(table):
+        th = find_threshold(sub["F0_N"], sub["regime"], sub["stick_fraction"],
+                            sub["regime_confidence"], sub["drive_v"], sub["file"],
+                            sub["crossing_accel"])
+        f_r = scaled_friction(sub["F0_N"], th)
+        table.loc[sub.index, "f_r"] = f_r
+        table.loc[sub.index, "f_r_scaling"] = "threshold" if th.scaled else "unscaled"
+        entry = {**key, "n_records": int(len(sub)), **th.to_dict()}
+        if th.scaled:
+            opt = measured_optimum(f_r, sub["e_d"], ED_MAX, F_OPT)
+            k = int(np.nanargmax(sub["e_d"].to_numpy()))
+            entry["optimum"] = {
+                **opt.__dict__,
+                "e_d_theory": ED_MAX,
+                "f_r_theory": F_OPT,
+                "phase_friction_at_max_rad": float(sub["phase_friction_rad"].iloc[k]),
+                "phase_theory_rad": PHASE_OPT,
+            }
+        direct = sub["friction_N_direct"].to_numpy(float)
+        entry["friction_N_direct_median"] = float(np.nanmedian(direct)) if np.isfinite(direct).any() else math.nan
+        sweeps.append(entry)
+    n_ok = int((table["status"] == OK).sum())
+    return {
+        "fdlab_version": __version__,
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "input": {"path": str(run_path), "sha256": sha},
+        "parameters": {**params.to_dict(), "threshold_fr": THRESHOLD, "sledge_mass_kg": mass},
+        "n_records": int(len(table)),
+        "n_ok": n_ok,
+        "n_rejected": int(len(table) - n_ok),
+        "regimes": {r: int((table["regime"] == r).sum()) for r in ("stick", "stick-slip", "continuous")},
+        "drop_log": [{"file": f, "reason": r} for f, r in drop_log],
+        "sweeps": sweeps,
+    }
+
+
+def _json_default(x):
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"not JSON serialisable: {type(x)}")
+
+
+def _write_csv(path: Path, table: pd.DataFrame) -> Path:
+    with atomic_path(path) as tmp:
+        table.to_csv(tmp, index=False, float_format="%.9g")
+    return path
+
+
+def _write_h5_table(h5: h5py.File, table: pd.DataFrame, summary: dict) -> None:
+    h5.attrs["format"] = "fdlab-results"
+    h5.attrs["fdlab_version"] = __version__
+    h5.attrs["created_utc"] = summary["created_utc"]
+    h5.attrs["input_path"] = summary["input"]["path"]
+    h5.attrs["input_sha256"] = summary["input"]["sha256"]
+    h5.attrs["parameters"] = json.dumps(summary["parameters"])
+    h5.attrs["provenance"] = (f"fdlab {__version__}: process({summary['input']['path']!r}, "
+                              f"{json.dumps(summary['parameters'])})")
+    h5.attrs["summary"] = json.dumps(summary, default=_json_default)
+    g = h5.create_group("records")
+    g.attrs["columns"] = json.dumps(list(table.columns))
+    for col in table.columns:
+        values = table[col]
+        if values.dtype == object:
+            g.create_dataset(col, data=values.fillna("").astype(str).to_numpy(dtype=object),
+                             dtype=h5py.string_dtype())
+        else:
+            g.create_dataset(col, data=values.to_numpy())
+
+
+def read_results_table(path: str | os.PathLike) -> pd.DataFrame:
+    """The records table of a ``results.h5`` in its column order."""
+    with h5py.File(path, "r") as h5:
+        g = h5["records"]
+        cols = json.loads(g.attrs["columns"])
+        data = {}
+        for c in cols:
+            v = g[c][()]
+            data[c] = [s.decode() for s in v] if v.dtype == object else v
+    return pd.DataFrame(data, columns=cols)
+
+
+def read_snippet(path: str | os.PathLike, name: str) -> dict[str, np.ndarray] | None:
+    """The stored two-period snippet of one record, or None."""
+    with h5py.File(path, "r") as h5:
+        if name not in h5["snippets"]:
+            return None
+        g = h5["snippets"][name]
+        return {k: g[k][()].astype(float) for k in g}

@@ -1,0 +1,183 @@
+"""One record in, one row of results out: blocks, quantities and regime (section 4.2).
+
+This is the per-record step of :mod:`fdlab.processing.pipeline`; it holds no state
+between records, so the pipeline can stream a run file of any size.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from fdlab.processing.blocks import (
+    PERIODS_PER_BLOCK,
+    Block,
+    SampleGrid,
+    plan_blocks,
+    upward_zero_crossing,
+    whole_periods,
+)
+from fdlab.processing.quantities import block_quantities, displacement_drift
+from fdlab.processing.stickslip import REGIMES, classify_regime
+
+#: status of a record that was processed
+OK = "ok"
+
+
+@dataclass(frozen=True)
+class ProcessParams:
+    """Parameters of the processing (recorded as provenance in every output).
+
+    Attributes
+    ----------
+    periods_per_block : int
+        Whole excitation periods per block (the paper: 25).
+    peak_window_deg : float
+        Half-width, in degrees of the period, of the parabola fitted at each force
+        extreme for Eq. 20 (0: the sample extremes, Eq. 20 as written).
+    steady_tol : float
+        A block whose first-half and second-half mean force amplitudes differ by more
+        than this fraction is dropped as not steady (transient).
+    keep_flagged : bool
+        Process records with an overloaded or clipped channel instead of rejecting them.
+    snippet_periods : int
+        Periods of processed signal kept per record for the time plots (Fig. 9).
+    """
+
+    periods_per_block: int = PERIODS_PER_BLOCK
+    peak_window_deg: float = 10.0
+    steady_tol: float = 0.02
+    keep_flagged: bool = False
+    snippet_periods: int = 2
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class RecordResult:
+    """The row of one record and, when it was processed, a short snippet for plotting."""
+
+    row: dict
+    snippet: dict[str, np.ndarray] | None
+    drops: list[str]
+
+
+def _rejected(row: dict, reason: str) -> RecordResult:
+    row["status"] = reason
+    return RecordResult(row, None, [reason])
+
+
+def process_arrays(
+    force: np.ndarray,
+    acceleration: np.ndarray,
+    velocity: np.ndarray,
+    displacement: np.ndarray | None,
+    sample_rate: float,
+    t0: float,
+    excitation_hz: float,
+    mass: float,
+    params: ProcessParams | None = None,
+    meta: dict | None = None,
+) -> RecordResult:
+    """Blocks, F0, E_d, phase, direct friction and regime of one record (SI arrays).
+
+    Returns a :class:`RecordResult` whose ``row`` holds ``meta`` plus the quantities and a
+    ``status`` (``ok`` or why the record was rejected), and whose ``drops`` lists every
+    block or record that was rejected, with its reason.
+    """
+    params = ProcessParams() if params is None else params
+    row = dict(meta or {})
+    row.update(_empty_quantities())
+    grid = SampleGrid(len(force), float(sample_rate), float(t0))
+    P = sample_rate / excitation_hz
+    row["samples_per_period"] = P
+    n_whole = whole_periods(grid, excitation_hz)
+    if n_whole < params.periods_per_block:
+        return _rejected(row, f"rejected: too short: {n_whole} whole periods < "
+                              f"{params.periods_per_block} per block")
+    t_up = upward_zero_crossing(force, grid, excitation_hz)
+    blocks = plan_blocks(grid, excitation_hz, params.periods_per_block, align_time=t_up)
+    halfwidth = int(round(P * params.peak_window_deg / 360.0)) if params.peak_window_deg > 0 else 0
+    drops: list[str] = []
+    kept = []
+    for block in blocks:
+        q = block_quantities(force, acceleration, velocity, mass, grid, block, halfwidth)
+        half = len(q.F0_periods) // 2
+        if half >= 1:
+            a, b = q.F0_periods[:half].mean(), q.F0_periods[-half:].mean()
+            if abs(b - a) > params.steady_tol * max(abs(a), abs(b)):
+                drops.append(f"block {block.index}: transient: force amplitude changes by "
+                             f"{100 * (b / a - 1):+.1f} % within the block")
+                continue
+        s = block.sample_slice(grid)
+        r = classify_regime(acceleration[s] - q.accel_mean, velocity[s] - q.velocity_mean, P)
+        kept.append((block, q, r))
+    if not kept:
+        return RecordResult({**row, "status": "rejected: no steady block"}, None,
+                            drops + ["rejected: no steady block"])
+    Ed_periods = np.concatenate([q.Ed_periods for _, q, _ in kept])
+    F0_periods = np.concatenate([q.F0_periods for _, q, _ in kept])
+    regimes = [r.regime for _, _, r in kept]
+    regime = max(REGIMES, key=regimes.count)
+    last_block, last_q, _ = kept[-1]
+    row.update(
+        F0_N=float(F0_periods.mean()),
+        F0_std_N=float(F0_periods.std(ddof=1)) if len(F0_periods) > 1 else 0.0,
+        Ed_J=float(Ed_periods.mean()),
+        Ed_std_J=float(Ed_periods.std(ddof=1)) if len(Ed_periods) > 1 else 0.0,
+        regime=regime,
+        stick_fraction=float(np.mean([r.stick_fraction for _, _, r in kept])),
+        regime_confidence=float(np.mean([r.confidence for _, _, r in kept])),
+        crossing_accel=float(np.nanmean([r.crossing_accel for _, _, r in kept]))
+        if any(math.isfinite(r.crossing_accel) for _, _, r in kept) else math.nan,
+        phase_rad=float(np.mean([q.phase for _, q, _ in kept])),
+        phase_friction_rad=float(np.mean([q.phase_friction for _, q, _ in kept])),
+        friction_N_direct=float(np.nanmean([q.friction_direct for _, q, _ in kept]))
+        if any(math.isfinite(q.friction_direct) for _, q, _ in kept) else math.nan,
+        force_offset_N=last_q.force_mean,
+        accel_offset_m_s2=last_q.accel_mean,
+        velocity_offset_m_s=last_q.velocity_mean,
+        n_blocks=len(kept),
+        n_periods=int(len(Ed_periods)),
+        status=OK,
+    )
+    snippet, drift = _snippet(force, acceleration, velocity, displacement, mass, grid,
+                              last_block, last_q, params.snippet_periods)
+    row["drift_m_s"] = drift
+    return RecordResult(row, snippet, drops)
+
+
+def _empty_quantities() -> dict:
+    nan = math.nan
+    return {
+        "F0_N": nan, "F0_std_N": nan, "Ed_J": nan, "Ed_std_J": nan, "regime": "",
+        "stick_fraction": nan, "regime_confidence": nan, "crossing_accel": nan,
+        "phase_rad": nan, "phase_friction_rad": nan, "friction_N_direct": nan,
+        "force_offset_N": nan, "accel_offset_m_s2": nan, "velocity_offset_m_s": nan,
+        "drift_m_s": nan, "n_blocks": 0, "n_periods": 0, "samples_per_period": nan,
+        "status": "",
+    }
+
+
+def _snippet(force, acceleration, velocity, displacement, mass, grid: SampleGrid,
+             block: Block, q, n_periods: int) -> tuple[dict[str, np.ndarray], float]:
+    """The last ``n_periods`` of the block, offsets removed, time from the block start."""
+    drift = math.nan
+    if displacement is not None:
+        drift, x_block = displacement_drift(displacement, grid, block)
+    s = block.sample_slice(grid)
+    t = grid.times()[s] - block.t_start
+    keep = t >= (block.n_periods - n_periods) * block.period
+    out = {
+        "t": t[keep] - (block.n_periods - n_periods) * block.period,
+        "force": force[s][keep] - q.force_mean,
+        "acceleration": acceleration[s][keep] - q.accel_mean,
+        "velocity": velocity[s][keep] - q.velocity_mean,
+    }
+    out["friction"] = out["force"] - mass * out["acceleration"]
+    if displacement is not None:
+        out["displacement"] = x_block[keep]
+    return out, drift

@@ -1,0 +1,122 @@
+"""The threshold detection report: ``threshold.md`` and the console summary.
+
+Both are rendered from the summary dictionary that :func:`fdlab.processing.pipeline.
+process_run` writes as ``threshold.json``, so ``fdlab report OUTDIR`` reprints them
+without reprocessing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+from fdlab.errors import FdlabInputError
+
+
+def load_summary(out_dir: str | os.PathLike) -> dict:
+    """Read ``threshold.json`` of a processed folder."""
+    path = Path(out_dir) / "threshold.json"
+    if not path.is_file():
+        raise FdlabInputError(f"{path}: not found; give a folder written by `fdlab process`")
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise FdlabInputError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno}); "
+                              "run `fdlab process` again") from None
+
+
+def _f(x, fmt: str = ".4g") -> str:
+    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
+
+
+def _pct(x) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:+.1f} %"
+
+
+def _title(sw: dict) -> str:
+    return f"series {sw['series']}, {sw['excitation_hz']:g} Hz, {sw['direction']}"
+
+
+def summary_lines(summary: dict) -> list[str]:
+    """A few lines per sweep for the terminal."""
+    lines = [
+        f"{summary['n_records']} records: {summary['n_ok']} processed, "
+        f"{summary['n_rejected']} rejected; regimes "
+        + ", ".join(f"{k} {v}" for k, v in summary["regimes"].items()),
+    ]
+    for sw in summary["sweeps"]:
+        head = f"{_title(sw)}: "
+        if sw["status"] != "transition":
+            lines.append(head + sw["status"] + " - f_r left unscaled")
+            continue
+        line = (head + f"threshold between {_f(sw['drive_low'])} and {_f(sw['drive_high'])} V "
+                f"(F0 {_f(sw['F0_low'])}-{_f(sw['F0_high'])} N), F0|thr = {_f(sw['F0_threshold'])} N, "
+                f"friction {_f(sw['friction_N'])} N (direct {_f(sw['friction_N_direct_median'])} N)")
+        opt = sw.get("optimum")
+        if opt:
+            line += (f"; e_d max {_f(opt['e_d_max'], '.3f')} ({_pct(opt['e_d_max_error_pct'])} vs 4/pi)"
+                     f" at f_r {_f(opt['f_r_opt'], '.3f')} ({_pct(opt['f_r_opt_error_pct'])} vs sqrt(2)/pi)")
+        lines.append(line)
+    return lines
+
+
+def render_markdown(summary: dict) -> str:
+    """The full threshold report in Markdown."""
+    p = summary["parameters"]
+    out = [
+        "# Threshold detection report",
+        "",
+        f"Input `{summary['input']['path']}` (SHA-256 `{summary['input']['sha256']}`), "
+        f"fdlab {summary['fdlab_version']}, {summary['created_utc']}.",
+        f"Sledge mass {p['sledge_mass_kg']:g} kg; {p['periods_per_block']} periods per block; "
+        f"f_r|threshold = {p['threshold_fr']:.6f} (Eq. 6).",
+        "",
+        *summary_lines(summary)[:1],
+        "",
+        "Per sweep: the bracketing drive levels, F0|threshold interpolated with the Coulomb "
+        "stick-fraction curve, the friction force f_r|threshold x F0|threshold (Eq. 21), and "
+        "the measured maximum of e_d against theory (Eqs. 8, 9).",
+        "",
+        "| sweep | status | bracket drive (V) | bracket F0 (N) | F0\\|thr (N) | friction (N) "
+        "| direct friction (N) | e_d max | vs 4/pi | f_r opt | vs sqrt(2)/pi |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for sw in summary["sweeps"]:
+        opt = sw.get("optimum") or {}
+        out.append(
+            f"| {_title(sw)} | {sw['status']} | {_f(sw['drive_low'])} - {_f(sw['drive_high'])} "
+            f"| {_f(sw['F0_low'])} - {_f(sw['F0_high'])} | {_f(sw['F0_threshold'])} "
+            f"| {_f(sw['friction_N'])} | {_f(sw['friction_N_direct_median'])} "
+            f"| {_f(opt.get('e_d_max'), '.3f')} | {_pct(opt.get('e_d_max_error_pct', math.nan))} "
+            f"| {_f(opt.get('f_r_opt'), '.3f')} | {_pct(opt.get('f_r_opt_error_pct', math.nan))} |"
+        )
+    for sw in summary["sweeps"]:
+        out += ["", f"## {_title(sw)}", ""]
+        if sw["status"] != "transition":
+            out.append(f"{sw['status']}: no transition is visible in this sweep (cf. the paper's "
+                       "Fig. 10d), so its f_r is left unscaled (NaN in records.csv, "
+                       "`f_r_scaling = unscaled`); `f_r_direct` gives the directly read friction "
+                       "force over F0 as a cross-check.")
+            continue
+        out.append(f"Method: {sw['method']}. Records on the wrong side of the split: "
+                   f"{sw['misclassified']}.")
+        opt = sw.get("optimum")
+        if opt:
+            out.append(f"Maximum e_d {opt['e_d_max']:.4f} at f_r {opt['f_r_opt']:.4f} ({opt['method']}); "
+                       f"theory {opt['e_d_theory']:.4f} at {opt['f_r_theory']:.4f}. Friction-force "
+                       f"phase lag at the maximum {opt['phase_friction_at_max_rad']:.3f} rad "
+                       f"(theory pi/4 = {opt['phase_theory_rad']:.3f}).")
+        out += ["", "Evidence near the threshold:", "",
+                "| file | drive (V) | F0 (N) | side | regime | stick fraction | confidence "
+                "| min accel at crossing / peak | implied friction (N) |",
+                "|---|---|---|---|---|---|---|---|---|"]
+        for e in sw["evidence"]:
+            out.append(f"| {e['file']} | {_f(e['drive_v'])} | {_f(e['F0_N'])} | {e['side']} "
+                       f"| {e['regime']} | {_f(e['stick_fraction'], '.4f')} | {_f(e['confidence'], '.2f')} "
+                       f"| {_f(e['crossing_accel'], '.3f')} | {_f(e['implied_friction_N'])} |")
+    drops = summary.get("drop_log", [])
+    out += ["", "## Drop log", ""]
+    out += [f"- {d['file']}: {d['reason']}" for d in drops] or ["Nothing was dropped."]
+    return "\n".join(out) + "\n"
