@@ -363,7 +363,10 @@ def parse_scene(doc: dict, path: str | Path = "<scene>") -> SynthScene:
                     f"at {f:g} Hz a record of {acq.frame_length} samples at "
                     f"{acq.sample_rate:g} Hz holds {periods:.1f} periods, fewer than "
                     f"{MIN_PERIODS}; raise frame_length or the decimation"))
-            sweep.drive_levels(s.law.static_force, f, rig)  # raises on a bad level set
+            try:
+                sweep.drive_levels(s.law.static_force, f, rig)  # raises on a bad level set
+            except FdlabInputError as exc:
+                raise _fail(path, f"[[series]] {s.name}", str(exc)) from None
     return SynthScene(
         path=path, name=camp["name"] or path.stem, seed=camp["seed"], start=camp["start"],
         record_interval_s=camp["record_interval_s"], txt_every=camp["txt_every"],
