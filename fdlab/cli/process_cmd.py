@@ -1,0 +1,117 @@
+"""``fdlab process``, ``fdlab report`` and ``fdlab demo``: thin layers over the library."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from fdlab.cli.common import user_errors
+from fdlab.errors import FdlabInputError
+from fdlab.processing.blocks import PERIODS_PER_BLOCK
+
+#: the bundled default scene of ``fdlab demo`` (the repository's synthetic/small.toml)
+DEMO_SCENE = Path(__file__).resolve().parents[2] / "synthetic" / "small.toml"
+
+
+def _run_process(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
+                 keep_flagged: bool, no_plots: bool, quiet: bool):
+    from fdlab.processing.pipeline import process_run
+    from fdlab.processing.record import ProcessParams
+
+    params = ProcessParams(periods_per_block=periods, keep_flagged=keep_flagged)
+    bar = click.progressbar(length=1, label="process", file=sys.stderr, hidden=quiet)
+    with bar:
+        def progress(done: int, total: int) -> None:
+            bar.length = total
+            bar.update(1)
+
+        return process_run(run_file, out_dir, params, plots=not no_plots, pdf=pdf,
+                           progress=progress)
+
+
+def _print_result(result) -> None:
+    from fdlab.processing.report import summary_lines
+
+    for line in summary_lines(result.summary):
+        click.echo(line)
+    click.echo(f"report: {result.out_dir / 'threshold.md'}")
+    click.echo(f"table:  {result.out_dir / 'records.csv'} (and results.h5)")
+    plots = [p for p in result.files if p.parent.name == "plots"]
+    if plots:
+        click.echo(f"plots:  {plots[0].parent}/ ({len(plots)} files)")
+
+
+@click.command("process")
+@click.argument("run_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=None, help="Output folder [default: beside RUN_FILE, named after it].")
+@click.option("--pdf", is_flag=True, help="Also write the plots as PDF.")
+@click.option("--periods-per-block", type=int, default=PERIODS_PER_BLOCK, show_default=True,
+              help="Whole excitation periods per block.")
+@click.option("--keep-flagged", is_flag=True,
+              help="Process records with an overloaded or clipped channel instead of rejecting them.")
+@click.option("--no-plots", is_flag=True, help="Skip the plots (tables and report only).")
+@click.option("-q", "--quiet", "--no-progress", "quiet", is_flag=True, help="No progress bar.")
+@user_errors
+def process_cmd(run_file: Path, out_dir: Path | None, pdf: bool, periods_per_block: int,
+                keep_flagged: bool, no_plots: bool, quiet: bool) -> None:
+    """Process RUN_FILE (from `fdlab ingest`): E_d, F0, regime, threshold, e_d against f_r."""
+    result = _run_process(run_file, out_dir, pdf, periods_per_block, keep_flagged, no_plots, quiet)
+    _print_result(result)
+
+
+@click.command("report")
+@click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--markdown", is_flag=True, help="Print the whole threshold.md instead of the summary.")
+@user_errors
+def report_cmd(out_dir: Path, markdown: bool) -> None:
+    """Print the summary of a folder written by `fdlab process`, without reprocessing."""
+    from fdlab.processing.report import load_summary, render_markdown, summary_lines
+
+    summary = load_summary(out_dir)
+    if markdown:
+        click.echo(render_markdown(summary), nl=False)
+        return
+    for line in summary_lines(summary):
+        click.echo(line)
+
+
+@click.command("demo")
+@click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("fdlab-demo"), show_default=True, help="Folder for the demo's files.")
+@click.option("--scene", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Synthetic scene [default: synthetic/small.toml].")
+@click.option("--pdf", is_flag=True, help="Also write the plots as PDF.")
+@click.option("-q", "--quiet", "--no-progress", "quiet", is_flag=True, help="No progress bars.")
+@user_errors
+def demo_cmd(out_dir: Path, scene: Path | None, pdf: bool, quiet: bool) -> None:
+    """The main job on the bundled default: synth the small campaign, ingest it, process it."""
+    from fdlab.ingest import ingest, plan
+    from fdlab.synth.generate import generate_campaign
+    from fdlab.synth.scene_file import load_scene
+
+    scene = DEMO_SCENE if scene is None else scene
+    if not scene.is_file():
+        raise FdlabInputError(f"{scene}: scene file not found; pass --scene with one of the "
+                              "repository's synthetic/*.toml")
+    started = time.perf_counter()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    campaign_dir, run_file = out_dir / "campaign", out_dir / "run.h5"
+    click.echo(f"1/3 synth {scene} -> {campaign_dir}", err=True)
+    generate_campaign(load_scene(scene), campaign_dir, overwrite=True)
+    click.echo(f"2/3 ingest -> {run_file}", err=True)
+    report = ingest(plan(campaign_dir), run_file)
+    if report.refused:
+        raise FdlabInputError(f"{campaign_dir}: ingest refused {len(report.refused)} record(s): "
+                              f"{report.refused[0]}")
+    click.echo(f"3/3 process -> {out_dir / 'run'}", err=True)
+    result = _run_process(run_file, out_dir / "run", pdf, PERIODS_PER_BLOCK, False, False, quiet)
+    _print_result(result)
+    click.echo(f"ground truth: {campaign_dir / 'truth.csv'}")
+    click.echo(f"done in {time.perf_counter() - started:.1f} s")
+
+
+COMMANDS = [process_cmd, report_cmd, demo_cmd]

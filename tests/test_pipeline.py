@@ -1,0 +1,151 @@
+"""The whole chain on the small synthetic campaign, checked against its ground truth."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from types import SimpleNamespace
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+
+from fdlab import theory
+from fdlab.cli.process_cmd import DEMO_SCENE as SMALL_SCENE
+from fdlab.errors import FdlabInputError
+from fdlab.ingest import ingest, plan
+from fdlab.processing.pipeline import (
+    COLUMNS,
+    _flag_reason,
+    default_out_dir,
+    process_run,
+    read_results_table,
+)
+from fdlab.processing.record import process_arrays
+from fdlab.synth.generate import generate_campaign
+from fdlab.synth.scene_file import load_scene
+
+
+@pytest.fixture(scope="module")
+def processed(tmp_path_factory):
+    root = tmp_path_factory.mktemp("pipeline")
+    generate_campaign(load_scene(SMALL_SCENE), root / "campaign")
+    run = root / "run.h5"
+    ingest(plan(root / "campaign"), run)
+    result = process_run(run, plots=False)
+    truth = pd.read_csv(root / "campaign" / "truth.csv")
+    table = result.records.merge(truth, on="file", suffixes=("", "_true"))
+    return SimpleNamespace(root=root, run=run, result=result, table=table)
+
+
+def test_outputs_and_provenance(processed):
+    out = processed.result.out_dir
+    assert out == default_out_dir(processed.run) == processed.root / "run"
+    csv = pd.read_csv(out / "records.csv")
+    assert list(csv.columns[: len(COLUMNS)]) == list(COLUMNS)
+    assert len(csv) == 48 and (csv["status"] == "ok").all()
+    h5_table = read_results_table(out / "results.h5")
+    pd.testing.assert_frame_equal(h5_table[["file", "regime"]], csv[["file", "regime"]])
+    np.testing.assert_allclose(h5_table["Ed_J"], csv["Ed_J"], rtol=1e-8)  # %.9g in the CSV
+    sha = hashlib.sha256(processed.run.read_bytes()).hexdigest()
+    with h5py.File(out / "results.h5") as h5:
+        assert h5.attrs["input_sha256"] == sha
+        assert json.loads(h5.attrs["parameters"])["periods_per_block"] == 25
+        assert "fdlab" in h5.attrs["provenance"]
+    summary = json.loads((out / "threshold.json").read_text())
+    assert summary["input"]["sha256"] == sha
+    assert len(summary["sweeps"]) == 4  # one series x two frequencies x up/down
+    md = (out / "threshold.md").read_text()
+    assert "F0\\|thr" in md and "Evidence near the threshold" in md
+    # nothing left under a temporary name
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_energy_and_force_amplitude_against_truth(processed):
+    t = processed.table
+    # the small scene has no bearing damping, so what Eq. 19 measures is the friction
+    # energy itself
+    np.testing.assert_allclose(t["E_eq19_J"], t["E_d_J"], rtol=1e-12)
+    # the issue asks 2 % for E_d and 1 % for F0; measured: 0.07 % and 0.07 %
+    np.testing.assert_allclose(t["Ed_J"], t["E_d_J"], rtol=0.02)
+    np.testing.assert_allclose(t["F0_N"], t["F0_N_true"], rtol=0.01)
+    assert (t["Ed_J"] / t["E_d_J"] - 1).abs().max() < 2e-3
+    # the friction force read while sliding fast is Fd for Coulomb friction; 1 %
+    np.testing.assert_allclose(t["friction_N_direct"], t["Fd_N"], rtol=0.01)
+
+
+def _sweeps(t):
+    yield from t.groupby(["series", "excitation_hz", "direction"])
+
+
+def test_regime_right_away_from_the_transition(processed):
+    for _, sw in _sweeps(processed.table):
+        sw = sw.sort_values("drive_v").reset_index(drop=True)
+        sliding = (sw["regime_true"] == "continuous").to_numpy()
+        k = int(np.argmax(sliding))  # first truly continuous record in drive order
+        assert sliding[k:].all() and not sliding[:k].any()
+        far = np.abs(np.arange(len(sw)) - (k - 0.5)) > 1.0  # more than one step away
+        assert (sw.loc[far, "regime"] == sw.loc[far, "regime_true"]).all()
+
+
+def test_threshold_and_optimum_against_truth(processed):
+    summary = processed.result.summary
+    t = processed.table
+    for sweep in summary["sweeps"]:
+        assert sweep["status"] == "transition"
+        sel = t[(t["series"] == sweep["series"]) & (t["excitation_hz"] == sweep["excitation_hz"])
+                & (t["direction"] == sweep["direction"])].sort_values("F0_N_true")
+        Fs = float(sel["Fs_N"].iloc[0])
+        # (a) the true value as Eq. 21 defines it: Fs / f_r|threshold. The force cell of
+        # the synthetic rig measures m a + F_r, not a sine, so its transition sits a few
+        # per cent below this value (b); the issue asks 5 % (measured -4.4 % and -2.9 %)
+        assert abs(sweep["F0_threshold"] / (Fs / theory.THRESHOLD) - 1) < 0.05
+        # (b) where the simulated rig actually changes regime: the true stick fraction
+        # taken to zero linearly in 1/F0 from the two stick-slip records nearest to it
+        # (the nearer has a stick fraction of 0.017, so the extrapolation is short); 5 %
+        # as the issue asks (measured +0.8 % and +2.5 %: the Coulomb stick-fraction curve
+        # used to interpolate is not exactly this rig's)
+        ss = sel[sel["regime_true"] == "stick-slip"].tail(2)
+        x, s = 1 / ss["F0_N_true"].to_numpy(), ss["stick_fraction_true"].to_numpy()
+        x0 = x[1] - s[1] * (x[1] - x[0]) / (s[1] - s[0])
+        assert abs(sweep["F0_threshold"] * x0 - 1) < 0.05
+        assert sweep["F0_low"] < 1 / x0 < sweep["F0_high"] * 1.2
+        opt = sweep["optimum"]
+        # the paper's own criterion: within 10 % of Eqs. 8 and 9 (measured < 2 %)
+        assert abs(opt["e_d_max"] / theory.ED_MAX - 1) < 0.10
+        assert abs(opt["f_r_opt"] / theory.F_OPT - 1) < 0.10
+        assert abs(opt["e_d_max_error_pct"] - 100 * (opt["e_d_max"] / theory.ED_MAX - 1)) < 1e-9
+    # Eq. 21 and Eq. 10 in the table
+    ok = t[t["f_r_scaling"] == "threshold"]
+    assert len(ok) == len(t)
+    sw = summary["sweeps"][0]
+    rows = t[(t["excitation_hz"] == sw["excitation_hz"]) & (t["direction"] == sw["direction"])]
+    np.testing.assert_allclose(rows["f_r"], sw["friction_N"] / rows["F0_N"], rtol=1e-12)
+    w = 2 * np.pi * t["excitation_hz"]
+    m = summary["parameters"]["sledge_mass_kg"]
+    np.testing.assert_allclose(t["e_d"], m * w**2 * t["Ed_J"] / t["F0_N"] ** 2, rtol=1e-12)
+
+
+def test_short_record_and_flagged_record_are_rejected_with_reason():
+    fs, f = 1280.0, 13.0
+    t = np.arange(int(10 * fs / f)) / fs  # 10 periods < 25 per block
+    x = np.sin(2 * np.pi * f * t)
+    res = process_arrays(x, x, x, None, fs, 0.0, f, 1.0, meta={"file": "short.vos"})
+    assert res.row["status"].startswith("rejected: too short: 9 whole periods < 25")
+    assert res.drops == [res.row["status"]] and res.snippet is None
+    rec = SimpleNamespace(overload={"force": False, "velocity": True},
+                          clipped={"force": True, "velocity": False})
+    reason = _flag_reason(rec)
+    assert reason.startswith("rejected: overload/clipping on force, velocity")
+    assert _flag_reason(SimpleNamespace(overload={"force": False}, clipped={"force": False})) is None
+
+
+def test_bad_input_is_a_clear_error(tmp_path):
+    with pytest.raises(FdlabInputError, match="nothere.h5: no such run file"):
+        process_run(tmp_path / "nothere.h5")
+    junk = tmp_path / "junk.h5"
+    junk.write_text("not hdf5")
+    with pytest.raises(FdlabInputError, match="junk.h5"):
+        process_run(junk, tmp_path / "out")
+    assert junk.read_text() == "not hdf5"  # inputs are never modified
