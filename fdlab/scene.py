@@ -91,6 +91,11 @@ class Scene:
         return self.k is None and self.c is None
 
     @property
+    def position_neutral(self) -> bool:
+        """True without a spring: the position does not act back on the motion."""
+        return self.k is None
+
+    @property
     def stiffness(self) -> float:
         return 0.0 if self.k is None else float(self.k)
 

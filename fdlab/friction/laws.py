@@ -124,16 +124,16 @@ class Stribeck(FrictionLaw):
     Fs : float
         Static friction force [N].
     gamma : float
-        ``Fd / Fs`` in ``(0, 1]``.
+        ``Fd / Fs`` in ``(0, 1]`` (default 0.7, the paper's realistic value).
     vs : float
-        Stribeck velocity [m/s], > 0.
+        Stribeck velocity [m/s], > 0 (default 0.01).
     delta : float
-        Shape exponent of the Stribeck curve, > 0 (the paper: 1).
+        Shape exponent of the Stribeck curve, > 0 (default 1, the paper's value).
     """
 
     Fs: float
-    gamma: float
-    vs: float
+    gamma: float = 0.7
+    vs: float = 0.01
     delta: float = 1.0
 
     name: ClassVar[str] = "stribeck"
@@ -183,10 +183,10 @@ class Stribeck(FrictionLaw):
 class StribeckViscous(Stribeck):
     """Stribeck friction plus a viscous term while sliding (Eq. 17): ``g(v) sgn(v) + d v``.
 
-    Parameters as :class:`Stribeck`, and ``d`` [N s/m] >= 0.
+    Parameters as :class:`Stribeck`, and ``d`` [N s/m] >= 0 (default 0.01).
     """
 
-    d: float = 0.0
+    d: float = 0.01
 
     name: ClassVar[str] = "stribeck-viscous"
 
@@ -215,11 +215,12 @@ class ViscousStick(FrictionLaw):
     Fd : float
         Friction force [N].
     eta : float
-        Width of the viscous zero-velocity band [m/s], > 0.
+        Width of the viscous zero-velocity band [m/s], > 0 (default 1e-3, the paper's
+        0.001 v0 for the paper scene).
     """
 
     Fd: float
-    eta: float
+    eta: float = 1e-3
 
     name: ClassVar[str] = "viscous"
 
@@ -256,11 +257,11 @@ class Arctan(FrictionLaw):
     Fd : float
         Friction force [N].
     eps : float
-        Steepness [s/m], > 0 (the paper: 1 to 1000; fdlab handles up to 1e6 and beyond).
+        Steepness [s/m], > 0 (default 1e3; the paper: 1 to 1000).
     """
 
     Fd: float
-    eps: float
+    eps: float = 1e3
 
     name: ClassVar[str] = "arctan"
 
@@ -299,14 +300,14 @@ class Switch(FrictionLaw):
     Fd : float
         Friction force [N].
     eta : float
-        Zero-velocity band [m/s], > 0 (the paper: 0.001).
+        Zero-velocity band [m/s], > 0 (default and the paper: 0.001).
     alpha : float
-        Stabilising coefficient [N s/m], > 0 (the paper: 10).
+        Stabilising coefficient [N s/m], > 0 (default and the paper: 10).
     """
 
     Fd: float
-    eta: float
-    alpha: float
+    eta: float = 1e-3
+    alpha: float = 10.0
 
     name: ClassVar[str] = "switch"
 
@@ -349,13 +350,13 @@ class LuGre(FrictionLaw):
     Parameters
     ----------
     Fs, gamma, vs, delta : float
-        The Stribeck curve g(v) as in :class:`Stribeck`.
+        The Stribeck curve g(v) as in :class:`Stribeck` (defaults 1, 0.01, 1).
     sigma0 : float
-        Bristle stiffness [N/m], > 0.
+        Bristle stiffness [N/m], > 0 (default 1e5).
     sigma1 : float
-        Bristle damping [N s/m], >= 0.
+        Bristle damping [N s/m], >= 0 (default 300, about critical for 1 kg and 1e5 N/m).
     sigma2 : float
-        Viscous friction [N s/m], >= 0.
+        Viscous friction [N s/m], >= 0 (default 0).
     """
 
     Fs: float

@@ -4,9 +4,9 @@
 period map, :mod:`fdlab.simulation.shooting`) on top of the event-driven integrator for
 set-valued laws or the stiff integrator for smooth laws.
 
-For the free mass (Fig. 1b) the position is neutral: the period map acts on the velocity
-(and the LuGre bristle state) only, and the drift of the position over one period is
-reported as ``drift``.
+Without a spring (the free mass of Fig. 1b, with or without a damper) the position is
+neutral: the period map acts on the velocity (and the LuGre bristle state) only, and the
+drift of the position over one period is reported as ``drift``.
 """
 
 from __future__ import annotations
@@ -240,7 +240,7 @@ def _frictionless_start(scene) -> np.ndarray:
 
 def _shoot_indices(scene) -> np.ndarray:
     n = 2 + scene.law.n_states
-    return np.arange(1, n) if scene.free_mass else np.arange(n)
+    return np.arange(1, n) if scene.position_neutral else np.arange(n)
 
 
 def _scales(scene) -> np.ndarray:
@@ -382,7 +382,15 @@ def find_periodic_solution(
         method = smooth.DEFAULT_METHOD
     if set_valued and method != smooth.DEFAULT_METHOD:
         raise FdlabInputError(f"method {method!r} applies to smooth laws only; {scene.law.name} is integrated event-driven")
-    tol_eff = max(tol, 10 * rtol) if not set_valued else tol
+    # the period map is only as exact as its integrator: closed-form slip phases are exact
+    # to rounding; numerical slip phases (DOP853) and smooth laws (Radau) carry an error
+    # of order rtol per step, which sets the floor of the shooting residual
+    if set_valued and scene.law.constant_slip:
+        tol_eff = tol
+    elif set_valued:
+        tol_eff = max(tol, 1e3 * rtol)
+    else:
+        tol_eff = max(tol, 10 * rtol)
     res, y0 = _solve_from(scene, start, tol_eff, rtol, method, max_iter)
     sol = _finish(scene, res, y0, rtol, method)
     if check_alternatives:

@@ -1,0 +1,1 @@
+"""Plots (matplotlib, Agg backend). Imported only where figures are made."""

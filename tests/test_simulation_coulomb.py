@@ -1,0 +1,95 @@
+"""Event-driven Coulomb simulation against the closed form of section 2 (Fig. 2)."""
+
+import numpy as np
+import pytest
+
+from fdlab import theory
+from fdlab.excitation import Excitation
+from fdlab.friction import Coulomb, Stribeck
+from fdlab.scene import Scene, paper_scene
+from fdlab.simulation import find_periodic_solution
+
+LEVELS = np.concatenate([np.linspace(0.01, 0.99, 25), [theory.THRESHOLD - 1e-3, theory.THRESHOLD + 1e-3]])
+
+
+@pytest.mark.parametrize("fr", LEVELS)
+def test_event_driven_equals_closed_form(fr):
+    sol = find_periodic_solution(paper_scene("coulomb", fr))
+    assert sol.converged
+    # the issue asks 1e-8; closed-form slip phases and events located to ~1e-15 T give
+    # errors of order 1e-13, so 1e-8 leaves a wide margin for the root finder
+    assert abs(sol.e_d - theory.coulomb_ed(fr)) < 1e-8
+    assert sol.regime == theory.coulomb_regime(fr)
+    assert abs(sol.stick_fraction - theory.coulomb_stick_fraction(fr)) < 1e-8
+
+
+@pytest.mark.parametrize("fr", [1.0, 1.0 + 1e-9, 1.5, 10.0])
+def test_permanent_stick_dissipates_nothing(fr):
+    sol = find_periodic_solution(paper_scene("coulomb", fr))
+    assert sol.regime == "stick"
+    assert sol.e_d == 0.0
+    assert sol.stick_fraction == 1.0
+
+
+def test_very_short_slip_near_full_stick_is_found():
+    # f = 1 - 1e-6: the force exceeds Fs for ~3e-3 rad around its peak, far less than the
+    # event grid step; the slip must still be found (e_d ~ 9e-12, closed form)
+    fr = 1 - 1e-6
+    sol = find_periodic_solution(paper_scene("coulomb", fr))
+    assert sol.regime == "stick-slip"
+    assert sol.e_d == pytest.approx(theory.coulomb_ed(fr), rel=1e-6)
+
+
+def test_optimum_phase_shift_is_quarter_pi():
+    sol = find_periodic_solution(paper_scene("coulomb", theory.F_OPT))
+    # crossing instants from 8192 samples per period with linear interpolation: ~1e-6 rad
+    assert sol.phase_lag == pytest.approx(np.pi / 4, abs=1e-4)
+
+
+@pytest.mark.parametrize("m, w0, F0", [(1e-3, 1e-1, 1.0), (1e3, 1e4, 5.0), (2.5, 2 * np.pi * 13, 0.7)])
+def test_same_normalised_problem_at_other_scales(m, w0, F0):
+    for fr in (0.3, 0.7):
+        scene = Scene(m=m, law=Coulomb(Fs=fr * F0), excitation=Excitation.sine(F0, w0))
+        sol = find_periodic_solution(scene)
+        assert sol.e_d == pytest.approx(theory.coulomb_ed(fr), abs=1e-9)
+
+
+@pytest.mark.parametrize("k, c", [(None, None), (0.25, None), (0.3, 0.2), (0.0, 0.4), (0.81, 0.05)])
+@pytest.mark.parametrize("fr", [0.2, 0.45, 0.75])
+def test_closed_form_slip_matches_dop853(k, c, fr):
+    """The closed-form slip phases against DOP853: Stribeck with gamma = 1 is Coulomb
+    friction integrated numerically, an independent path through the same events."""
+    exc = Excitation.fourier(1.0, a0=0.0, cos=[0.1, 0.05], sin=[1.0, 0.0, 0.08])
+    a = Scene(m=1.0, law=Coulomb(Fs=fr), excitation=exc, k=k, c=c)
+    b = Scene(m=1.0, law=Stribeck(Fs=fr, gamma=1.0, vs=1.0), excitation=exc, k=k, c=c)
+    sa, sb = find_periodic_solution(a), find_periodic_solution(b, rtol=1e-12)
+    assert sa.converged and sb.converged
+    # DOP853 at rtol 1e-12 over one period: errors ~1e-10 in the energy
+    assert sa.E_d == pytest.approx(sb.E_d, rel=1e-8, abs=1e-10)
+    assert sa.stick_fraction == pytest.approx(sb.stick_fraction, abs=1e-8)
+    t = np.linspace(0, a.period, 50)
+    np.testing.assert_allclose(sa.sample(t)["v"], sb.sample(t)["v"], atol=1e-8)
+
+
+def test_sample_satisfies_equation_of_motion():
+    scene = Scene(m=2.0, law=Coulomb(Fs=0.5, Fd=0.4), excitation=Excitation.sine(1.0, 3.0), k=1.0, c=0.3)
+    sol = find_periodic_solution(scene)
+    t = np.linspace(0, 2 * scene.period, 2001)
+    s = sol.sample(t)
+    # velocity is the derivative of position, acceleration of velocity (central differences,
+    # step T/1000: truncation ~1e-6, except at the velocity kinks of stick/slip switches)
+    dv = np.gradient(s["x"], t)
+    assert np.median(np.abs(dv - s["v"])) < 1e-5
+    lhs = scene.m * s["a"]
+    rhs = s["force"] - scene.damping * s["v"] - scene.stiffness * s["x"] - s["friction"]
+    np.testing.assert_allclose(lhs, rhs, atol=1e-12)
+    # friction never exceeds the static force, and equals Fd while sliding
+    assert np.all(np.abs(s["friction"]) <= 0.5 + 1e-12)
+    sliding = np.abs(s["v"]) > 0
+    np.testing.assert_allclose(np.abs(s["friction"][sliding]), 0.4)
+
+
+def test_fs_above_fd_matches_gamma_theory():
+    for fr in (0.3, 0.6, 0.8, 0.95):
+        sol = find_periodic_solution(paper_scene("coulomb", fr, gamma=0.5))
+        assert sol.e_d == pytest.approx(theory.coulomb_ed(fr, gamma=0.5), abs=1e-9)
