@@ -19,6 +19,7 @@ minima of the force (Eq. 20) fall well inside each period.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -111,10 +112,19 @@ def integral_at(y: np.ndarray, cum: np.ndarray, grid: SampleGrid, t: np.ndarray)
     return cum[i] + grid.dt * (alpha * y[i] + 0.5 * alpha * alpha * dy)
 
 
+def _around(grid: SampleGrid, block: Block) -> tuple[slice, SampleGrid]:
+    """The samples covering the block plus one on each side, and their grid."""
+    inner = block.sample_slice(grid)
+    lo, hi = max(0, inner.start - 1), min(grid.n, inner.stop + 1)
+    return slice(lo, hi), SampleGrid(hi - lo, grid.sample_rate, grid.t0 + lo / grid.sample_rate)
+
+
 def period_integrals(y: np.ndarray, grid: SampleGrid, block: Block) -> np.ndarray:
     """Integral of ``y`` over each whole period of ``block`` (exact period boundaries)."""
-    cum = cumulative_integral(y, grid.dt)
-    return np.diff(integral_at(y, cum, grid, block.boundaries()))
+    s, sub = _around(grid, block)
+    ys = y[s]
+    cum = cumulative_integral(ys, sub.dt)
+    return np.diff(integral_at(ys, cum, sub, block.boundaries()))
 
 
 def block_mean(y: np.ndarray, grid: SampleGrid, block: Block) -> float:
@@ -129,11 +139,22 @@ def fundamental(y: np.ndarray, grid: SampleGrid, block: Block, t_ref: float | No
     periods, ``w = 2 pi / T``; ``t_ref`` defaults to the block start. A sine
     ``A sin(w (t - t_ref))`` has ``Y = -i A``.
     """
+    return fundamentals([y], grid, block, t_ref)[0]
+
+
+def fundamentals(ys, grid: SampleGrid, block: Block, t_ref: float | None = None) -> list[complex]:
+    """:func:`fundamental` of several signals on one grid (one phasor for all)."""
     t_ref = block.t_start if t_ref is None else t_ref
     w = 2.0 * np.pi / block.period
-    phasor = np.exp(-1j * w * (grid.times() - t_ref))
-    total = period_integrals(y * phasor, grid, block).sum()
-    return complex(2.0 * total / (block.n_periods * block.period))
+    s, sub = _around(grid, block)
+    phasor = np.exp(-1j * w * (sub.times() - t_ref))
+    ends = block.boundaries()[[0, -1]]
+    out = []
+    for y in ys:
+        yp = y[s] * phasor
+        total = np.diff(integral_at(yp, cumulative_integral(yp, sub.dt), sub, ends))[0]
+        out.append(complex(2.0 * total / (block.n_periods * block.period)))
+    return out
 
 
 def whole_periods(grid: SampleGrid, frequency: float) -> int:
@@ -249,11 +270,17 @@ def periods_max_min(
     return ymax, ymin
 
 
+@functools.lru_cache(maxsize=16)
+def _parabola_fit(w: int) -> np.ndarray:
+    """Least-squares operator (3, 2w+1) of a parabola on the offsets -w..w."""
+    s = np.arange(-w, w + 1)
+    return np.linalg.pinv(np.stack([np.ones_like(s), s, s * s], axis=1).astype(float))
+
+
 def _parabola_vertex(y: np.ndarray, j: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertex offset, vertex value and concavity of the LS parabola through y[j-w : j+w+1]."""
     s = np.arange(-w, w + 1)
-    design = np.stack([np.ones_like(s), s, s * s], axis=1).astype(float)
-    c0, c1, c2 = np.linalg.pinv(design) @ y[j[:, None] + s[None, :]].T
+    c0, c1, c2 = _parabola_fit(w) @ y[j[:, None] + s[None, :]].T
     concave = c2 < 0
     with np.errstate(divide="ignore", invalid="ignore"):
         offset = np.where(concave, -c1 / (2.0 * c2), np.inf)

@@ -26,7 +26,7 @@ from fdlab.processing.blocks import (
     Block,
     SampleGrid,
     block_mean,
-    fundamental,
+    fundamentals,
     period_integrals,
     periods_max_min,
 )
@@ -112,8 +112,10 @@ def block_phase_lag(force: np.ndarray, other: np.ndarray, grid: SampleGrid, bloc
     Unlike :func:`fdlab.harmonics.phase_lag` the block need not hold a whole number of
     samples per period (exact period boundaries, :func:`fdlab.processing.blocks.fundamental`).
     """
-    F = fundamental(force, grid, block)
-    V = fundamental(other, grid, block)
+    return _lag(*fundamentals([force, other], grid, block))
+
+
+def _lag(F: complex, V: complex) -> float:
     if F == 0 or V == 0:
         return float("nan")
     return float(np.angle(F / V))
@@ -156,13 +158,14 @@ def block_quantities(
     F0_periods = force_amplitude_periods(force, grid, block, peak_halfwidth)
     s = block.sample_slice(grid)
     v_mean = block_mean(velocity, grid, block)
+    Fh, Vh, Frh = fundamentals([force, velocity, Fr], grid, block)
     return BlockQuantities(
         F0=float(F0_periods.mean()),
         F0_periods=F0_periods,
         Ed=float(Ed_periods.mean()),
         Ed_periods=Ed_periods,
-        phase=block_phase_lag(force, velocity, grid, block),
-        phase_friction=block_phase_lag(force, Fr, grid, block),
+        phase=_lag(Fh, Vh),
+        phase_friction=_lag(Fh, Frh),
         friction_direct=sliding_friction(Fr[s] - Fr_mean, velocity[s] - v_mean),
         Fr_mean=Fr_mean,
         force_mean=block_mean(force, grid, block),
