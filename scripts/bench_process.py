@@ -12,8 +12,8 @@ frequencies x up/down sweeps. Then, in this one process and interleaved, it time
 (c) the same with the plots (reported, not part of the target).
 
 and prints the times and the ratio (b)/(a) (target <= 3). Peak memory of (b) is
-measured in a fresh subprocess with ``resource.getrusage`` (max RSS; target < 500 MB),
-next to the max RSS of a subprocess that only imports fdlab, h5py and pandas.
+measured in a fresh subprocess (VmHWM and tracemalloc's peak; target < 500 MB), next
+to the peak RSS of a subprocess that only imports the pipeline.
 
     python scripts/bench_process.py [--records 1000] [--samples 8192] [--repeat 3]
 """
@@ -101,17 +101,24 @@ def process(path: Path, out: Path, plots: bool) -> None:
     process_run(path, out, plots=plots)
 
 
+# VmHWM (peak resident set of this process image) rather than getrusage's ru_maxrss,
+# which Linux carries over across exec from the forking parent (this large process).
 _MEM = """
-import resource, sys
+import tracemalloc
+tracemalloc.start()
 {body}
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+peak_py = tracemalloc.get_traced_memory()[1] / 2**20
+hwm = [ln for ln in open("/proc/self/status") if ln.startswith("VmHWM")][0].split()[1]
+print(int(hwm) / 1024, peak_py)
 """
 
 
-def peak_rss_mb(body: str) -> float:
+def peak_memory_mb(body: str) -> tuple[float, float]:
+    """(peak RSS, peak of memory traced by tracemalloc) of a fresh interpreter, MB."""
     out = subprocess.run([sys.executable, "-c", _MEM.format(body=body)], check=True,
                          capture_output=True, text=True)
-    return float(out.stdout.strip().splitlines()[-1])
+    rss, traced = out.stdout.strip().splitlines()[-1].split()
+    return float(rss), float(traced)
 
 
 def main() -> None:
@@ -141,10 +148,12 @@ def main() -> None:
             print(f"{k:>10}: {v:7.2f} s  ({1e3 * v / args.records:.2f} ms per record)")
         print(f"process with plots: {with_plots:.2f} s (plots not part of the target)")
         print(f"ratio process / h5py read: {best['process'] / best['h5py read']:.2f}  (target <= 3)")
-        base = peak_rss_mb("import fdlab, h5py, pandas, numpy")
-        peak = peak_rss_mb(f"from fdlab.processing.pipeline import process_run\n"
-                           f"process_run({str(run)!r}, {str(Path(tmp) / 'out_mem')!r}, plots=False)")
-        print(f"peak RSS of process: {peak:.0f} MB (imports alone: {base:.0f} MB; target < 500 MB)")
+        base, _ = peak_memory_mb("from fdlab.processing.pipeline import process_run")
+        peak, traced = peak_memory_mb(
+            f"from fdlab.processing.pipeline import process_run\n"
+            f"process_run({str(run)!r}, {str(Path(tmp) / 'out_mem')!r}, plots=False)")
+        print(f"peak RSS of process: {peak:.0f} MB (imports alone: {base:.0f} MB; "
+              f"peak traced allocations {traced:.0f} MB; target < 500 MB)")
 
 
 if __name__ == "__main__":
