@@ -134,8 +134,9 @@ def test_threshold_of_a_coulomb_sweep():
     # the record just below the threshold has a stick of ~1.4 samples per half period,
     # below the detector's 3-sample resolution: the split may be one step low, no more
     assert sweep.F0_low < true_thr < sweep.F0_high * 1.04 * 1.001
-    assert sweep.method.startswith("stick fraction")
-    # the interpolation error is the noise band (stick fraction offset < 0.01, i.e. 1 %
-    # of f_r at slope 1.31) plus curvature (< 0.3 %): 2 % (the issue asks 5 %)
+    assert sweep.method.startswith("Coulomb stick-fraction curve through 3")
+    # the interpolation error is the bias of the measured stick fractions (< 0.01, i.e.
+    # < 1 % of f_r at slope 1.31 of the Coulomb curve) and their noise: 2 % (the issue
+    # asks 5 %)
     assert_allclose(sweep.F0_threshold, true_thr, rtol=0.02)
     assert_allclose(sweep.friction_N, friction, rtol=0.02)
