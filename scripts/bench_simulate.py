@@ -1,0 +1,283 @@
+"""Speed benchmark of issue 2, section 10: fdlab's periodic solutions against a baseline.
+
+The baseline is the straightforward solution a user would write with scipy: the free
+mass ``m dv/dt = F0 sin(w0 t) - F_r`` integrated by ``scipy.integrate.solve_ivp``
+(DOP853) phase by phase, with a terminal event at ``v = 0``, a stick check there
+(``|F_ex| <= Fs``: stick until ``|F_ex|`` reaches ``Fs``, located by a second event), run
+from rest period after period until ``e_d`` changes by less than a tolerance between
+successive periods, and ``e_d`` (Eq. 10) taken from the last period.
+
+Cases (the paper scene m = 1 kg, w0 = 1 rad/s, F0 = 1 N, so v0 = 1 m/s):
+
+* ``fig2``: Coulomb, 200 levels of f_r in (0, 1); required e_d error <= 1e-9 against the
+  closed form (fdlab.theory).
+* ``fig4a``: Stribeck, gamma = 0.7, delta = 1, v_s = 0.001, 0.01, 0.1, 1 m/s, 100 levels
+  each; required e_d error <= 1e-6 against a much tighter baseline run (the reference).
+
+Both sides run in this one process on the same levels; the table gives wall times, the
+largest e_d errors and the speed ratio (targets: >= 100 for fig2, >= 20 for fig4a).
+
+    python scripts/bench_simulate.py                   # everything (several minutes)
+    python scripts/bench_simulate.py --levels 20       # reduced set, quick
+    python scripts/bench_simulate.py --baseline-only   # without fdlab's simulator
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from fdlab import theory
+
+M, W0, F0 = 1.0, 1.0, 1.0
+PERIOD = 2.0 * math.pi / W0
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Settings of the baseline: integrator tolerances and the steady-state criterion."""
+
+    rtol: float
+    atol: float
+    steady: float  # stop when |e_d(k) - e_d(k-1)| < steady
+    #: largest step of a slip phase, in units of the time ``m v_s / F0`` in which the force
+    #: scale changes the velocity by one Stribeck velocity (None: no limit). Without it
+    #: DOP853 now and then steps over the sharp rise of g(|v|) just before v = 0 and settles
+    #: on a wrong e_d (5e-5 off at v_s = 0.001 m/s, f_r = 0.36), whatever rtol is.
+    max_step_vs: float | None = None
+    max_periods: int = 20000
+
+
+# Tuned so that the baseline meets the issue's error bounds (see the report printed by
+# --tune): e_d changes between periods as rho^(2k) with rho = ((s - f)/(s + f))^2 for
+# continuous Coulomb sliding (s = sin a), so for small f the error is ~ steady / (1 - rho^2)
+# ~ steady / (8 f); 1e-11 keeps f = 0.005 within 1e-9 (2.4e-10 measured; rtol 1e-9 gave
+# 5.6e-10, steady 1e-10 gave 2.4e-9).
+BASELINE = {
+    "fig2": Tolerances(rtol=1e-10, atol=1e-12, steady=1e-11),
+    "fig4a": Tolerances(rtol=1e-9, atol=1e-12, steady=1e-9, max_step_vs=10.0),
+}
+# the reference for the Stribeck case: the same method, much tighter (steady 1e-11 rather
+# than lower: below ~1e-12 the period-to-period rounding noise can stall the criterion)
+REFERENCE = Tolerances(rtol=1e-13, atol=1e-15, steady=1e-11, max_step_vs=10.0, max_periods=50000)
+
+
+def baseline_ed(Fs: float, slip_force: Callable[[float], float], tol: Tolerances,
+                vs: float | None = None) -> tuple[float, int]:
+    """e_d of the periodic solution reached from rest, the straightforward way.
+
+    Parameters
+    ----------
+    Fs : float
+        Static friction force [N].
+    slip_force : callable
+        Magnitude of the friction force while sliding at speed ``|v| > 0`` [N].
+    tol : Tolerances
+        Integrator tolerances and steady-state criterion.
+    vs : float, optional
+        Stribeck velocity [m/s], for ``tol.max_step_vs``.
+
+    Returns
+    -------
+    (float, int)
+        e_d of the last period and the number of periods run.
+    """
+
+    def force(t: float) -> float:
+        return F0 * math.sin(W0 * t)
+
+    def rest(t, y):
+        return [0.0]
+
+    def breakaway(t, y):  # |F_ex| reaches Fs
+        return abs(force(t)) - Fs
+
+    breakaway.terminal, breakaway.direction = True, 1.0
+
+    def slip_rhs(s):
+        def rhs(t, y):
+            fr = s * slip_force(abs(y[0]))
+            return [(force(t) - fr) / M, fr * y[0]]
+
+        def stop(t, y):
+            return y[0]
+
+        stop.terminal, stop.direction = True, -s
+        return rhs, stop
+
+    slips = {1.0: slip_rhs(1.0), -1.0: slip_rhs(-1.0)}
+    max_step = math.inf if tol.max_step_vs is None or vs is None else tol.max_step_vs * M * vs / F0
+    t, v = 0.0, 0.0
+    previous = math.nan
+    for k in range(tol.max_periods):
+        t_end = (k + 1) * PERIOD
+        energy = 0.0
+        while t < t_end:
+            if v == 0.0:
+                if abs(force(t)) <= Fs:  # stick check
+                    # a zero right-hand side lets the step grow: cap it so that the window
+                    # where |F_ex| > Fs (2 arccos(Fs/F0)/w0, 0.2 s at f_r = 0.995) is not skipped
+                    sol = solve_ivp(rest, (t, t_end), [0.0], events=breakaway, max_step=PERIOD / 100)
+                    t = float(sol.t_events[0][0]) if sol.status == 1 else t_end
+                    if sol.status != 1:
+                        break
+                s = 1.0 if force(t) > 0 else -1.0
+            rhs, stop = slips[s]
+            sol = solve_ivp(rhs, (t, t_end), [v, energy], method="DOP853", events=stop,
+                            rtol=tol.rtol, atol=tol.atol, max_step=max_step)
+            t, v, energy = float(sol.t[-1]), float(sol.y[0, -1]), float(sol.y[1, -1])
+            if sol.status == 1:
+                v = 0.0
+        e_d = M * W0**2 * energy / F0**2  # Eq. 10
+        if k >= 2 and abs(e_d - previous) < tol.steady:
+            return e_d, k + 1
+        previous = e_d
+    raise RuntimeError(f"baseline: no steady state after {tol.max_periods} periods (Fs = {Fs})")
+
+
+# --------------------------------------------------------------------------- cases
+
+
+def levels(count: int) -> np.ndarray:
+    """``count`` friction levels evenly inside (0, 1), ends excluded."""
+    return np.linspace(0.0, 1.0, count + 2)[1:-1]
+
+
+def coulomb_force(Fs: float) -> Callable[[float], float]:
+    return lambda speed: Fs
+
+
+def stribeck_force(Fs: float, gamma: float, vs: float, delta: float) -> Callable[[float], float]:
+    return lambda speed: Fs * (gamma + (1.0 - gamma) * math.exp(-((speed / vs) ** delta)))
+
+
+@dataclass
+class Case:
+    name: str
+    law: str  # "coulomb" or "stribeck"
+    params: dict
+    fr: np.ndarray
+    bound: float
+
+
+def make_cases(n_fig2: int, n_fig4: int, vs_list: list[float]) -> list[Case]:
+    cases = [Case("fig2 Coulomb", "coulomb", {}, levels(n_fig2), 1e-9)]
+    for vs in vs_list:
+        cases.append(Case(f"fig4a Stribeck vs={vs:g}", "stribeck",
+                          {"gamma": 0.7, "vs": vs, "delta": 1.0}, levels(n_fig4), 1e-6))
+    return cases
+
+
+def run_baseline(case: Case, tol: Tolerances) -> tuple[np.ndarray, float, int]:
+    out = np.empty(case.fr.size)
+    periods = 0
+    t0 = time.perf_counter()
+    for i, f in enumerate(case.fr):
+        Fs = f * F0
+        g = coulomb_force(Fs) if case.law == "coulomb" else stribeck_force(Fs, **case.params)
+        out[i], n = baseline_ed(Fs, g, tol, case.params.get("vs"))
+        periods += n
+    return out, time.perf_counter() - t0, periods
+
+
+def run_fdlab(case: Case) -> tuple[np.ndarray, float, bool]:
+    from fdlab.excitation import Excitation
+    from fdlab.friction import Coulomb, Stribeck
+    from fdlab.scene import Scene
+    from fdlab.simulation import find_periodic_solution
+
+    exc = Excitation.sine(F0=F0, w0=W0)
+    out = np.empty(case.fr.size)
+    converged = True
+    t0 = time.perf_counter()
+    for i, f in enumerate(case.fr):
+        law = Coulomb(Fs=f * F0) if case.law == "coulomb" else Stribeck(Fs=f * F0, **case.params)
+        sol = find_periodic_solution(Scene(m=M, law=law, excitation=exc))
+        out[i] = sol.e_d
+        converged &= bool(sol.converged)
+    return out, time.perf_counter() - t0, converged
+
+
+def reference(case: Case) -> tuple[np.ndarray, str]:
+    if case.law == "coulomb":
+        return np.asarray(theory.coulomb_ed(case.fr)), "closed form"
+    ref, _, _ = run_baseline(case, REFERENCE)
+    return ref, f"baseline rtol={REFERENCE.rtol:g} steady={REFERENCE.steady:g}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--levels", type=int, default=None,
+                    help="friction levels per curve for every case (default 200 for fig2, 100 for fig4a)")
+    ap.add_argument("--vs", type=float, nargs="+", default=[0.001, 0.01, 0.1, 1.0],
+                    help="Stribeck velocities [m/s] of the fig4a set")
+    ap.add_argument("--only", choices=["fig2", "fig4a"], default=None, help="run one set only")
+    ap.add_argument("--baseline-only", action="store_true", help="do not run fdlab's simulator")
+    args = ap.parse_args(argv)
+
+    n2 = args.levels or 200
+    n4 = args.levels or 100
+    cases = make_cases(n2, n4, args.vs)
+    if args.only == "fig2":
+        cases = cases[:1]
+    elif args.only == "fig4a":
+        cases = cases[1:]
+
+    rows = []
+    for case in cases:
+        key = "fig2" if case.law == "coulomb" else "fig4a"
+        tol = BASELINE[key]
+        print(f"[{case.name}] reference ...", file=sys.stderr, flush=True)
+        ref, ref_name = reference(case)
+        print(f"[{case.name}] baseline ...", file=sys.stderr, flush=True)
+        base, t_base, periods = run_baseline(case, tol)
+        err_base = float(np.max(np.abs(base - ref)))
+        row = {"case": case.name, "n": case.fr.size, "bound": case.bound, "ref": ref_name,
+               "t_base": t_base, "err_base": err_base, "periods": periods,
+               "tol": f"rtol={tol.rtol:g} atol={tol.atol:g} steady={tol.steady:g}"}
+        if not args.baseline_only:
+            print(f"[{case.name}] fdlab ...", file=sys.stderr, flush=True)
+            fd, t_fd, conv = run_fdlab(case)
+            row.update(t_fd=t_fd, err_fd=float(np.max(np.abs(fd - ref))), conv=conv,
+                       err_cross=float(np.max(np.abs(fd - base))))
+        rows.append(row)
+
+    print()
+    print(f"{'case':<26} {'n':>4} {'bound':>7} {'baseline s':>11} {'err base':>9} "
+          f"{'fdlab s':>9} {'err fdlab':>9} {'ratio':>8}  ok")
+    for r in rows:
+        ok = r["err_base"] <= r["bound"]
+        if "t_fd" in r:
+            ratio = r["t_base"] / r["t_fd"]
+            ok = ok and r["err_fd"] <= r["bound"] and r["conv"]
+            print(f"{r['case']:<26} {r['n']:>4} {r['bound']:>7.0e} {r['t_base']:>11.2f} "
+                  f"{r['err_base']:>9.1e} {r['t_fd']:>9.3f} {r['err_fd']:>9.1e} {ratio:>8.1f}  "
+                  f"{'yes' if ok else 'NO'}")
+        else:
+            print(f"{r['case']:<26} {r['n']:>4} {r['bound']:>7.0e} {r['t_base']:>11.2f} "
+                  f"{r['err_base']:>9.1e} {'-':>9} {'-':>9} {'-':>8}  {'yes' if ok else 'NO'}")
+    if any("t_fd" in r for r in rows):
+        for key, target in (("coulomb", 100.0), ("stribeck", 20.0)):
+            sel = [r for r in rows if key in r["case"].lower() and "t_fd" in r]
+            if sel:
+                tb = sum(r["t_base"] for r in sel)
+                tf = sum(r["t_fd"] for r in sel)
+                print(f"total {key:<9}: baseline {tb:.2f} s, fdlab {tf:.3f} s, ratio {tb / tf:.1f} "
+                      f"(target >= {target:g})")
+    print()
+    for r in rows:
+        print(f"{r['case']}: reference = {r['ref']}; baseline {r['tol']}, {r['periods']} periods in all"
+              + (f"; |fdlab - baseline| max {r['err_cross']:.1e}, all converged: {r['conv']}"
+                 if "t_fd" in r else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
