@@ -13,7 +13,8 @@ import pytest
 from fdlab.errors import FdlabInputError
 from fdlab.ingest import ingest
 from fdlab.io import read_record
-from fdlab.runfile import load_schema, open_run, validate_run
+from fdlab.runfile import describe, load_schema, open_run, validate_run
+from fdlab.runfile.validate import fast_validator, schema_problems
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -85,11 +86,22 @@ def _broken(tmp_path, run, fn):
      ["clipped"]),
 ])
 def test_validator_rejects_hand_broken_files(tmp_path, rawdata_run, fn, words):
-    problems = validate_run(_broken(tmp_path, rawdata_run, fn))
+    bad = _broken(tmp_path, rawdata_run, fn)
+    problems = validate_run(bad)
     assert problems, "the validator accepted a broken file"
     text = "\n".join(problems)
     for w in words:
         assert w in text, text
+    # the writer's quick check (jsonschema_rs) says yes/no exactly where jsonschema does
+    with h5py.File(bad, "r") as f:
+        description = describe(f)
+    assert fast_validator().is_valid(description) == (schema_problems(description) == [])
+
+
+def test_fast_schema_check_accepts_the_writer_output(rawdata_run):
+    with h5py.File(rawdata_run, "r") as f:
+        description = describe(f)
+    assert fast_validator().is_valid(description) and schema_problems(description) == []
 
 
 def test_validator_on_float32_channel(tmp_path, rawdata_run):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from pathlib import Path
@@ -18,13 +19,41 @@ def _where(path) -> str:
     return "/" + "/".join(str(p) for p in path if p not in ("attrs", "groups", "datasets"))
 
 
-def schema_problems(description: dict) -> list[str]:
-    """Schema violations of a description (see :func:`fdlab.runfile.schema.describe`)."""
-    validator = jsonschema.Draft202012Validator(load_schema())
-    out = []
-    for err in sorted(validator.iter_errors(description), key=lambda e: list(e.absolute_path)):
-        out.append(f"{_where(err.absolute_path)}: {err.message}")
-    return out
+@functools.cache
+def _validator() -> jsonschema.Draft202012Validator:
+    """The run-file schema checker, built once per process (it gives the messages)."""
+    return jsonschema.Draft202012Validator(load_schema())
+
+
+@functools.cache
+def fast_validator():
+    """The same schema compiled by ``jsonschema_rs`` (Rust), or None when not installed.
+
+    It checks one record description in about 5 us where ``jsonschema`` takes 1.5 ms
+    (``scripts/bench_ingest.py``), which makes checking every record at ingest
+    affordable. Only its yes/no is used: the messages always come from ``jsonschema``,
+    so they do not depend on what is installed (``tests/test_runfile.py`` checks that
+    the two agree on the writer's files and on hand-broken ones).
+    """
+    try:
+        import jsonschema_rs
+    except ImportError:  # pragma: no cover - depends on the environment
+        return None
+    return jsonschema_rs.validator_for(load_schema())
+
+
+def schema_problems(description: dict, *, fast: bool = False) -> list[str]:
+    """Schema violations of a description (see :func:`fdlab.runfile.schema.describe`).
+
+    With ``fast``, a description that :func:`fast_validator` accepts is not checked again
+    by ``jsonschema``; a rejected one is, for the messages.
+    """
+    quick = fast_validator() if fast else None
+    if quick is not None and quick.is_valid(description):
+        return []
+    errors = sorted(_validator().iter_errors(description),
+                    key=lambda e: [str(p) for p in e.absolute_path])
+    return [f"{_where(err.absolute_path)}: {err.message}" for err in errors]
 
 
 def consistency_problems(description: dict) -> list[str]:

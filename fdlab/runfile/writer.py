@@ -19,7 +19,8 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-from h5py import h5a, h5s, h5t
+from h5py import h5a, h5d, h5s, h5t
+from h5py._objects import ObjectID
 
 from fdlab import __version__
 from fdlab.campaign import ManifestRow
@@ -127,21 +128,29 @@ def _dataset_name(label: str) -> str:
 _SCALAR = h5s.create(h5s.SCALAR)
 _STR = h5py.string_dtype()
 _STR_TID = h5t.py_create(_STR, logical=True)
+_STR_MTID = h5t.py_create(_STR)  # memory type: Python str objects, converted by h5py
+#: HDF5 type of each scalar attribute kind, created once: the same types as
+#: ``obj.attrs[k] = v`` (variable-length UTF-8 strings, native numbers).
+_NUMBER_TIDS = {np.dtype(t): h5t.py_create(np.dtype(t)) for t in ("f8", "i8", "i1")}
 
 
-def _set_attrs(obj: h5py.HLObject, attrs: dict) -> dict:
+def _set_attrs(obj: h5py.HLObject | ObjectID, attrs: dict) -> dict:
     """Create scalar attributes (new names only) and return their description.
 
-    The same HDF5 types as ``obj.attrs[k] = v`` (variable-length UTF-8 strings, native
-    numbers), through the low-level API: h5py's ``attrs.__setitem__`` writes each
-    attribute under a temporary name and renames it, which doubles the cost.
+    Through the low-level API with the HDF5 types created once and passed as the memory
+    type: h5py's ``attrs.__setitem__`` writes each attribute under a temporary name and
+    renames it, and ``AttrID.write`` without ``mtype`` builds the type again for every
+    attribute; together they triple the cost of an attribute (scripts/bench_ingest.py).
     """
+    oid = obj if isinstance(obj, ObjectID) else obj.id
     for key, value in attrs.items():
         if isinstance(value, str):
-            h5a.create(obj.id, key.encode(), _STR_TID, _SCALAR).write(np.array(value, dtype=_STR))
+            h5a.create(oid, key.encode(), _STR_TID, _SCALAR).write(
+                np.array(value, dtype=_STR), mtype=_STR_MTID)
         else:
             arr = np.asarray(value)
-            h5a.create(obj.id, key.encode(), h5t.py_create(arr.dtype), _SCALAR).write(arr)
+            tid = _NUMBER_TIDS[arr.dtype]
+            h5a.create(oid, key.encode(), tid, _SCALAR).write(arr, mtype=tid)
     return {k: attr_value(v) for k, v in attrs.items()}
 
 
@@ -149,11 +158,16 @@ def _node(attrs: dict) -> dict:
     return {"attrs": attrs, "datasets": {}, "groups": {}}
 
 
+_F64 = h5t.IEEE_F64LE
+
+
 def _put_channel(group: h5py.Group, node: dict, name: str, ch: Channel) -> None:
     # Contiguous float64, no compression: measurement noise makes gzip/lzf gain little on
     # float64 samples while they cost write and read time (scripts/bench_ingest.py).
+    # Low-level create + one write: group.create_dataset costs twice as much in Python.
     data = np.ascontiguousarray(ch.data, dtype=np.float64)
-    ds = group.create_dataset(name, data=data)
+    ds = h5d.create(group.id, name.encode(), _F64, h5s.create_simple(data.shape))
+    ds.write(h5s.ALL, h5s.ALL, data)
     node["datasets"][name] = {"dtype": "float64", "shape": list(data.shape),
                               "attrs": _set_attrs(ds, _channel_attrs(ch))}
 
@@ -252,7 +266,7 @@ def write_run(
             }))
             _lines(camp, camp_node, "refused", refused)
             _lines(camp, camp_node, "warnings", warnings)
-        problems = schema_problems(root) + consistency_problems(root)
+        problems = schema_problems(root, fast=True) + consistency_problems(root)
         if problems:
             raise FdlabError(f"{path}: the written run file fails its schema (a bug in fdlab, "
                              f"please report): {problems[0]}")
