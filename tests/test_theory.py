@@ -154,3 +154,23 @@ def test_bad_input_is_refused() -> None:
         theory.coulomb_ed(0.3, branch="upper")
     with pytest.raises(FdlabInputError, match="f = "):
         theory.coulomb_ed([0.1, np.nan])
+
+
+@pytest.mark.parametrize("gamma", [0.7, 0.5])
+def test_one_periodic_solution_on_both_sides_of_the_switch(gamma: float) -> None:
+    """The event-driven simulator (independent: exact stick, shooting) reaches the theory's
+    branch from rest and finds no second stable solution from the sliding start."""
+    from fdlab.excitation import Excitation
+    from fdlab.friction import Coulomb
+    from fdlab.scene import Scene
+    from fdlab.simulation import find_periodic_solution
+
+    f_star = theory.stick_slip_threshold(gamma)
+    for f in (f_star - 0.02, f_star - 1e-4, f_star + 1e-4, f_star + 0.02):
+        scene = Scene(m=1.0, law=Coulomb(Fs=f, Fd=gamma * f), excitation=Excitation.sine(1.0, 1.0))
+        sol = find_periodic_solution(scene, check_alternatives=True)
+        assert sol.converged
+        assert sol.regime == theory.coulomb_regime(f, gamma)
+        # both sides are closed form up to event location: 1e-12 is far above rounding
+        assert sol.e_d == pytest.approx(theory.coulomb_ed(f, gamma), abs=1e-12)
+        assert not sol.alternatives
