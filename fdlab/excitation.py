@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -50,6 +52,9 @@ class Excitation:
         object.__setattr__(self, "cos", c)
         object.__setattr__(self, "sin", s)
         object.__setattr__(self, "_n", np.arange(1, n + 1, dtype=float))
+        # plain-float copies for the scalar fast paths of the event search
+        nz = [i for i in range(n) if c[i] != 0.0 or s[i] != 0.0]
+        object.__setattr__(self, "_terms", [(float((i + 1) * self.w0), float(c[i]), float(s[i])) for i in nz])
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -107,6 +112,13 @@ class Excitation:
     @property
     def amplitude(self) -> float:
         """Half of (max - min) over a period (the amplitude of Eq. 20)."""
+        cached = self.__dict__.get("_amplitude")
+        if cached is None:
+            cached = self._amplitude_from_samples()
+            object.__setattr__(self, "_amplitude", cached)
+        return cached
+
+    def _amplitude_from_samples(self) -> float:
         t = np.linspace(0.0, self.period, 64 * self.n_harmonics + 1)
         f = self.force(t)
         # refine the extrema with a parabola through the three samples around each
@@ -116,7 +128,7 @@ class Excitation:
             y0, y1, y2 = f[i - 1], f[i], f[i + 1]
             den = y0 - 2 * y1 + y2
             out.append(y1 - 0.125 * (y2 - y0) ** 2 / den if den != 0 else y1)
-        return 0.5 * (out[0] - out[1])
+        return float(0.5 * (out[0] - out[1]))
 
     @property
     def peak(self) -> float:
@@ -130,8 +142,50 @@ class Excitation:
 
     def force(self, t: ArrayLike) -> np.ndarray:
         """F(t)."""
+        if len(self._terms) == 1:
+            om, a, b = self._terms[0]
+            ph = om * np.asarray(t, dtype=float)
+            return self.a0 + (a * np.cos(ph) + b * np.sin(ph) if a else b * np.sin(ph))
         ph = self._phases(t)
         return self.a0 + np.cos(ph) @ self.cos + np.sin(ph) @ self.sin
+
+    def force_at(self, t: float) -> float:
+        """F(t) for one instant (plain floats, no numpy overhead)."""
+        out = self.a0
+        for om, a, b in self._terms:
+            ph = om * t
+            out += a * math.cos(ph) + b * math.sin(ph)
+        return out
+
+    def integral_at(self, t0: float, t: float) -> float:
+        """:meth:`integral` for one instant."""
+        tau = t - t0
+        out = self.a0 * tau
+        for om, a, b in self._terms:
+            sh = 2.0 * math.sin(0.5 * om * tau) / om
+            mid = 0.5 * om * (t + t0)
+            out += sh * (a * math.cos(mid) + b * math.sin(mid))
+        return out
+
+    def dforce_at(self, t: float) -> float:
+        """dF/dt for one instant."""
+        out = 0.0
+        for om, a, b in self._terms:
+            ph = om * t
+            out += om * (b * math.cos(ph) - a * math.sin(ph))
+        return out
+
+    def double_integral_at(self, t0: float, t: float) -> float:
+        """:meth:`double_integral` for one instant."""
+        tau = t - t0
+        out = 0.5 * self.a0 * tau * tau
+        for om, a, b in self._terms:
+            th = om * tau
+            tms = th**3 / 6 - th**5 / 120 + th**7 / 5040 if abs(th) < 1e-3 else th - math.sin(th)
+            omc = 2.0 * math.sin(0.5 * th) ** 2
+            c0, s0 = math.cos(om * t0), math.sin(om * t0)
+            out += (a * (c0 * omc - s0 * tms) + b * (s0 * omc + c0 * tms)) / (om * om)
+        return out
 
     def dforce(self, t: ArrayLike) -> np.ndarray:
         """dF/dt."""
@@ -143,6 +197,11 @@ class Excitation:
         """``int_{t0}^{t} F(u) du``, written without cancellation for t near t0."""
         t = np.asarray(t, dtype=float)
         tau = t - t0
+        if len(self._terms) == 1:  # one harmonic (a sine): no outer products
+            om, a, b = self._terms[0]
+            sh = (2.0 / om) * np.sin((0.5 * om) * tau)
+            mid = (0.5 * om) * (t + t0)
+            return self.a0 * tau + sh * (a * np.cos(mid) + b * np.sin(mid) if a else b * np.sin(mid))
         om = self._n * self.w0
         half = np.multiply.outer(tau, om) / 2
         mid = np.multiply.outer(t + t0, om) / 2

@@ -8,6 +8,8 @@ exactly and the friction force is whatever balances the applied force (Eq. 1).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from fdlab.errors import FdlabConvergenceError
@@ -24,7 +26,7 @@ def grid_step(scene) -> float:
 
 
 def integrate(scene, t0: float, x0: float, v0: float, t1: float, rtol: float = 1e-12,
-              keep: bool = True) -> tuple[list[Phase], float, float]:
+              keep: bool = True, sensitivity: bool = False):
     """Integrate a scene with a set-valued law from ``t0`` to ``t1``.
 
     Parameters
@@ -39,12 +41,20 @@ def integrate(scene, t0: float, x0: float, v0: float, t1: float, rtol: float = 1
         Relative tolerance of the numerical slip phases (closed-form phases are exact).
     keep : bool
         Keep the phases (False to save memory when only the end state is wanted).
+    sensitivity : bool
+        Also return ``dv1/dv0`` for a scene without spring (position neutral): the
+        product of the variational factors of the slip phases,
+        ``exp(-int (c + dFslip/d|v|) / m dt)``, and of the saltation factors
+        ``a+ / a-`` of the velocity reversals; 0 once a stick phase resets the state;
+        None where a reversal is grazing (``a- = 0``).
 
     Returns
     -------
-    phases, x1, v1
+    phases, x1, v1 (, dv1_dv0)
         The phases in order and the state at ``t1``.
     """
+    if sensitivity and not scene.position_neutral:
+        raise ValueError("sensitivity is implemented for scenes without a spring only")
     law, exc = scene.law, scene.excitation
     k = scene.stiffness
     Fs = float(law.static_force)
@@ -52,6 +62,8 @@ def integrate(scene, t0: float, x0: float, v0: float, t1: float, rtol: float = 1
     xtol = 1e-15 * scene.period
     phases: list[Phase] = []
     t, x, v = float(t0), float(x0), float(v0)
+    sens: float | None = 1.0
+    m, c = scene.m, scene.damping
     n = 0
     while t < t1:
         n += 1
@@ -62,22 +74,45 @@ def integrate(scene, t0: float, x0: float, v0: float, t1: float, rtol: float = 1
             )
         if v == 0.0:
             xs = x
-            applied = float(exc.force(np.array([t]))[0]) - k * xs
+            applied = exc.force_at(t) - k * xs
             if abs(applied) <= Fs:
-                t_break = first_nonpositive(lambda tt: Fs - np.abs(exc.force(tt) - k * xs), t, t1, h, xtol)
+                sens = 0.0
+                t_break = first_nonpositive(
+                    lambda tt: Fs - np.abs(exc.force(tt) - k * xs), t, t1, h, xtol,
+                    g_at=lambda tt: Fs - abs(exc.force_at(tt) - k * xs),
+                    dg_at=lambda tt: -math.copysign(1.0, exc.force_at(tt) - k * xs) * exc.dforce_at(tt))
                 if t_break is None:
                     if keep:
                         phases.append(stick_phase(t, t1, xs))
-                    return phases, xs, 0.0
+                    return (phases, xs, 0.0, sens) if sensitivity else (phases, xs, 0.0)
                 if t_break > t and keep:
                     phases.append(stick_phase(t, t_break, xs))
                 t = t_break
-                applied = float(exc.force(np.array([t]))[0]) - k * xs
+                applied = exc.force_at(t) - k * xs
+            elif sens and phases:
+                # reversal without stick: saltation factor a+/a- of the crossing
+                f_slip = float(law.slip_force(0.0))
+                s_old = phases[-1].direction
+                a_minus = applied - s_old * f_slip
+                sens = None if a_minus == 0 else sens * (applied + s_old * f_slip) / a_minus
             direction = 1 if applied > 0 else -1
         else:
             direction = 1 if v > 0 else -1
         phase, x, v, _ = slip_until_rest(scene, t, x, v, direction, t1, rtol, h, xtol)
-        if keep:
+        if sensitivity and sens:
+            sens *= _slip_factor(scene, phase, m, c)
+        if keep or sensitivity:
             phases.append(phase)
         t = phase.t_end
-    return phases, x, v
+    return (phases, x, v, sens) if sensitivity else (phases, x, v)
+
+
+def _slip_factor(scene, phase: Phase, m: float, c: float) -> float:
+    """``exp(-int (c + dFslip/d|v|) dt / m)`` over a slip phase: the variational factor."""
+    law = scene.law
+    rate = c * phase.duration
+    if not getattr(law, "constant_slip", False):
+        from fdlab.simulation.quadrature import integrate_on
+
+        rate += integrate_on(lambda t: law.slip_force_dv(np.abs(phase.state(t)[1])), phase.breakpoints)
+    return float(np.exp(-rate / m))

@@ -20,10 +20,9 @@ from fdlab.harmonics import crossing_lag
 from fdlab.normalise import normalised_energy
 from fdlab.simulation import event_driven, smooth
 from fdlab.simulation.phases import Phase
+from fdlab.simulation.quadrature import integrate_on
 from fdlab.simulation.shooting import shoot
 
-#: Gauss-Legendre nodes used per smooth sub-interval of a phase for the energy integrals.
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(12)
 
 
 @dataclass
@@ -179,17 +178,6 @@ class PeriodicSolution:
 # --------------------------------------------------------------------------- energies
 
 
-def _quad(fun, breakpoints):
-    bp = np.asarray(breakpoints, dtype=float)
-    if len(bp) < 2:
-        return 0.0
-    a, b = bp[:-1], bp[1:]
-    mid, half = 0.5 * (a + b), 0.5 * (b - a)
-    t = (mid[:, None] + half[:, None] * _GL_X[None, :]).ravel()
-    w = (half[:, None] * _GL_W[None, :]).ravel()
-    return float(np.sum(w * fun(t)))
-
-
 def _phase_energies(scene, phases: list[Phase]):
     """E_d, W_in and damper energy of the phases by Gauss-Legendre on smooth pieces."""
     E = W = C = 0.0
@@ -206,10 +194,15 @@ def _phase_energies(scene, phases: list[Phase]):
         def f_v(t, p=p):
             return exc.force(t) * p.state(t)[1]
 
-        E += _quad(fr_v, p.breakpoints)
-        W += _quad(f_v, p.breakpoints)
+        if getattr(law, "constant_slip", False):
+            # constant slip force: E_d of the phase is Fd times the distance slid (exact)
+            x = p.state(np.array([p.t_start, p.t_end]))[0]
+            E += float(law.slip_force(0.0)) * abs(x[1] - x[0])
+        else:
+            E += integrate_on(fr_v, p.breakpoints)
+        W += integrate_on(f_v, p.breakpoints)
         if c:
-            C += _quad(lambda t, p=p: c * p.state(t)[1] ** 2, p.breakpoints)
+            C += integrate_on(lambda t, p=p: c * p.state(t)[1] ** 2, p.breakpoints)
     return E, W, C
 
 
@@ -262,18 +255,25 @@ def _solve_from(scene, start, tol, rtol, method, max_iter):
         y[idx] = zr
         return y
 
-    if set_valued:
+    if set_valued and scene.position_neutral:
         def pmap(zr):
             y = full_from(zr)
-            _, x1, v1 = event_driven.integrate(scene, 0.0, y[0], y[1], T, rtol=rtol, keep=False)
-            return np.array([x1, v1])[idx]
+            phases, x1, v1, dv = event_driven.integrate(scene, 0.0, y[0], y[1], T, rtol=rtol,
+                                                        keep=True, sensitivity=True)
+            M = None if dv is None else np.array([[dv]])
+            return np.array([x1, v1])[idx], M, (phases, x1, v1)
+    elif set_valued:
+        def pmap(zr):
+            y = full_from(zr)
+            phases, x1, v1 = event_driven.integrate(scene, 0.0, y[0], y[1], T, rtol=rtol, keep=True)
+            return np.array([x1, v1])[idx], None, (phases, x1, v1)
     else:
         def pmap(zr):
             sol = smooth.integrate_smooth(scene, 0.0, full_from(zr), T, rtol=rtol, method=method)
-            return sol.y[:, -1][idx]
+            return sol.y[:, -1][idx], None, None
 
     # one forward period first: with a stick phase it already lands on the solution
-    z1 = pmap(full0[idx])
+    z1 = pmap(full0[idx])[0]
     res = shoot(pmap, z1, scale, tol=tol, max_iter=max_iter,
                 fd_step=1e-7 if set_valued else max(1e-6, np.sqrt(rtol)))
     y0 = full_from(res.state)
@@ -283,7 +283,7 @@ def _solve_from(scene, start, tol, rtol, method, max_iter):
 def _finish(scene, res, y0, rtol, method) -> PeriodicSolution:
     T = scene.period
     if scene.law.set_valued:
-        phases, x1, v1 = event_driven.integrate(scene, 0.0, y0[0], y0[1], T, rtol=rtol, keep=True)
+        phases, x1, v1 = res.payload
         E, W, C = _phase_energies(scene, phases)
         stick = sum(p.duration for p in phases if p.kind == "stick")
         frac = stick / T

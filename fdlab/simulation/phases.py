@@ -73,6 +73,22 @@ class FreeMassSlip:
     def __init__(self, exc: Excitation, m: float, t0: float, x0: float, v0: float, force: float):
         self.exc, self.m, self.t0, self.x0, self.v0, self.force = exc, m, t0, x0, v0, force
 
+    def velocity(self, t):
+        """v(t) only (vectorised)."""
+        t = np.asarray(t, dtype=float)
+        return self.v0 + (self.exc.integral(self.t0, t) - self.force * (t - self.t0)) / self.m
+
+    def velocity_at(self, t: float) -> float:
+        return self.v0 + (self.exc.integral_at(self.t0, t) - self.force * (t - self.t0)) / self.m
+
+    def acceleration_at(self, t: float) -> float:
+        return (self.exc.force_at(t) - self.force) / self.m
+
+    def state_at(self, t: float) -> tuple[float, float]:
+        tau = t - self.t0
+        x = self.x0 + self.v0 * tau + (self.exc.double_integral_at(self.t0, t) - 0.5 * self.force * tau * tau) / self.m
+        return x, self.velocity_at(t)
+
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
         tau = t - self.t0
@@ -91,7 +107,7 @@ class LinearSlip:
 
     def __init__(self, exc: Excitation, m: float, k: float, c: float, t0: float,
                  x0: float, v0: float, force: float):
-        self.exc, self.t0 = exc, t0
+        self.exc, self.t0, self.m, self.force = exc, t0, m, force
         self.kk, self.cc = k / m, c / m
         om = exc._n * exc.w0
         den = self.kk - om**2 + 1j * om * self.cc
@@ -131,6 +147,20 @@ class LinearSlip:
         em = np.exp(self.mu * tau)
         mu = self.mu
         return (em * (ch - mu * shq), em * shq, em * (-self.kk * shq), em * (ch + mu * shq))
+
+    def velocity(self, t):
+        return self(t)[1]
+
+    def state_at(self, t: float) -> tuple[float, float]:
+        x, v = self(np.array([t]))
+        return float(x[0]), float(v[0])
+
+    def velocity_at(self, t: float) -> float:
+        return float(self(np.array([t]))[1][0])
+
+    def acceleration_at(self, t: float) -> float:
+        x, v = self(np.array([t]))
+        return (self.exc.force_at(t) - self.force - self.m * (self.cc * v[0] + self.kk * x[0])) / self.m
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
@@ -237,12 +267,14 @@ def slip_until_rest(scene, t0: float, x0: float, v0: float, direction: int, t_en
     """
     traj = closed_form_slip(scene, t0, x0, v0, direction)
     if traj is not None:
-        tc = first_nonpositive(lambda t: direction * traj(t)[1], t0, t_end, grid_step, xtol)
+        tc = first_nonpositive(lambda t: direction * traj.velocity(t), t0, t_end, grid_step, xtol,
+                               g_at=lambda t: direction * traj.velocity_at(t),
+                               dg_at=lambda t: direction * traj.acceleration_at(t))
         stop = tc is not None
         t1 = tc if stop else t_end
-        x1, v1 = traj(np.array([t1]))
+        x1, v1 = traj.state_at(t1)
         n = max(1, int(np.ceil((t1 - t0) / grid_step / 4)))
         phase = Phase("slip", t0, t1, direction, traj, np.linspace(t0, t1, n + 1))
-        return phase, float(x1[0]), (0.0 if stop else float(v1[0])), stop
+        return phase, x1, (0.0 if stop else v1), stop
     t1, x1, v1, seg, bps, stop = numeric_slip(scene, t0, x0, v0, direction, t_end, rtol, xtol)
     return Phase("slip", t0, t1, direction, seg, bps), x1, v1, stop

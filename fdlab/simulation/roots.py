@@ -10,6 +10,7 @@ positive.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -17,6 +18,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 #: Relative tolerance of the located instants: a few ulp of t.
 RTOL = 4.0 * np.finfo(float).eps
+_STEPS = np.arange(1, 65, dtype=float)
 
 
 def first_nonpositive(
@@ -25,6 +27,8 @@ def first_nonpositive(
     t1: float,
     h: float,
     xtol: float,
+    g_at: Callable[[float], float] | None = None,
+    dg_at: Callable[[float], float] | None = None,
 ) -> float | None:
     """First instant in ``(t0, t1]`` where ``g`` drops to zero or below.
 
@@ -39,6 +43,9 @@ def first_nonpositive(
         are not resolved) and then located by Brent's method.
     xtol : float
         Absolute tolerance of the located instant.
+    g_at, dg_at : callable, optional
+        Scalar ``g`` and its derivative: the bracket is then refined by a safeguarded
+        Newton iteration (a few evaluations) instead of Brent's method.
 
     Returns
     -------
@@ -52,14 +59,14 @@ def first_nonpositive(
     while a < t1:
         b = min(a + n_chunk * h, t1)
         n = max(2, int(np.ceil((b - a) / h)))
-        ts = a + (b - a) * np.arange(1, n + 1) / n
+        ts = a + ((b - a) / n) * _STEPS[:n] if n <= n_chunk else a + (b - a) * np.arange(1, n + 1) / n
         ts[-1] = b
         gs = g(ts)
         bad = np.flatnonzero(gs <= 0)
         dip = _hidden_dip(g, a, g_left, ts, gs, bad[0] if bad.size else len(ts), xtol)
         if dip is not None:
             lo, hi = dip
-            return float(brentq(lambda t: float(g(np.array([t]))[0]), lo, hi, xtol=xtol, rtol=RTOL))
+            return _refine(g, lo, hi, xtol, g_at, dg_at)
         if bad.size:
             j = int(bad[0])
             hi = float(ts[j])
@@ -71,31 +78,79 @@ def first_nonpositive(
                 lo = _positive_probe(g, a, hi)
                 if lo is None:
                     return a
-            return float(brentq(lambda t: float(g(np.array([t]))[0]), lo, hi, xtol=xtol, rtol=RTOL))
+            return _refine(g, lo, hi, xtol, g_at, dg_at, float(gs[j - 1]) if j > 0 else None, float(gs[j]))
         g_left = float(gs[-1])
         a = b
     return None
 
 
+def _refine(g, lo: float, hi: float, xtol: float, g_at, dg_at, g_lo=None, g_hi=None) -> float:
+    """The crossing in ``[lo, hi]`` (``g(lo) > 0 >= g(hi)``) to ``xtol``."""
+    if g_at is None or dg_at is None:
+        return float(brentq(lambda t: float(g(np.array([t]))[0]), lo, hi, xtol=xtol, rtol=RTOL))
+    start = None
+    if g_lo is not None and g_hi is not None and g_lo > g_hi:
+        start = lo + (hi - lo) * g_lo / (g_lo - g_hi)  # secant through the grid values
+    return newton_bracketed(g_at, dg_at, lo, hi, xtol, start=start)
+
+
+def newton_bracketed(f, df, lo: float, hi: float, xtol: float, max_iter: int = 100,
+                     start: float | None = None) -> float:
+    """Root of ``f`` in ``[lo, hi]`` with ``f(lo) > 0 >= f(hi)``: Newton steps kept inside
+    the shrinking bracket, bisection where Newton would leave it or stalls."""
+    t = start if start is not None and lo < start < hi else 0.5 * (lo + hi)
+    for _ in range(max_iter):
+        ft = f(t)
+        if ft > 0:
+            lo = t
+        else:
+            hi = t
+            if ft == 0:
+                return t
+        d = df(t)
+        t_new = t - ft / d if d != 0 and math.isfinite(d) else 0.5 * (lo + hi)
+        if not (lo < t_new < hi):
+            t_new = 0.5 * (lo + hi)
+        tol = xtol + RTOL * abs(t_new)
+        if abs(t_new - t) <= tol or hi - lo <= tol:
+            return _nonpositive_side(f, t_new, hi, tol)
+        t = t_new
+    return hi
+
+
+def _nonpositive_side(f, t: float, hi: float, tol: float) -> float:
+    """The first of ``t, t + tol, t + 2 tol, t + 4 tol, ...`` (capped at ``hi``) where
+    ``f <= 0``: the event is returned on its far side so that it is not found again."""
+    step = tol
+    while t < hi:
+        if f(t) <= 0:
+            return t
+        t = min(t + step, hi)
+        step *= 2
+    return hi
+
+
 def _hidden_dip(g, a, g_left, ts, gs, stop, xtol):
     """A crossing hidden between grid points: ``g`` dips below zero and back within a step.
 
-    Every interior local minimum of the sampled ``g`` before index ``stop`` is refined by
-    a bounded scalar minimisation; returns a bracket ``(lo, hi)`` with ``g(lo) > 0 >= g(hi)``
-    for the first dip found, or None.
+    Every local minimum ``i`` of the sampled ``g`` whose neighbours are both positive
+    (grid indices ``0 <= i <= stop - 2``, ``stop`` being the first non-positive sample or
+    the chunk length) is refined by a bounded scalar minimisation; returns a bracket
+    ``(lo, hi)`` with ``g(lo) > 0 >= g(hi)`` for the first dip found, or None.
     """
-    if stop < 1:
+    last = min(stop, len(gs)) - 2
+    if last < 0:
         return None
-    full_t = np.concatenate(([a], ts[: stop + 1] if stop < len(ts) else ts))
-    full_g = np.concatenate(([g_left], gs[: stop + 1] if stop < len(ts) else gs))
-    for i in range(1, min(stop, len(full_t) - 1)):
-        if full_g[i] <= full_g[i - 1] and full_g[i] <= full_g[i + 1]:
-            lo, hi = full_t[i - 1], full_t[i + 1]
-            res = minimize_scalar(lambda t: float(g(np.array([t]))[0]), bounds=(lo, hi),
-                                  method="bounded", options={"xatol": max(xtol, 1e-13 * abs(hi))})
-            if res.fun <= 0:
-                t_min = float(res.x)
-                return lo, t_min
+    mid = gs[: last + 1]
+    left = np.concatenate(([g_left], gs[:last]))
+    right = gs[1 : last + 2]
+    for i in np.flatnonzero((mid <= left) & (mid <= right)):
+        lo = ts[i - 1] if i > 0 else a
+        hi = ts[i + 1]
+        res = minimize_scalar(lambda t: float(g(np.array([t]))[0]), bounds=(lo, hi),
+                              method="bounded", options={"xatol": max(xtol, 1e-13 * abs(hi))})
+        if res.fun <= 0:
+            return lo, float(res.x)
     return None
 
 

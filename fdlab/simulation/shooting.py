@@ -1,22 +1,27 @@
 """Single-point shooting: Newton on the period map with the monodromy matrix.
 
-The monodromy matrix is taken by finite differences of the period map, which is exact
-through the stick/slip switches up to the difference step. Where a stick phase resets
-the state, the period map is locally constant and Newton's step is the forward
-iteration; the Floquet multipliers are then zero.
+The period map may return its own monodromy matrix (the event-driven integrator does for
+scenes without spring: variational and saltation factors through the stick/slip
+switches); otherwise it is taken by finite differences of the period map. Where a stick
+phase resets the state, the period map is locally constant and Newton's step is the
+forward iteration; the Floquet multipliers are then zero.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+#: ``period_map(z) -> (P(z), monodromy or None, payload)``
+PeriodMap = Callable[[np.ndarray], tuple[np.ndarray, "np.ndarray | None", Any]]
 
 
 @dataclass
 class ShootingResult:
-    """Outcome of :func:`shoot`."""
+    """Outcome of :func:`shoot`; ``payload`` is what the period map returned at ``state``."""
 
     state: np.ndarray
     converged: bool
@@ -24,6 +29,7 @@ class ShootingResult:
     iterations: int
     monodromy: np.ndarray
     message: str
+    payload: Any = None
 
     @property
     def floquet(self) -> np.ndarray:
@@ -32,7 +38,7 @@ class ShootingResult:
 
 
 def shoot(
-    period_map: Callable[[np.ndarray], np.ndarray],
+    period_map: PeriodMap,
     z0: np.ndarray,
     scale: np.ndarray,
     tol: float = 1e-12,
@@ -44,7 +50,8 @@ def shoot(
     Parameters
     ----------
     period_map : callable
-        ``P(z)``: the state one period later.
+        ``period_map(z) -> (P(z), M, payload)`` with ``M`` the monodromy matrix or None
+        (then finite differences are used).
     z0 : numpy.ndarray
         Initial guess.
     scale : numpy.ndarray
@@ -62,40 +69,41 @@ def shoot(
     """
     z = np.asarray(z0, dtype=float).copy()
     n = len(z)
-    Pz = period_map(z)
-    M = np.zeros((n, n))
+    Pz, M, payload = period_map(z)
     res = np.inf
     for it in range(1, max_iter + 1):
         r = Pz - z
-        res = float(np.max(np.abs(r) / scale))
         if not np.all(np.isfinite(r)):
-            return ShootingResult(z, False, np.inf, it, M, "period map returned a non-finite state")
+            return ShootingResult(z, False, np.inf, it, np.zeros((n, n)), "period map returned a non-finite state", payload)
+        res = float(np.max(np.abs(r) / scale))
+        if M is None:
+            M = _monodromy(period_map, z, Pz, scale, fd_step)
         if res <= tol:
-            if it == 1 or not np.any(M):
-                M = _monodromy(period_map, z, Pz, scale, fd_step)
-            return ShootingResult(z, True, res, it, M, "converged")
-        M = _monodromy(period_map, z, Pz, scale, fd_step)
-        A = np.eye(n) - M
+            return ShootingResult(z, True, res, it, M, "converged", payload)
         if np.max(np.abs(M)) < 1e-12:
             z_new = Pz  # the map resets the state: forward iteration is exact
         else:
+            A = np.eye(n) - M
             try:
                 step = np.linalg.solve(A, r)
+                if not np.all(np.isfinite(step)) or np.linalg.cond(A) > 1e12:
+                    step = r
             except np.linalg.LinAlgError:
                 step = r
-            if not np.all(np.isfinite(step)) or np.linalg.cond(A) > 1e12:
-                step = r
             z_new = z + step
-        P_new = period_map(z_new)
-        # safeguard: accept the Newton step only if it does not increase the residual much
+        P_new, M_new, pay_new = period_map(z_new)
+        # safeguard: fall back to the forward iteration if Newton increases the residual
         r_new = float(np.max(np.abs(P_new - z_new) / scale))
-        if r_new > 2 * res and res > tol:
-            z_new, P_new = Pz, period_map(Pz)
-        z, Pz = z_new, P_new
+        if not np.isfinite(r_new) or r_new > 2 * res:
+            z_new = Pz
+            P_new, M_new, pay_new = period_map(z_new)
+        z, Pz, M, payload = z_new, P_new, M_new, pay_new
     r = Pz - z
     res = float(np.max(np.abs(r) / scale))
+    if M is None:
+        M = _monodromy(period_map, z, Pz, scale, fd_step)
     ok = res <= tol
-    return ShootingResult(z, ok, res, max_iter, M, "converged" if ok else f"no convergence in {max_iter} iterations")
+    return ShootingResult(z, ok, res, max_iter, M, "converged" if ok else f"no convergence in {max_iter} iterations", payload)
 
 
 def _monodromy(period_map, z, Pz, scale, fd_step):
@@ -105,5 +113,5 @@ def _monodromy(period_map, z, Pz, scale, fd_step):
         h = fd_step * scale[j]
         zp = z.copy()
         zp[j] += h
-        M[:, j] = (period_map(zp) - Pz) / h
+        M[:, j] = (period_map(zp)[0] - Pz) / h
     return M
