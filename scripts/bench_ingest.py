@@ -2,16 +2,25 @@
 
 Generates a campaign of N records (default 200 records of 8192 samples x 4 channels,
 MAT Level 5) in a temporary folder with fdlab's SigLab writer, then times, in this
-one process and interleaved, (a) ``scipy.io.loadmat`` of every file and (b)
-``fdlab.ingest.ingest`` of the folder into run.h5. Prints both and the ratio
-(target: ingest <= 2x loadmat). Each is timed ``--repeat`` times; the best is used.
+one process and interleaved, (a) ``scipy.io.loadmat(path)`` of every file and (b)
+``fdlab.ingest.ingest`` of the folder into run.h5. Prints both, per record, and the
+ratio (target: ingest <= 2x loadmat). Each is timed ``--repeat`` times, interleaved;
+the best is used (the machine may be shared: the best run is the least disturbed).
 
-    python scripts/bench_ingest.py [--records 200] [--samples 8192] [--repeat 3]
+A breakdown times the parts of ingest on the same files, each alone, so that what
+cannot be removed is visible: reading and hashing the bytes, ``loadmat`` of the bytes
+(what the reader calls), the whole reader, the HDF5 floor (one group and four float64
+datasets per record with the writer's low-level calls, no attributes), the writer's
+attributes alone, and the schema check of the file's description.
+
+    python scripts/bench_ingest.py [--records 200] [--samples 8192] [--repeat 5]
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import io
 import tempfile
 import time
 from pathlib import Path
@@ -19,10 +28,16 @@ from pathlib import Path
 import h5py
 import numpy as np
 import scipy.io
+from h5py import h5d, h5g, h5s, h5t
 
+from fdlab.campaign import assign_roles, open_campaign
 from fdlab.ingest import ingest
 from fdlab.io import read_record
 from fdlab.io.siglab_write import ChannelSpec, write_vos
+from fdlab.runfile import describe
+from fdlab.runfile.validate import fast_validator, schema_problems
+from fdlab.runfile.writer import RecordEntry, _channel_attrs, _record_attrs, _set_attrs
+from fdlab.units import ROLES
 
 
 def make_campaign(folder: Path, n_records: int, n_samples: int, fs: float = 2560.0) -> None:
@@ -52,72 +67,112 @@ def make_campaign(folder: Path, n_records: int, n_samples: int, fs: float = 2560
     )
 
 
-def time_loadmat(folder: Path) -> float:
-    files = sorted(folder.glob("*.vos"))
-    t = time.perf_counter()
-    for p in files:
-        scipy.io.loadmat(p)
-    return time.perf_counter() - t
+class Bench:
+    """The timed steps, each over all files of the campaign."""
 
+    def __init__(self, camp: Path, tmp: Path) -> None:
+        self.camp, self.tmp = camp, tmp
+        self.files = sorted(camp.glob("*.vos"))
+        self.out = tmp / "run.h5"
+        c = open_campaign(camp)
+        self.entries = []
+        for row in c.present:
+            rec = read_record(camp / row.file)
+            self.entries.append(RecordEntry(rec, row, assign_roles(rec, c.rig)))
 
-def time_ingest(folder: Path, out: Path) -> float:
-    t = time.perf_counter()
-    report = ingest(folder, out)
-    elapsed = time.perf_counter() - t
-    assert report.ok and report.n_records == len(list(folder.glob("*.vos"))), report.refused
-    return elapsed
+    def loadmat(self) -> None:
+        for p in self.files:
+            scipy.io.loadmat(p)
 
+    def ingest(self) -> None:
+        report = ingest(self.camp, self.out)
+        assert report.ok and report.n_records == len(self.files), report.refused
 
-def time_reader(folder: Path) -> float:
-    """fdlab's reader alone (checks, SHA-256, SI conversion, clipping search)."""
-    files = sorted(folder.glob("*.vos"))
-    t = time.perf_counter()
-    for p in files:
-        read_record(p)
-    return time.perf_counter() - t
+    def read_and_hash(self) -> None:
+        for p in self.files:
+            hashlib.sha256(p.read_bytes()).hexdigest()
 
+    def loadmat_bytes(self) -> None:
+        for p in self.files:
+            scipy.io.loadmat(io.BytesIO(p.read_bytes()), chars_as_strings=True,
+                             squeeze_me=False)
 
-def time_hdf5_floor(folder: Path, out: Path) -> float:
-    """HDF5 alone: one group and four float64 datasets per record, no attributes."""
-    files = sorted(folder.glob("*.vos"))
-    data = np.zeros(scipy.io.loadmat(files[0])["TimeDat"].shape[0])
-    t = time.perf_counter()
-    with h5py.File(out, "w") as f:
-        for p in files:
-            g = f.create_group(p.name)
-            for role in ("force", "acceleration", "velocity", "displacement"):
-                g.create_dataset(role, data=data)
-    return time.perf_counter() - t
+    def reader(self) -> None:
+        for p in self.files:
+            read_record(p)
+
+    def hdf5_floor(self) -> None:
+        data = self.entries[0].roles["force"].data
+        space = h5s.create_simple(data.shape)
+        with h5py.File(self.tmp / "floor.h5", "w") as f:
+            recs = f.create_group("records", track_order=True)
+            for p in self.files:
+                g = h5g.create(recs.id, p.name.encode())
+                for role in ROLES:
+                    h5d.create(g, role.encode(), h5t.IEEE_F64LE, space).write(
+                        h5s.ALL, h5s.ALL, data)
+
+    def attributes(self) -> None:
+        space = h5s.create_simple((1,))
+        with h5py.File(self.tmp / "attrs.h5", "w") as f:
+            for e in self.entries:
+                g = h5g.create(f.id, e.row.file.encode())
+                _set_attrs(g, _record_attrs(e))
+                for role, ch in e.roles.items():
+                    _set_attrs(h5d.create(g, role.encode(), h5t.IEEE_F64LE, space),
+                               _channel_attrs(ch))
+
+    def schema_check(self) -> None:
+        with h5py.File(self.out, "r") as f:
+            description = describe(f)
+        t = time.perf_counter()
+        assert schema_problems(description, fast=True) == []
+        self.t_schema = time.perf_counter() - t
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--records", type=int, default=200)
     ap.add_argument("--samples", type=int, default=8192)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
+    n = args.records
     with tempfile.TemporaryDirectory() as tmp:
         camp = Path(tmp) / "campaign"
         camp.mkdir()
-        make_campaign(camp, args.records, args.samples)
-        out = Path(tmp) / "run.h5"
-        time_loadmat(camp)  # warm the page cache and imports for both
-        t_load, t_ingest, t_read, t_h5 = [], [], [], []
+        make_campaign(camp, n, args.samples)
+        b = Bench(camp, Path(tmp))
+        steps = {"loadmat": b.loadmat, "ingest": b.ingest, "read+sha256": b.read_and_hash,
+                 "loadmat(bytes)": b.loadmat_bytes, "reader": b.reader,
+                 "hdf5 floor": b.hdf5_floor, "attributes": b.attributes}
+        b.loadmat()  # warm the page cache and imports for all
+        b.ingest()
+        best = dict.fromkeys(steps, float("inf"))
         for _ in range(args.repeat):
-            t_load.append(time_loadmat(camp))
-            t_ingest.append(time_ingest(camp, out))
-            t_read.append(time_reader(camp))
-            t_h5.append(time_hdf5_floor(camp, Path(tmp) / "floor.h5"))
-        mb = sum(p.stat().st_size for p in camp.glob("*.vos")) / 1e6
-        bl, bi = min(t_load), min(t_ingest)
-        print(f"{args.records} records x {args.samples} samples x 4 channels, {mb:.1f} MB")
-        print(f"scipy.io.loadmat alone : {bl:.3f} s  ({1e3 * bl / args.records:.2f} ms/record)")
-        print(f"fdlab ingest           : {bi:.3f} s  ({1e3 * bi / args.records:.2f} ms/record)")
+            for name, fn in steps.items():
+                t = time.perf_counter()
+                fn()
+                best[name] = min(best[name], time.perf_counter() - t)
+        b.schema_check()
+        mb = sum(p.stat().st_size for p in b.files) / 1e6
+        bl, bi = best["loadmat"], best["ingest"]
+        print(f"{n} records x {args.samples} samples x 4 channels, {mb:.1f} MB; "
+              f"best of {args.repeat}")
+        print(f"scipy.io.loadmat alone : {bl:.3f} s  ({1e3 * bl / n:.3f} ms/record)")
+        print(f"fdlab ingest           : {bi:.3f} s  ({1e3 * bi / n:.3f} ms/record)")
         print(f"ratio ingest/loadmat   : {bi / bl:.2f}  (target <= 2)")
-        print("breakdown, each also relative to loadmat:")
-        for what, t in (("fdlab reader alone", min(t_read)),
-                         ("HDF5 group + 4 datasets, no attributes", min(t_h5))):
-            print(f"  {what:<40}: {t:.3f} s  ratio {t / bl:.2f}")
+        quick = "jsonschema_rs" if fast_validator() is not None else "jsonschema"
+        print("breakdown (each part alone, relative to loadmat):")
+        rows = [
+            ("read bytes + SHA-256", best["read+sha256"]),
+            ("loadmat(BytesIO), as the reader calls it", best["loadmat(bytes)"]),
+            ("fdlab reader (all of the above + checks)", best["reader"]),
+            ("HDF5 floor: group + 4 datasets, no attrs", best["hdf5 floor"]),
+            ("writer's attributes alone", best["attributes"]),
+            (f"schema check ({quick}), once", b.t_schema),
+        ]
+        for what, t in rows:
+            print(f"  {what:<42}: {1e3 * t / n:7.3f} ms/record  ratio {t / bl:5.2f}")
 
 
 if __name__ == "__main__":

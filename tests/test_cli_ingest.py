@@ -71,8 +71,8 @@ def test_overload_flagged_without_strict_refused_with(tmp_path, rawdata):
     assert "warning:" in r.output and "overload" in r.output
     with h5py.File(out) as f:
         g = f["records/B13_001.vos"]
-        assert g.attrs["flagged"] == 1 and g["force"].attrs["overload"] == 1
-        assert f["records/B14_002.vos"].attrs["flagged"] == 0
+        assert g.attrs["record"]["flagged"] == 1 and g["force"].attrs["calibration"]["overload"] == 1
+        assert f["records/B14_002.vos"].attrs["record"]["flagged"] == 0
     assert "B13_001.vos: overload" in _run("info", out).output
     strict = tmp_path / "strict.h5"
     r = _run("ingest", camp, "-o", strict, "--strict", "--no-progress")
@@ -90,8 +90,8 @@ def test_clipped_channel_flagged(tmp_path, rawdata):
     r = _run("ingest", camp, "-o", out, "--no-progress")
     assert r.exit_code == 0 and "clipped" in r.output
     with h5py.File(out) as f:
-        ds = f["records/B14_002.vos/velocity"]
-        assert ds.attrs["clipped"] == 1 and ds.attrs["clipped_samples"] > 0
+        cal = f["records/B14_002.vos/velocity"].attrs["calibration"]
+        assert cal["clipped"] == 1 and cal["clipped_samples"] > 0
 
 
 def test_campaign_errors_are_one_line(tmp_path, rawdata_campaign):

@@ -41,13 +41,13 @@ def test_plain_h5py_gives_the_source_numbers_and_metadata(rawdata_run, rawdata_c
             assert g.attrs["source_sha256"] == src.sha256
             assert (g.attrs["excitation_hz"], g.attrs["direction"], g.attrs["series"]) == \
                 (freq, direction, "B")
-            assert g.attrs["t0_s"] == rawdata.trig / rawdata.fs
+            assert g.attrs["record"]["t0_s"] == rawdata.trig / rawdata.fs
             volts = rawdata.volts(freq)
             for role, v, k, label in zip(
                     ("force", "acceleration", "velocity", "displacement"), volts,
                     rawdata.si_per_volt, ("Force", "Accel", "LDV vel", "LDV disp"), strict=True):
                 ds = g[role]
-                assert ds.dtype == np.float64 and ds.attrs["label"] == label
+                assert ds.dtype == np.float64 and ds.attrs["calibration"]["label"] == label.encode()
                 # lossless: exactly the reader's samples (offsets and drift kept)
                 np.testing.assert_array_equal(ds[()], src.channel(label).data)
                 tol = 5e-9 * k if name.endswith(".txt") else 0  # %6.8f for the text export
@@ -56,6 +56,13 @@ def test_plain_h5py_gives_the_source_numbers_and_metadata(rawdata_run, rawdata_c
 
 def test_validator_accepts_the_writer_output(rawdata_run):
     assert validate_run(rawdata_run) == []
+
+
+def _set_field(obj, attr, field, value):
+    """Change one field of a compound attribute."""
+    a = np.array(obj.attrs[attr])
+    a[field] = value
+    obj.attrs[attr] = a
 
 
 def _broken(tmp_path, run, fn):
@@ -76,14 +83,20 @@ def _broken(tmp_path, run, fn):
     (lambda f: f["campaign"].attrs.__setitem__("sledge_mass_kg", -1.0),
      ["/campaign/sledge_mass_kg"]),
     (lambda f: f.attrs.__setitem__("format_version", "9.0"), ["/format_version"]),
-    (lambda f: f["records/B14_002.vos"].attrs.__setitem__("n_samples", 100),
+    (lambda f: _set_field(f["records/B14_002.vos"], "record", "n_samples", 100),
      ["/records/B14_002.vos/force", "n_samples"]),
-    (lambda f: f["records/B14_002.vos"].attrs.__setitem__("t0_s", 0.0), ["t0_s"]),
+    (lambda f: _set_field(f["records/B14_002.vos"], "record", "t0_s", 0.0), ["t0_s"]),
+    (lambda f: _set_field(f["records/B14_002.vos"], "record", "source_format", "wav"),
+     ["/records/B14_002.vos/record/source_format", "'wav'"]),
+    (lambda f: _set_field(f["records/B13_001.vos/force"], "calibration", "eu_on", 2),
+     ["/records/B13_001.vos/force/calibration/eu_on"]),
     (lambda f: f["records/B14_002.vos"].attrs.__setitem__("colour", "red"), ["colour"]),
     (lambda f: f["records/B13_003.txt"].__delitem__("velocity"), ["'velocity' is a required"]),
     (lambda f: f["campaign"].attrs.__setitem__("n_records", 7), ["n_records"]),
-    (lambda f: f["records/B13_003.txt/force"].attrs.__setitem__("clipped", 1),
+    (lambda f: _set_field(f["records/B13_003.txt/force"], "calibration", "clipped", 1),
      ["clipped"]),
+    (lambda f: f["records/B13_003.txt/force"].attrs.__setitem__("calibration", 1.0),
+     ["/records/B13_003.txt/force/calibration", "not of type 'object'"]),
 ])
 def test_validator_rejects_hand_broken_files(tmp_path, rawdata_run, fn, words):
     bad = _broken(tmp_path, rawdata_run, fn)
@@ -166,7 +179,7 @@ def test_no_displacement_role(tmp_path, rawdata):
         assert rec.displacement is None
     with h5py.File(out) as f:  # the unmapped channel is kept, in volts-free SI
         extra = f["records/B13_001.vos/extra/LDV disp"]
-        assert extra.attrs["quantity"] == "displacement"
+        assert extra.attrs["calibration"]["quantity"] == b"displacement"
         np.testing.assert_allclose(extra[()], rawdata.volts(13.0)[3] * 1e-3, rtol=4e-16)
 
 

@@ -25,7 +25,7 @@ import h5py
 import numpy as np
 
 from fdlab.errors import FdlabInputError
-from fdlab.runfile.schema import format_version
+from fdlab.runfile.schema import format_version, merged_fields
 from fdlab.units import ROLES
 
 
@@ -108,6 +108,20 @@ def _text(v) -> str:
     return v.decode() if isinstance(v, bytes) else str(v)
 
 
+def _value(v):
+    """A Python str / int / float (a dict for a compound) from an attribute value."""
+    if isinstance(v, np.void) and v.dtype.names:
+        return {f: _value(v[f]) for f in v.dtype.names}
+    if isinstance(v, bytes | str):
+        return _text(v)
+    return v.item() if hasattr(v, "item") else v
+
+
+def _fields(attrs) -> dict:
+    """Attributes as Python values, the fields of compound attributes merged in."""
+    return merged_fields({k: _value(v) for k, v in attrs.items()})
+
+
 class RunFile:
     """An open run file; use :func:`open_run`."""
 
@@ -134,29 +148,30 @@ class RunFile:
     def record_names(self) -> list[str]:
         """Record group names in manifest order."""
         recs = self._f["records"]
-        return sorted(recs, key=lambda n: int(recs[n].attrs["manifest_index"]))
+        return sorted(recs, key=lambda n: int(recs[n].attrs["record"]["manifest_index"]))
 
     def record_attrs(self, name: str) -> dict:
-        """The attributes of one record group (no samples read)."""
-        return {k: (_text(v) if isinstance(v, bytes | str) else v.item() if hasattr(v, "item")
-                    else v) for k, v in self._f["records"][name].attrs.items()}
+        """The attributes of one record group, compound ``record`` fields merged in (no
+        samples read)."""
+        return _fields(self._f["records"][name].attrs)
 
     def read_record(self, name: str) -> RunRecord:
         """Read one record's samples and metadata."""
         g = self._f["records"][name]
-        a = g.attrs
+        a = _fields(g.attrs)
         present = [r for r in ROLES if r in g]
+        cal = {r: g[r].attrs["calibration"] for r in present}
         return RunRecord(
-            name=name, file=_text(a["source_file"]), sha256=_text(a["source_sha256"]),
-            series=_text(a["series"]), excitation_hz=float(a["excitation_hz"]),
-            drive_v=float(a["drive_v"]), direction=_text(a["direction"]),
+            name=name, file=a["source_file"], sha256=a["source_sha256"],
+            series=a["series"], excitation_hz=float(a["excitation_hz"]),
+            drive_v=float(a["drive_v"]), direction=a["direction"],
             sequence=int(a["sequence"]), manifest_index=int(a["manifest_index"]),
             sample_rate=float(a["sample_rate_hz"]), t0=float(a["t0_s"]),
             force=g["force"][()], acceleration=g["acceleration"][()],
             velocity=g["velocity"][()],
             displacement=g["displacement"][()] if "displacement" in g else None,
-            overload={r: bool(g[r].attrs["overload"]) for r in present},
-            clipped={r: bool(g[r].attrs["clipped"]) for r in present},
+            overload={r: bool(cal[r]["overload"]) for r in present},
+            clipped={r: bool(cal[r]["clipped"]) for r in present},
         )
 
     def iter_records(self, *, series: str | None = None, excitation_hz: float | None = None,
@@ -180,7 +195,7 @@ class RunFile:
             if excitation_hz is not None and not math.isclose(
                     float(a["excitation_hz"]), excitation_hz, rel_tol=1e-9):
                 continue
-            if not include_flagged and int(a["flagged"]):
+            if not include_flagged and int(a["record"]["flagged"]):
                 continue
             yield self.read_record(name)
 

@@ -34,7 +34,14 @@ def format_version() -> str:
 
 
 def attr_value(v: Any) -> Any:
-    """An attribute value as it appears in the JSON description (NaN -> None)."""
+    """An attribute value as it appears in the JSON description (NaN -> None).
+
+    A compound (struct) attribute appears as an object of its fields.
+    """
+    if isinstance(v, dict):
+        return {k: attr_value(x) for k, x in v.items()}
+    if isinstance(v, np.void) and v.dtype.names:
+        return {k: attr_value(v[k]) for k in v.dtype.names}
     if isinstance(v, bytes):
         return v.decode("utf-8", "replace")
     if isinstance(v, np.ndarray):
@@ -46,6 +53,19 @@ def attr_value(v: Any) -> Any:
     if isinstance(v, list):
         return [attr_value(x) for x in v]
     return v
+
+
+def merged_fields(attrs: dict) -> dict:
+    """Attributes with the fields of compound attributes (dict values) merged in.
+
+    The run file's field names are unique within a group or dataset, compound fields
+    included, so nothing is overwritten.
+    """
+    out = {k: v for k, v in attrs.items() if not isinstance(v, dict)}
+    for v in attrs.values():
+        if isinstance(v, dict):
+            out.update(v)
+    return out
 
 
 def _dtype_name(ds: h5py.Dataset) -> str:

@@ -10,7 +10,7 @@ from pathlib import Path
 import h5py
 import jsonschema
 
-from fdlab.runfile.schema import describe, load_schema
+from fdlab.runfile.schema import describe, load_schema, merged_fields
 
 ROLE_NAMES = ("force", "acceleration", "velocity", "displacement")
 
@@ -65,7 +65,7 @@ def consistency_problems(description: dict) -> list[str]:
         out.append(f"/campaign: n_records is {camp['n_records']} but /records holds "
                    f"{len(records)} groups")
     for name, rec in records.items():
-        a = rec.get("attrs", {})
+        a = merged_fields(rec.get("attrs", {}))
         if a.get("source_file") not in (None, name):
             out.append(f"/records/{name}: source_file {a['source_file']!r} differs from the "
                        "group name")
@@ -81,7 +81,7 @@ def consistency_problems(description: dict) -> list[str]:
             for k, v in rec.get("groups", {}).get("extra", {}).get("datasets", {}).items()
         ]
         for ds_name, ds in channels:
-            da = ds.get("attrs", {})
+            da = merged_fields(ds.get("attrs", {}))
             if n is not None and ds.get("shape") != [n]:
                 out.append(f"/records/{name}/{ds_name}: shape {ds.get('shape')} but n_samples "
                            f"is {n}")

@@ -8,6 +8,7 @@ or failed write leaves no partial run file.
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import hashlib
 import math
 import os
@@ -75,48 +76,55 @@ def _nan(x: float) -> float:
 
 
 def _channel_attrs(ch: Channel) -> dict:
+    """A channel's attributes: ``unit`` and the compound ``calibration`` (format 2)."""
     return {
-        "quantity": ch.quantity,
         "unit": ch.unit,
-        "label": ch.label,
-        "channel_number": np.int64(ch.number),
-        "source_unit": ch.source_unit,
-        "eu_on": np.int8(ch.eu_on),
-        "eu_value": _nan(ch.eu_value),
-        "scale_to_si": float(ch.scale_to_si),
-        "sensitivity_source": ch.sensitivity_source,
-        "vrng_v": _nan(ch.vrng),
-        "overload": np.int8(ch.overload),
-        "clipped": np.int8(ch.clipping.clipped),
-        "clipped_samples": np.int64(ch.clipping.samples),
-        "clip_runs": np.int64(ch.clipping.runs),
-        "clip_method": ch.clipping.method,
+        "calibration": {
+            "quantity": ch.quantity,
+            "label": ch.label,
+            "channel_number": np.int64(ch.number),
+            "source_unit": ch.source_unit,
+            "eu_on": np.int8(ch.eu_on),
+            "eu_value": _nan(ch.eu_value),
+            "scale_to_si": float(ch.scale_to_si),
+            "sensitivity_source": ch.sensitivity_source,
+            "vrng_v": _nan(ch.vrng),
+            "overload": np.int8(ch.overload),
+            "clipped": np.int8(ch.clipping.clipped),
+            "clipped_samples": np.int64(ch.clipping.samples),
+            "clip_runs": np.int64(ch.clipping.runs),
+            "clip_method": ch.clipping.method,
+        },
     }
 
 
 def _record_attrs(e: RecordEntry) -> dict:
+    """A record group's attributes: source file, SHA-256 and manifest fields each on its
+    own, the rest in the compound ``record`` (format 2)."""
     r, m = e.record, e.row
     return {
         "source_file": m.file,
         "source_sha256": r.sha256,
-        "source_format": r.format,
-        "source_format_detail": r.format_detail,
         "series": m.series,
         "excitation_hz": float(m.excitation_hz),
         "drive_v": float(m.drive_v),
         "direction": m.direction,
         "sequence": np.int64(m.sequence),
-        "manifest_index": np.int64(m.index),
-        "sample_rate_hz": float(r.sample_rate),
-        "trig_delay_samples": np.int64(r.trig_delay),
-        "t0_s": float(r.t0),
-        "n_samples": np.int64(r.n_samples),
-        "acquired": r.acquired,
-        "out_function": r.out_function,
-        "out_f1_hz": _nan(r.out_f1),
-        "overload": np.int8(e.overload),
-        "clipped": np.int8(e.clipped),
-        "flagged": np.int8(e.overload or e.clipped),
+        "record": {
+            "manifest_index": np.int64(m.index),
+            "sample_rate_hz": float(r.sample_rate),
+            "trig_delay_samples": np.int64(r.trig_delay),
+            "t0_s": float(r.t0),
+            "n_samples": np.int64(r.n_samples),
+            "flagged": np.int8(e.overload or e.clipped),
+            "overload": np.int8(e.overload),
+            "clipped": np.int8(e.clipped),
+            "source_format": r.format,
+            "source_format_detail": r.format_detail,
+            "acquired": r.acquired,
+            "out_function": r.out_function,
+            "out_f1_hz": _nan(r.out_f1),
+        },
     }
 
 
@@ -127,15 +135,44 @@ def _dataset_name(label: str) -> str:
 
 _SCALAR = h5s.create(h5s.SCALAR)
 _STR = h5py.string_dtype()
-_STR_TID = h5t.py_create(_STR, logical=True)
-_STR_MTID = h5t.py_create(_STR)  # memory type: Python str objects, converted by h5py
-#: HDF5 type of each scalar attribute kind, created once: the same types as
-#: ``obj.attrs[k] = v`` (variable-length UTF-8 strings, native numbers).
-_NUMBER_TIDS = {np.dtype(t): h5t.py_create(np.dtype(t)) for t in ("f8", "i8", "i1")}
+#: (file type, memory type) of each attribute value kind, created once: the same types
+#: as ``obj.attrs[k] = v`` (variable-length UTF-8 strings, native numbers).
+_TYPES = {
+    np.dtype(_STR): (h5t.py_create(_STR, logical=True), h5t.py_create(_STR)),
+    **{np.dtype(t): (h5t.py_create(np.dtype(t)),) * 2 for t in ("f8", "i8", "i1")},
+}
+
+
+def _dtype_of(value) -> np.dtype:
+    return np.dtype(_STR) if isinstance(value, str) else np.asarray(value).dtype
+
+
+@functools.cache
+def _compound_types(fields: tuple[tuple[str, np.dtype], ...]) -> tuple:
+    dtype = np.dtype(list(fields))
+    return dtype, h5t.py_create(dtype, logical=True), h5t.py_create(dtype)
+
+
+def _attr_array(value) -> tuple[np.ndarray, h5t.TypeID, h5t.TypeID]:
+    """The value of one attribute with its HDF5 file and memory types.
+
+    A dict becomes one compound attribute (a struct: ``attrs[name][field]`` in h5py,
+    a struct in MATLAB), one HDF5 object where separate attributes would cost one each.
+    """
+    if isinstance(value, dict):
+        dtype, ftype, mtype = _compound_types(tuple((k, _dtype_of(v))
+                                                    for k, v in value.items()))
+        arr = np.empty((), dtype)
+        for k, v in value.items():
+            arr[k] = v
+        return arr, ftype, mtype
+    dtype = _dtype_of(value)
+    ftype, mtype = _TYPES[dtype]
+    return np.array(value, dtype=dtype), ftype, mtype
 
 
 def _set_attrs(obj: h5py.HLObject | ObjectID, attrs: dict) -> dict:
-    """Create scalar attributes (new names only) and return their description.
+    """Create scalar (or compound, for a dict value) attributes and return their description.
 
     Through the low-level API with the HDF5 types created once and passed as the memory
     type: h5py's ``attrs.__setitem__`` writes each attribute under a temporary name and
@@ -144,13 +181,8 @@ def _set_attrs(obj: h5py.HLObject | ObjectID, attrs: dict) -> dict:
     """
     oid = obj if isinstance(obj, ObjectID) else obj.id
     for key, value in attrs.items():
-        if isinstance(value, str):
-            h5a.create(oid, key.encode(), _STR_TID, _SCALAR).write(
-                np.array(value, dtype=_STR), mtype=_STR_MTID)
-        else:
-            arr = np.asarray(value)
-            tid = _NUMBER_TIDS[arr.dtype]
-            h5a.create(oid, key.encode(), tid, _SCALAR).write(arr, mtype=tid)
+        arr, ftype, mtype = _attr_array(value)
+        h5a.create(oid, key.encode(), ftype, _SCALAR).write(arr, mtype=mtype)
     return {k: attr_value(v) for k, v in attrs.items()}
 
 
