@@ -248,6 +248,9 @@ def main(argv: list[str] | None = None) -> int:
             row.update(t_fd=t_fd, err_fd=float(np.max(np.abs(fd - ref))), conv=conv,
                        err_cross=float(np.max(np.abs(fd - base))))
         rows.append(row)
+        print(f"[{case.name}] baseline {t_base:.2f} s (error {err_base:.1e})"
+              + (f", fdlab {row['t_fd']:.3f} s (error {row['err_fd']:.1e})" if "t_fd" in row else ""),
+              file=sys.stderr, flush=True)
 
     print()
     print(f"{'case':<26} {'n':>4} {'bound':>7} {'baseline s':>11} {'err base':>9} "
