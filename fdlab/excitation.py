@@ -8,9 +8,8 @@ record is not a pure sine, section 4.1 of the paper).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike

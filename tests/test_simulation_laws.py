@@ -3,7 +3,6 @@ balance of every periodic solution."""
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize_scalar
 
 from fdlab import theory
 from fdlab.errors import FdlabInputError

@@ -16,6 +16,7 @@ Two families:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from typing import ClassVar
 
@@ -106,6 +107,16 @@ class Coulomb(FrictionLaw):
         """Derivative of :meth:`slip_force` with respect to the speed."""
         return 0.0 * np.asarray(speed) if np.ndim(speed) else 0.0
 
+    def slip_force_at(self, speed: float) -> float:
+        return float(self.Fd)
+
+    def slip_force_dv_at(self, speed: float) -> float:
+        return 0.0
+
+    @property
+    def viscous(self) -> float:
+        return 0.0
+
     def scaled(self, factor: float) -> Coulomb:
         return Coulomb(Fs=self.Fs * factor, Fd=self.Fd * factor)
 
@@ -162,6 +173,24 @@ class Stribeck(FrictionLaw):
     def slip_force(self, speed: np.ndarray | float) -> np.ndarray | float:
         """Magnitude of the friction force while sliding at ``speed = |v| > 0``."""
         return self.stribeck_curve(speed) + self.viscous * np.abs(speed)
+
+    def slip_force_at(self, speed: float) -> float:
+        """:meth:`slip_force` for one speed (plain floats)."""
+        s = speed / self.vs
+        e = math.exp(-(s if self.delta == 1.0 else s**self.delta))
+        return self.Fs * (self.gamma + (1.0 - self.gamma) * e) + self.viscous * speed
+
+    def slip_force_dv_at(self, speed: float) -> float:
+        """:meth:`slip_force_dv` for one speed (plain floats)."""
+        s = speed / self.vs
+        if self.delta == 1.0:
+            dg = -self.Fs * (1.0 - self.gamma) * math.exp(-s) / self.vs
+        elif s > 0:
+            dg = (-self.Fs * (1.0 - self.gamma) * self.delta * s ** (self.delta - 1.0)
+                  * math.exp(-(s**self.delta)) / self.vs)
+        else:
+            dg = 0.0
+        return dg + self.viscous
 
     def slip_force_dv(self, speed: np.ndarray | float) -> np.ndarray | float:
         """Derivative of :meth:`slip_force` with respect to the speed."""

@@ -77,10 +77,7 @@ def integrate(scene, t0: float, x0: float, v0: float, t1: float, rtol: float = 1
             applied = exc.force_at(t) - k * xs
             if abs(applied) <= Fs:
                 sens = 0.0
-                t_break = first_nonpositive(
-                    lambda tt: Fs - np.abs(exc.force(tt) - k * xs), t, t1, h, xtol,
-                    g_at=lambda tt: Fs - abs(exc.force_at(tt) - k * xs),
-                    dg_at=lambda tt: -math.copysign(1.0, exc.force_at(tt) - k * xs) * exc.dforce_at(tt))
+                t_break = stick_end(exc, k * xs, Fs, t, t1, h, xtol)
                 if t_break is None:
                     if keep:
                         phases.append(stick_phase(t, t1, xs))
@@ -107,12 +104,19 @@ def integrate(scene, t0: float, x0: float, v0: float, t1: float, rtol: float = 1
     return (phases, x, v, sens) if sensitivity else (phases, x, v)
 
 
+def stick_end(exc, spring_force: float, Fs: float, t0: float, t1: float, h: float,
+              xtol: float) -> float | None:
+    """First instant after ``t0`` where the applied force ``|F(t) - k x|`` reaches ``Fs``."""
+    return first_nonpositive(
+        lambda tt: Fs - np.abs(exc.force(tt) - spring_force), t0, t1, h, xtol,
+        g_at=lambda tt: Fs - abs(exc.force_at(tt) - spring_force),
+        dg_at=lambda tt: -math.copysign(1.0, exc.force_at(tt) - spring_force) * exc.dforce_at(tt),
+    )
+
+
 def _slip_factor(scene, phase: Phase, m: float, c: float) -> float:
     """``exp(-int (c + dFslip/d|v|) dt / m)`` over a slip phase: the variational factor."""
-    law = scene.law
-    rate = c * phase.duration
-    if not getattr(law, "constant_slip", False):
-        from fdlab.simulation.quadrature import integrate_on
-
-        rate += integrate_on(lambda t: law.slip_force_dv(np.abs(phase.state(t)[1])), phase.breakpoints)
-    return float(np.exp(-rate / m))
+    exponent = getattr(phase.state, "variational_exponent", None)
+    if exponent is None:  # closed form: constant slip force
+        exponent = c * phase.duration
+    return float(np.exp(-exponent / m))

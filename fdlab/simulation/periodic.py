@@ -24,7 +24,6 @@ from fdlab.simulation.quadrature import integrate_on
 from fdlab.simulation.shooting import shoot
 
 
-
 @dataclass
 class PeriodicSolution:
     """A periodic solution over one period ``[0, T)`` and what follows from it.
@@ -192,17 +191,22 @@ def _phase_energies(scene, phases: list[Phase]):
             return p.direction * law.slip_force(np.abs(v)) * v
 
         def f_v(t, p=p):
-            return exc.force(t) * p.state(t)[1]
+            v = p.state.velocity(t) if hasattr(p.state, "velocity") else p.state(t)[1]
+            return exc.force(t) * v
 
+        if hasattr(p.state, "energies"):
+            e, w, cc = p.state.energies
+            E, W, C = E + e, W + w, C + cc
+            continue
         if getattr(law, "constant_slip", False):
             # constant slip force: E_d of the phase is Fd times the distance slid (exact)
             x = p.state(np.array([p.t_start, p.t_end]))[0]
             E += float(law.slip_force(0.0)) * abs(x[1] - x[0])
         else:
-            E += integrate_on(fr_v, p.breakpoints)
-        W += integrate_on(f_v, p.breakpoints)
+            E += integrate_on(fr_v, p.smooth_pieces)
+        W += integrate_on(f_v, p.smooth_pieces)
         if c:
-            C += integrate_on(lambda t, p=p: c * p.state(t)[1] ** 2, p.breakpoints)
+            C += integrate_on(lambda t, p=p: c * p.state(t)[1] ** 2, p.smooth_pieces)
     return E, W, C
 
 

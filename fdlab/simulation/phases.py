@@ -9,15 +9,13 @@ with dense output otherwise.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import DOP853
-from scipy.optimize import brentq
 
 from fdlab.errors import FdlabInputError
 from fdlab.excitation import Excitation
-from fdlab.simulation.roots import RTOL, _positive_probe, first_nonpositive
+from fdlab.simulation.roots import first_nonpositive, newton_bracketed
 
 
 @dataclass
@@ -34,8 +32,12 @@ class Phase:
         Sign of the velocity during slip (+1 or -1), 0 during stick.
     state : callable
         ``state(t) -> (x, v)`` for ``t`` in the span (numpy arrays).
-    breakpoints : numpy.ndarray
-        Sub-intervals on which the state is smooth (for quadrature).
+    breakpoints : numpy.ndarray or None
+        Instants that cut the span into pieces on which the state is smooth (for
+        quadrature); None for an analytic phase, which is cut into pieces of at most
+        ``piece`` seconds.
+    piece : float
+        Longest quadrature piece of an analytic phase.
     """
 
     kind: str
@@ -43,11 +45,20 @@ class Phase:
     t_end: float
     direction: int
     state: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
-    breakpoints: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    breakpoints: np.ndarray | None = None
+    piece: float = np.inf
 
     @property
     def duration(self) -> float:
         return self.t_end - self.t_start
+
+    @property
+    def smooth_pieces(self) -> np.ndarray:
+        """Breakpoints of the smooth pieces of the phase (for quadrature)."""
+        if self.breakpoints is not None:
+            return self.breakpoints
+        n = max(1, int(np.ceil(self.duration / self.piece))) if np.isfinite(self.piece) else 1
+        return np.linspace(self.t_start, self.t_end, n + 1)
 
 
 def stick_phase(t0: float, t1: float, x: float) -> Phase:
@@ -57,7 +68,7 @@ def stick_phase(t0: float, t1: float, x: float) -> Phase:
         t = np.asarray(t, dtype=float)
         return np.full(t.shape, x), np.zeros(t.shape)
 
-    return Phase("stick", t0, t1, 0, state, np.array([t0, t1]))
+    return Phase("stick", t0, t1, 0, state)
 
 
 # --------------------------------------------------------------------------- closed form
@@ -183,80 +194,144 @@ def closed_form_slip(scene, t0: float, x0: float, v0: float, direction: int):
 # --------------------------------------------------------------------------- numerical
 
 
-class _DenseSegments:
-    """Piecewise dense output of DOP853 steps."""
+class NumericSlip:
+    """A slip phase with a velocity-dependent slip force, integrated by DOP853.
 
-    def __init__(self):
-        self.t: list[float] = []
-        self.interp: list = []
+    The phase is integrated once by Hairer's Fortran DOP853 (``scipy.integrate.ode``),
+    step by step until ``direction * v`` reaches zero; the crossing is then located by a
+    bracketed Newton iteration on re-integrations from the last step. Besides ``x, v``
+    the integrator carries the friction energy, the input work, the damper energy and
+    ``int (c + dFslip/d|v|) dt`` (the variational exponent of the monodromy), so no
+    quadrature of an interpolant is needed. Dense output for sampling is built on
+    demand by ``solve_ivp(DOP853, dense_output=True)`` over the phase, at the same
+    tolerance.
+    """
 
-    def add(self, t_lo: float, interp) -> None:
-        self.t.append(t_lo)
-        self.interp.append(interp)
+    def __init__(self, scene, t0: float, x0: float, v0: float, direction: int, rtol: float):
+        self.scene, self.t0, self.x0, self.v0, self.s = scene, t0, x0, v0, float(direction)
+        self.rtol = rtol
+        law, exc = scene.law, scene.excitation
+        m, k, c = scene.m, scene.stiffness, scene.damping
+        s = self.s
+        slip, slip_dv, force_at = law.slip_force_at, law.slip_force_dv_at, exc.force_at
+        visc = law.viscous
+
+        def rhs(t, y):
+            v = y[1]
+            speed = v if v >= 0 else -v
+            fr = s * slip(speed) if s * v >= 0 else s * slip(0.0) + visc * v
+            F = force_at(t)
+            return [v, (F - c * v - k * y[0] - fr) / m, fr * v, F * v, c * v * v, c + slip_dv(speed)]
+
+        self.rhs = rhs
+        vscale = scene.v0
+        # Fortran DOP853 takes one absolute tolerance: the smallest of the state scales
+        # (position v0/w0, velocity v0, energy F0 v0/w0; the exponent is O(1))
+        scales = (vscale / scene.w0, vscale, scene.F0 * vscale / scene.w0, 1.0)
+        self.atol = rtol * min(scales)
+        self.t_end = t0
+        self.y_end = [x0, v0, 0.0, 0.0, 0.0, 0.0]
+        self._dense = None
+
+    def _solver(self, t, y):
+        from scipy.integrate import ode
+
+        r = ode(self.rhs).set_integrator("dop853", rtol=self.rtol, atol=self.atol, nsteps=10**6)
+        r.set_initial_value(y, t)
+        return r
+
+    def run(self, t_end: float, xtol: float) -> bool:
+        """Integrate until the velocity returns to zero (True) or ``t_end`` (False)."""
+        s = self.s
+        steps: list[tuple[float, list]] = []
+
+        def solout(t, y):
+            steps.append((t, list(y)))
+            if t > self.t0 and s * y[1] <= 0:
+                return -1
+            return 0
+
+        r = self._solver(self.t0, self.y_end)
+        r.set_solout(solout)
+        r.integrate(t_end)
+        t_last, y_last = steps[-1]
+        if not (t_last > self.t0 and s * y_last[1] <= 0):
+            self.t_end, self.y_end = t_end, list(r.y)
+            return False
+        t_prev, y_prev = steps[-2] if len(steps) > 1 else (self.t0, self.y_end)
+        if t_prev == self.t0:
+            t_prev = self._positive_start(t_last)
+            if t_prev is None:  # no motion away from v = 0 at all
+                self.t_end, self.y_end = self.t0, list(self.y_end)
+                return True
+            y_prev = self._state_from(self.t0, self.y_end, t_prev)
+        cache = {}
+
+        def g_at(t):
+            y = self._state_from(t_prev, y_prev, t)
+            cache[t] = y
+            return s * y[1]
+
+        def dg_at(t):
+            y = cache.get(t) or self._state_from(t_prev, y_prev, t)
+            return s * self.rhs(t, y)[1]
+
+        tc = newton_bracketed(g_at, dg_at, t_prev, t_last, xtol,
+                              start=t_prev + (t_last - t_prev) * (s * y_prev[1]) / (s * y_prev[1] - s * y_last[1]))
+        yc = cache.get(tc) or self._state_from(t_prev, y_prev, tc)
+        self.t_end, self.y_end = tc, list(yc)
+        self.y_end[1] = 0.0
+        return True
+
+    def _positive_start(self, hi: float) -> float | None:
+        for k in range(1, 60):
+            t = self.t0 + (hi - self.t0) * 2.0**-k
+            if t <= self.t0:
+                return None
+            if self.s * self._state_from(self.t0, self.y_end_start, t)[1] > 0:
+                return t
+        return None
+
+    @property
+    def y_end_start(self):
+        return [self.x0, self.v0, 0.0, 0.0, 0.0, 0.0]
+
+    def _state_from(self, t_a: float, y_a, t_b: float) -> list:
+        if t_b == t_a:
+            return list(y_a)
+        r = self._solver(t_a, y_a)
+        r.integrate(t_b)
+        return list(r.y)
+
+    @property
+    def energies(self) -> tuple[float, float, float]:
+        """Friction energy, input work and damper energy over the phase."""
+        return self.y_end[2], self.y_end[3], self.y_end[4]
+
+    @property
+    def variational_exponent(self) -> float:
+        """``int (c + dFslip/d|v|) dt`` over the phase."""
+        return self.y_end[5]
 
     def __call__(self, t):
+        if self._dense is None:
+            from scipy.integrate import solve_ivp
+
+            if self.t_end > self.t0:
+                sol = solve_ivp(self.rhs, (self.t0, self.t_end), self.y_end_start, method="DOP853",
+                                rtol=self.rtol, atol=self.atol, dense_output=True)
+                self._dense = sol.sol
+            else:
+                self._dense = lambda tt: np.array(self.y_end_start)[:, None] * np.ones(np.size(tt))
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        idx = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 1)
-        x = np.empty(t.shape)
-        v = np.empty(t.shape)
-        for i in np.unique(idx):
-            sel = idx == i
-            y = self.interp[i](t[sel])
-            x[sel], v[sel] = y[0], y[1]
-        return x, v
+        y = self._dense(np.clip(t, self.t0, self.t_end))
+        v = y[1]
+        if self.s * v.min(initial=0.0) < 0 or self.s * v.max(initial=0.0) < 0:
+            v = self.s * np.maximum(self.s * v, 0.0)  # no spurious sign change from interpolation
+        return y[0], v
 
-
-def numeric_slip(scene, t0: float, x0: float, v0: float, direction: int, t_end: float,
-                 rtol: float, xtol: float):
-    """Integrate a slip phase with DOP853 until ``direction * v`` reaches 0 or ``t_end``.
-
-    Returns ``(t_stop, x, v, state_fn, breakpoints, stopped_by_event)``.
-    """
-    law, m = scene.law, scene.m
-    exc = scene.excitation
-    k, c = scene.stiffness, scene.damping
-    s = float(direction)
-
-    def rhs(t, y):
-        x, v = y
-        fr = s * law.slip_force(abs(v))
-        return np.array([v, (exc.force(t) - c * v - k * x - fr) / m])
-
-    vscale = scene.v0
-    atol = np.array([rtol * vscale / scene.w0, rtol * vscale])
-    solver = DOP853(rhs, t0, np.array([x0, v0]), t_end, rtol=rtol, atol=atol)
-    seg = _DenseSegments()
-    bps = [t0]
-    while solver.status == "running":
-        msg = solver.step()
-        if solver.status == "failed":
-            raise RuntimeError(f"slip integration failed at t = {solver.t}: {msg}")
-        dense = solver.dense_output()
-        lo, hi = solver.t_old, solver.t
-        probes = lo + (hi - lo) * np.array([0.25, 0.5, 0.75, 1.0])
-        sv = s * dense(probes)[1]
-        bad = np.flatnonzero(sv <= 0)
-        if bad.size:
-            j = int(bad[0])
-            b = float(probes[j])
-            if j > 0:
-                a = float(probes[j - 1])
-            else:
-                a = _positive_probe(lambda tt, d=dense: s * d(tt)[1], lo, b) if lo == t0 else lo
-            if a is None:
-                tc = t0
-            elif sv[j] == 0:
-                tc = b
-            else:
-                tc = float(brentq(lambda tt, d=dense: s * d(tt)[1], a, b, xtol=xtol, rtol=RTOL))
-            seg.add(lo, dense)
-            bps.append(tc)
-            xc = float(dense(tc)[0])
-            return tc, xc, 0.0, seg, np.array(bps), True
-        seg.add(lo, dense)
-        bps.append(hi)
-    x1, v1 = solver.y
-    return t_end, float(x1), float(v1), seg, np.array(bps), False
+    def velocity(self, t):
+        return self(t)[1]
 
 
 def slip_until_rest(scene, t0: float, x0: float, v0: float, direction: int, t_end: float,
@@ -273,8 +348,11 @@ def slip_until_rest(scene, t0: float, x0: float, v0: float, direction: int, t_en
         stop = tc is not None
         t1 = tc if stop else t_end
         x1, v1 = traj.state_at(t1)
-        n = max(1, int(np.ceil((t1 - t0) / grid_step / 4)))
-        phase = Phase("slip", t0, t1, direction, traj, np.linspace(t0, t1, n + 1))
+        # quadrature pieces of T/4 per harmonic: 12 Gauss-Legendre nodes integrate the
+        # analytic integrands there to rounding ((pi/2)^24 / 24! ~ 1e-19)
+        phase = Phase("slip", t0, t1, direction, traj, piece=16 * grid_step)
         return phase, x1, (0.0 if stop else v1), stop
-    t1, x1, v1, seg, bps, stop = numeric_slip(scene, t0, x0, v0, direction, t_end, rtol, xtol)
-    return Phase("slip", t0, t1, direction, seg, bps), x1, v1, stop
+    traj = NumericSlip(scene, t0, x0, v0, direction, rtol)
+    stop = traj.run(t_end, xtol)
+    phase = Phase("slip", traj.t0, traj.t_end, direction, traj, piece=16 * grid_step)
+    return phase, float(traj.y_end[0]), (0.0 if stop else float(traj.y_end[1])), stop

@@ -141,10 +141,12 @@ def _hidden_dip(g, a, g_left, ts, gs, stop, xtol):
     last = min(stop, len(gs)) - 2
     if last < 0:
         return None
-    mid = gs[: last + 1]
-    left = np.concatenate(([g_left], gs[:last]))
-    right = gs[1 : last + 2]
-    for i in np.flatnonzero((mid <= left) & (mid <= right)):
+    d = np.diff(gs[: last + 2])
+    # interior minima: falling into i, rising out of it (i >= 1); i = 0 against g_left
+    cand = np.flatnonzero((d[:-1] <= 0) & (d[1:] >= 0)) + 1
+    if gs[0] <= g_left and d[0] >= 0:
+        cand = np.concatenate(([0], cand))
+    for i in cand:
         lo = ts[i - 1] if i > 0 else a
         hi = ts[i + 1]
         res = minimize_scalar(lambda t: float(g(np.array([t]))[0]), bounds=(lo, hi),
