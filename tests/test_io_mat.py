@@ -69,6 +69,15 @@ def test_overload_flag_and_clipping_runs(tmp_path, rawdata):
     assert a.overload and not f.overload
 
 
+def test_clipping_only_at_the_negative_rail(tmp_path, rawdata):
+    # the reader's per-column peak max|v| must see a channel clipped at -Vrng only
+    accel = 0.5 * np.sin(np.arange(rawdata.n) * 0.05)
+    accel[200:204] = -1.0
+    specs = rawdata.channels([rawdata.volts()[0], accel, *rawdata.volts()[2:]])
+    c = read_vos(write_vos(tmp_path / "n.vos", specs, rawdata.fs)).channel("Accel").clipping
+    assert (c.samples, c.runs) == (4, 1)
+
+
 def test_is_vos_never_raises(tmp_path, rawdata):
     good = write_vos(tmp_path / "g.vos", rawdata.channels(), rawdata.fs)
     old = write_vos(tmp_path / "g4.mat", rawdata.channels(), rawdata.fs, level=4)

@@ -28,9 +28,18 @@ def _runs(mask: np.ndarray, min_run: int = 1) -> tuple[int, int]:
     return int(lengths[keep].sum()), int(keep.sum())
 
 
-def clipping_from_range(volts: np.ndarray, vrng: float) -> Clipping:
-    """Samples with ``|v| >= vrng (1 - RANGE_RTOL)``; ``volts`` at the analyzer input."""
-    samples, runs = _runs(np.abs(volts) >= vrng * (1.0 - RANGE_RTOL))
+def clipping_from_range(volts: np.ndarray, vrng: float, peak: float | None = None) -> Clipping:
+    """Samples with ``|v| >= vrng (1 - RANGE_RTOL)``; ``volts`` at the analyzer input.
+
+    ``peak`` is ``max |v|`` when the caller has it (one reduction over all channels of a
+    record at once); a channel whose peak is below the limit is not searched further.
+    """
+    limit = vrng * (1.0 - RANGE_RTOL)
+    if peak is None:
+        peak = float(np.abs(volts).max()) if volts.size else 0.0
+    if not peak >= limit:  # NaN peaks are searched
+        return Clipping(samples=0, runs=0, method="vrng")
+    samples, runs = _runs(np.abs(volts) >= limit)
     return Clipping(samples=samples, runs=runs, method="vrng")
 
 

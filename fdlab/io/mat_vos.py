@@ -7,7 +7,6 @@ SI with its EU value and ``EULabel``; a channel with EU off stays in volts.
 
 from __future__ import annotations
 
-import hashlib
 import io
 import math
 import os
@@ -19,6 +18,7 @@ from scipy.io.matlab import matfile_version
 
 from fdlab.errors import FdlabInputError
 from fdlab.io.clipping import clipping_from_range
+from fdlab.io.source import read_source
 from fdlab.record import Channel, Record
 from fdlab.units import known_units, lookup_unit
 
@@ -83,11 +83,8 @@ def _scalar(path: Path, mat: dict, name: str) -> float:
     return float(arr.reshape(-1)[0])
 
 
-def _load(path: Path) -> tuple[dict, bytes, int]:
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise FdlabInputError(f"{path}: cannot read the file ({exc.strerror})") from None
+def _load(path: Path) -> tuple[dict, str, int]:
+    raw, sha256 = read_source(path)
     try:
         level = matfile_version(io.BytesIO(raw))[0]
         mat = scipy.io.loadmat(io.BytesIO(raw), chars_as_strings=True, squeeze_me=False)
@@ -96,7 +93,7 @@ def _load(path: Path) -> tuple[dict, bytes, int]:
             f"{path}: not a readable MAT-file ({type(exc).__name__}: {exc}); the file is "
             "likely truncated or not a SigLab record - copy it again from the rig PC"
         ) from None
-    return mat, raw, 4 if level == 0 else 5
+    return mat, sha256, 4 if level == 0 else 5
 
 
 def read_vos(path: str | os.PathLike) -> Record:
@@ -119,7 +116,7 @@ def read_vos(path: str | os.PathLike) -> Record:
         For any departure from the format, naming the file and the variable.
     """
     path = Path(path)
-    mat, raw, level = _load(path)
+    mat, sha256, level = _load(path)
     for name in REQUIRED:
         if name not in mat:
             raise FdlabInputError(
@@ -184,35 +181,39 @@ def read_vos(path: str | os.PathLike) -> Record:
         detail = ", ".join(f"{k} {v}" for k, v in counts.items())
         raise FdlabInputError(f"{path}: channel counts disagree ({detail}); the record is "
                               "inconsistent - export it again")
-    numbers = chanstat[:, 0]
+    numbers = chanstat[:, 0].tolist()
     rows = []
-    for col, n in enumerate(timemap):
-        hit = np.flatnonzero(numbers == n)
-        if hit.size != 1:
+    for col, n in enumerate(timemap.tolist()):
+        hit = [r for r, m in enumerate(numbers) if m == n]
+        if len(hit) != 1:
             raise FdlabInputError(
                 f"{path}: TimeMap: column {col + 1} is channel {n:g}, which appears "
-                f"{hit.size} times in ChanStat column 1 (channels {numbers.tolist()})"
+                f"{len(hit)} times in ChanStat column 1 (channels {numbers})"
             )
-        rows.append(int(hit[0]))
+        rows.append(hit[0])
 
     if "Tvec" in mat:
         tvec = np.asarray(mat["Tvec"], dtype=float).reshape(-1)
         expected = (trig_delay + np.arange(tdl)) / fs
-        if tvec.size != tdl or not np.allclose(tvec, expected, rtol=0,
-                                                atol=TVEC_ATOL_PERIODS / fs):
+        if tvec.size != tdl or (tdl and not np.abs(tvec - expected).max()
+                                <= TVEC_ATOL_PERIODS / fs):
             raise FdlabInputError(
                 f"{path}: Tvec does not match SampleRate {fs:g} Hz and TrigDelay {trig_delay} "
                 f"({tvec.size} instants from {tvec[:1].tolist()} s, expected {tdl} from "
                 f"{expected[0]:g} s)"
             )
-    bad = ~np.isfinite(data)
-    if bad.any():
+    if not np.isfinite(data).all():
+        bad = ~np.isfinite(data)
         row, col = np.argwhere(bad)[0]
         raise FdlabInputError(
             f"{path}: TimeDat: {int(bad.sum())} NaN/Inf samples (first in channel "
             f"{labels[rows[col]]!r}, sample {row}); the record is damaged"
         )
 
+    # max |v| of every column in two reductions: the clipping search of a channel whose
+    # peak stays inside its range ends there
+    peaks = (np.maximum(data.max(axis=0), -data.min(axis=0)) if tdl
+             else np.zeros(ntdi)).tolist()
     channels = []
     for col, r in enumerate(rows):
         number, eu_on, eu_value, overload, vrng = chanstat[r, :5]
@@ -239,13 +240,13 @@ def read_vos(path: str | os.PathLike) -> Record:
             data=volts * factor if factor != 1.0 else volts.copy(),
             quantity=quantity, source_unit=unit if eu_on else "V", eu_on=bool(eu_on),
             eu_value=float(eu_value), scale_to_si=float(factor), vrng=float(vrng),
-            overload=bool(overload), clipping=clipping_from_range(volts, vrng),
+            overload=bool(overload), clipping=clipping_from_range(volts, vrng, peaks[col]),
             sensitivity_source="file" if eu_on else "none",
         ))
 
     return Record(
         source=path, format=FORMAT, sample_rate=fs, trig_delay=trig_delay,
-        channels=tuple(channels), sha256=hashlib.sha256(raw).hexdigest(),
+        channels=tuple(channels), sha256=sha256,
         format_detail=f"MAT level {level}", acquired=_timestamp(mat),
         out_function=_optional_text(mat, "OutFunction"),
         out_f1=_scalar(path, mat, "OutF1") if "OutF1" in mat else math.nan,

@@ -9,7 +9,6 @@ clipping is searched as plateaus at the channel's extremes.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import re
@@ -19,6 +18,7 @@ import numpy as np
 
 from fdlab.errors import FdlabInputError
 from fdlab.io.clipping import clipping_from_plateau
+from fdlab.io.source import read_source
 from fdlab.record import Channel, Record
 from fdlab.units import known_units, lookup_unit
 
@@ -74,11 +74,8 @@ def read_siglab_txt(path: str | os.PathLike) -> Record:
         does not match the sample rate, NaN/Inf values.
     """
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-        text = raw.decode("latin-1")
-    except OSError as exc:
-        raise FdlabInputError(f"{path}: cannot read the file ({exc.strerror})") from None
+    raw, sha256 = read_source(path)
+    text = raw.decode("latin-1")
     lines = text.splitlines()
     if len(lines) < HEADER_LINES or not lines[0].startswith(MAGIC):
         raise _header_fail(path, 1, f"banner {MAGIC!r}", lines[0] if lines else "")
@@ -177,7 +174,7 @@ def read_siglab_txt(path: str | os.PathLike) -> Record:
         ))
     return Record(
         source=path, format=FORMAT, sample_rate=fs, trig_delay=trig_delay,
-        channels=tuple(channels), sha256=hashlib.sha256(raw).hexdigest(),
+        channels=tuple(channels), sha256=sha256,
         format_detail="ASCII export", acquired=_created(lines[0]),
     )
 

@@ -38,6 +38,11 @@ def attr_value(v: Any) -> Any:
 
     A compound (struct) attribute appears as an object of its fields.
     """
+    kind = type(v)
+    if kind is str or kind is int:  # the common cases first: the writer describes every
+        return v                    # attribute it writes, tens of thousands per file
+    if kind is float:
+        return None if math.isnan(v) else v
     if isinstance(v, dict):
         return {k: attr_value(x) for k, x in v.items()}
     if isinstance(v, np.void) and v.dtype.names:

@@ -135,21 +135,20 @@ def _dataset_name(label: str) -> str:
 
 _SCALAR = h5s.create(h5s.SCALAR)
 _STR = h5py.string_dtype()
-#: (file type, memory type) of each attribute value kind, created once: the same types
-#: as ``obj.attrs[k] = v`` (variable-length UTF-8 strings, native numbers).
-_TYPES = {
-    np.dtype(_STR): (h5t.py_create(_STR, logical=True), h5t.py_create(_STR)),
-    **{np.dtype(t): (h5t.py_create(np.dtype(t)),) * 2 for t in ("f8", "i8", "i1")},
-}
-
-
-def _dtype_of(value) -> np.dtype:
-    return np.dtype(_STR) if isinstance(value, str) else np.asarray(value).dtype
+#: numpy dtype of each Python type an attribute value may have: the same HDF5 types as
+#: ``obj.attrs[k] = v`` (variable-length UTF-8 strings, native numbers).
+_DTYPES = {str: np.dtype(_STR), float: np.dtype("f8"), np.int64: np.dtype("i8"),
+           np.int8: np.dtype("i1")}
 
 
 @functools.cache
-def _compound_types(fields: tuple[tuple[str, np.dtype], ...]) -> tuple:
-    dtype = np.dtype(list(fields))
+def _types(kinds: type | tuple[tuple[str, type], ...]) -> tuple:
+    """(numpy dtype, HDF5 file type, HDF5 memory type) of a value kind, created once.
+
+    ``kinds`` is a Python type, or for a compound the (field, type) pairs.
+    """
+    dtype = (_DTYPES[kinds] if isinstance(kinds, type)
+             else np.dtype([(k, _DTYPES[t]) for k, t in kinds]))
     return dtype, h5t.py_create(dtype, logical=True), h5t.py_create(dtype)
 
 
@@ -160,14 +159,9 @@ def _attr_array(value) -> tuple[np.ndarray, h5t.TypeID, h5t.TypeID]:
     a struct in MATLAB), one HDF5 object where separate attributes would cost one each.
     """
     if isinstance(value, dict):
-        dtype, ftype, mtype = _compound_types(tuple((k, _dtype_of(v))
-                                                    for k, v in value.items()))
-        arr = np.empty((), dtype)
-        for k, v in value.items():
-            arr[k] = v
-        return arr, ftype, mtype
-    dtype = _dtype_of(value)
-    ftype, mtype = _TYPES[dtype]
+        dtype, ftype, mtype = _types(tuple((k, type(v)) for k, v in value.items()))
+        return np.array(tuple(value.values()), dtype=dtype), ftype, mtype
+    dtype, ftype, mtype = _types(type(value))
     return np.array(value, dtype=dtype), ftype, mtype
 
 
