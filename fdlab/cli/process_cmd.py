@@ -12,8 +12,9 @@ from fdlab.cli.common import user_errors
 from fdlab.errors import FdlabInputError
 from fdlab.processing.blocks import PERIODS_PER_BLOCK
 
-#: the bundled default scene of ``fdlab demo`` (the repository's synthetic/small.toml)
-DEMO_SCENE = Path(__file__).resolve().parents[2] / "synthetic" / "small.toml"
+#: the bundled default scene of ``fdlab demo``: package data (synthetic/small.toml in the
+#: repository is a link to it), so the demo runs from any install
+DEMO_SCENE = Path(__file__).resolve().parents[1] / "data" / "scenes" / "small.toml"
 
 
 def _run_process(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,

@@ -187,7 +187,11 @@ def simulate(fr, start, as_json, **opts):
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @user_errors
 def curve(fr_range, output, no_progress, **opts):
-    """e_d against f_r for any law (Figs. 2-6), with the analytical Coulomb curve."""
+    """e_d against f_r for any law, beside the analytical Coulomb curve.
+
+    One periodic solution per friction level, as in Figs. 2-6 of the paper; writes the
+    CSV and a PNG beside it.
+    """
     from fdlab.atomic import atomic_path
     from fdlab.plots.curve_plot import plot_curve
     from fdlab.simulation.curve import energy_curve, parse_range, theory_gamma
