@@ -8,7 +8,8 @@ reference with a stated tolerance:
 * ``Fs>Fd limit`` / ``gamma=1 limit``: Stribeck with v_s -> 0 or v_s -> inf, tolerance
   100 v_s/v0 resp. 0.4 v0/v_s (the measured rates, see the tests);
 * ``Coulomb limit``: regularised laws against the set-valued law, tolerance 10 eta/v0
-  (viscous), 2/sqrt(eps v0) (arctan), 5e-3 (switch, alpha eta < F0 - Fd);
+  (viscous, eta <= 1e-3 v0), 2/sqrt(eps v0) (arctan, eps >= 1e3/v0), 5e-3 (switch,
+  alpha eta < F0 - Fd); looser parameters are listed as ``bias (reported)``;
 * ``creep``: switch with alpha eta >= F0 - Fd, the quasi-static creep formula, 1e-2 rel;
 * ``rescaled``: the same normalised problem at m = w0 = F0 = 1, tolerance 1e-9;
 * ``tighter run``: the same scene at rtol 1e-13, tolerance 1e-9;
@@ -90,10 +91,15 @@ def cases():
     for e in range(0, 7):
         for fr in (0.45, 0.7):
             ref = float(theory.coulomb_ed(fr))
+            # loose parameters (eta > 1e-3 v0, eps < 1e3 / v0) are a different model, not
+            # an approximation (Fig. 3): their bias is reported without a tolerance
+            kind = "Coulomb limit" if e >= 3 else "bias (reported)"
             out.append(("eta", f"viscous eta={10.0**-e:g} v0 f_r={fr}",
-                        lambda fr=fr, e=e: paper_scene("viscous", fr, eta=10.0**-e), "Coulomb limit", ref, 10 * 10.0**-e))
+                        lambda fr=fr, e=e: paper_scene("viscous", fr, eta=10.0**-e), kind, ref,
+                        10 * 10.0**-e if e >= 3 else math.inf))
             out.append(("eps", f"arctan eps={10.0**e:g}/v0 f_r={fr}",
-                        lambda fr=fr, e=e: paper_scene("arctan", fr, eps=10.0**e), "Coulomb limit", ref, 2 / math.sqrt(10.0**e)))
+                        lambda fr=fr, e=e: paper_scene("arctan", fr, eps=10.0**e), kind, ref,
+                        2 / math.sqrt(10.0**e) if e >= 3 else math.inf))
     for a in (1e-3, 1e-2, 1e-1, 1.0, 10.0, 1e2, 1e3, 1e4):
         fr = 0.45
         if a * 1e-3 < 1 - fr:
