@@ -6,6 +6,8 @@ one process and interleaved, (a) ``scipy.io.loadmat(path)`` of every file and (b
 ``fdlab.ingest.ingest`` of the folder into run.h5. Prints both, per record, and the
 ratio (target: ingest <= 2x loadmat). Each is timed ``--repeat`` times, interleaved;
 the best is used (the machine may be shared: the best run is the least disturbed).
+The CPU-time ratio is printed too: both run single-threaded in this process, so it
+does not depend on the load of a shared machine.
 
 A breakdown times the parts of ingest on the same files, each alone, so that what
 cannot be removed is visible: reading and hashing the bytes, ``loadmat`` of the bytes
@@ -148,11 +150,13 @@ def main() -> None:
         b.loadmat()  # warm the page cache and imports for all
         b.ingest()
         best = dict.fromkeys(steps, float("inf"))
+        cpu = dict.fromkeys(steps, float("inf"))
         for _ in range(args.repeat):
             for name, fn in steps.items():
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 fn()
                 best[name] = min(best[name], time.perf_counter() - t)
+                cpu[name] = min(cpu[name], time.process_time() - c)
         b.schema_check()
         mb = sum(p.stat().st_size for p in b.files) / 1e6
         bl, bi = best["loadmat"], best["ingest"]
@@ -161,18 +165,27 @@ def main() -> None:
         print(f"scipy.io.loadmat alone : {bl:.3f} s  ({1e3 * bl / n:.3f} ms/record)")
         print(f"fdlab ingest           : {bi:.3f} s  ({1e3 * bi / n:.3f} ms/record)")
         print(f"ratio ingest/loadmat   : {bi / bl:.2f}  (target <= 2)")
+        # both run single-threaded in this process: their CPU-time ratio does not depend
+        # on what else the machine is doing, the wall-time ratio (the target) may
+        print(f"same, CPU time         : {cpu['ingest'] / cpu['loadmat']:.2f}  "
+              f"(loadmat {1e3 * cpu['loadmat'] / n:.3f}, ingest {1e3 * cpu['ingest'] / n:.3f} "
+              "ms/record)")
         quick = "jsonschema_rs" if fast_validator() is not None else "jsonschema"
         print("breakdown (each part alone, relative to loadmat):")
         rows = [
-            ("read bytes + SHA-256", best["read+sha256"]),
-            ("loadmat(BytesIO), as the reader calls it", best["loadmat(bytes)"]),
-            ("fdlab reader (all of the above + checks)", best["reader"]),
-            ("HDF5 floor: group + 4 datasets, no attrs", best["hdf5 floor"]),
-            ("writer's attributes alone", best["attributes"]),
-            (f"schema check ({quick}), once", b.t_schema),
+            ("read bytes + SHA-256", "read+sha256"),
+            ("loadmat(BytesIO), as the reader calls it", "loadmat(bytes)"),
+            ("fdlab reader (all of the above + checks)", "reader"),
+            ("HDF5 floor: group + 4 datasets, no attrs", "hdf5 floor"),
+            ("writer's attributes alone", "attributes"),
         ]
-        for what, t in rows:
-            print(f"  {what:<42}: {1e3 * t / n:7.3f} ms/record  ratio {t / bl:5.2f}")
+        cl = cpu["loadmat"]
+        for what, key in rows:
+            t, c = best[key], cpu[key]
+            print(f"  {what:<42}: {1e3 * t / n:7.3f} ms/record  ratio {t / bl:5.2f}   "
+                  f"CPU {1e3 * c / n:7.3f} ms/record  ratio {c / cl:5.2f}")
+        print(f"  {f'schema check ({quick}), once':<42}: {1e3 * b.t_schema / n:7.3f} ms/record  "
+              f"ratio {b.t_schema / bl:5.2f}")
 
 
 if __name__ == "__main__":

@@ -193,3 +193,19 @@ def test_interrupted_ingest_leaves_no_file(tmp_path, rawdata_campaign):
     with pytest.raises(KeyboardInterrupt):
         ingest(rawdata_campaign, out, on_record=boom)
     assert list(tmp_path.glob("*.h5")) == [] and list(tmp_path.glob(".run.h5.*")) == []
+
+
+def test_non_ascii_file_name(tmp_path, rawdata):
+    # group and dataset names are written as UTF-8 links (low-level writer calls)
+    camp = rawdata.make_campaign(tmp_path / "c", formats=("vos5",), freqs=(13.0,))
+    (camp / "B13_001.vos").rename(camp / "Messung_ü.vos")
+    manifest = camp / "manifest.csv"
+    manifest.write_text(manifest.read_text().replace("B13_001.vos", "Messung_ü.vos"))
+    rig = rawdata.rig.replace('displacement = "LDV disp"\n', "")
+    (camp / "rig.toml").write_text(rig)
+    out = tmp_path / "run.h5"
+    assert ingest(camp, out).ok and validate_run(out) == []
+    with h5py.File(out) as f:
+        assert list(f["records"]) == ["Messung_ü.vos"]
+        assert list(f["records/Messung_ü.vos/extra"]) == ["LDV disp"]
+        assert f["records/Messung_ü.vos"].attrs["source_file"] == "Messung_ü.vos"

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-from h5py import h5a, h5d, h5s, h5t
+from h5py import h5a, h5d, h5g, h5p, h5s, h5t
 from h5py._objects import ObjectID
 
 from fdlab import __version__
@@ -187,12 +187,26 @@ def _node(attrs: dict) -> dict:
 _F64 = h5t.IEEE_F64LE
 
 
-def _put_channel(group: h5py.Group, node: dict, name: str, ch: Channel) -> None:
+def _utf8_links() -> h5p.PropLCID:
+    lcpl = h5p.create(h5p.LINK_CREATE)
+    lcpl.set_char_encoding(h5t.CSET_UTF8)  # names are file names and labels, as h5py does
+    return lcpl
+
+
+_LCPL = _utf8_links()
+
+
+def _create_group(parent: ObjectID, name: str) -> h5g.GroupID:
+    # low-level: Group.create_group builds its property lists and wrappers on every call
+    return h5g.create(parent, name.encode(), lcpl=_LCPL)
+
+
+def _put_channel(group: ObjectID, node: dict, name: str, ch: Channel) -> None:
     # Contiguous float64, no compression: measurement noise makes gzip/lzf gain little on
     # float64 samples while they cost write and read time (scripts/bench_ingest.py).
     # Low-level create + one write: group.create_dataset costs twice as much in Python.
     data = np.ascontiguousarray(ch.data, dtype=np.float64)
-    ds = h5d.create(group.id, name.encode(), _F64, h5s.create_simple(data.shape))
+    ds = h5d.create(group, name.encode(), _F64, h5s.create_simple(data.shape), lcpl=_LCPL)
     ds.write(h5s.ALL, h5s.ALL, data)
     node["datasets"][name] = {"dtype": "float64", "shape": list(data.shape),
                               "attrs": _set_attrs(ds, _channel_attrs(ch))}
@@ -261,13 +275,13 @@ def write_run(
             recs_node = root["groups"]["records"] = _node({})
             for entry in records:
                 name = entry.row.file
-                g = recs.create_group(name)
+                g = _create_group(recs.id, name)
                 node = recs_node["groups"][name] = _node(_set_attrs(g, _record_attrs(entry)))
                 for role in ROLES:
                     if role in entry.roles:
                         _put_channel(g, node, role, entry.roles[role])
                 if entry.extra:
-                    x = g.create_group("extra")
+                    x = _create_group(g, "extra")
                     x_node = node["groups"]["extra"] = _node({})
                     for ch in entry.extra:
                         _put_channel(x, x_node, _dataset_name(ch.label), ch)
