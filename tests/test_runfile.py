@@ -112,6 +112,7 @@ def test_validator_rejects_hand_broken_files(tmp_path, rawdata_run, fn, words):
 
 
 def test_fast_schema_check_accepts_the_writer_output(rawdata_run):
+    assert fast_validator() is not None, "jsonschema-rs is missing: pip install jsonschema-rs"
     with h5py.File(rawdata_run, "r") as f:
         description = describe(f)
     assert fast_validator().is_valid(description) and schema_problems(description) == []

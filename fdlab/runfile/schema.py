@@ -43,6 +43,8 @@ def attr_value(v: Any) -> Any:
         return v                    # attribute it writes, tens of thousands per file
     if kind is float:
         return None if math.isnan(v) else v
+    if isinstance(v, np.integer):
+        return int(v)
     if isinstance(v, dict):
         return {k: attr_value(x) for k, x in v.items()}
     if isinstance(v, np.void) and v.dtype.names:
