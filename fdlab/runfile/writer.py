@@ -171,7 +171,7 @@ def _set_attrs(obj: h5py.HLObject | ObjectID, attrs: dict) -> dict:
     Through the low-level API with the HDF5 types created once and passed as the memory
     type: h5py's ``attrs.__setitem__`` writes each attribute under a temporary name and
     renames it, and ``AttrID.write`` without ``mtype`` builds the type again for every
-    attribute; together they triple the cost of an attribute (scripts/bench_ingest.py).
+    attribute; together they make an attribute about five times as costly.
     """
     oid = obj if isinstance(obj, ObjectID) else obj.id
     for key, value in attrs.items():
