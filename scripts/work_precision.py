@@ -109,6 +109,8 @@ TOLS = {
 }
 REF_RTOL = {"full": 1e-11, "quick": 1e-10}
 MAX_PERIODS = 400
+#: a baseline run stops (as not converged) after this many seconds of marching
+MAX_RUN_S = 60.0
 #: which timing the summary, Pareto test and plots use: "time_s" (wall) or "cpu_s" (--clock)
 TIME_COL = "time_s"
 #: floor of the plotted errors (rounding of e_d ~ 1)
@@ -186,7 +188,10 @@ def march_events(scene, method: str, rtol: float, max_periods: int = MAX_PERIODS
     t, x, v = 0.0, 0.0, 0.0
     prev_e = prev_v = math.nan
     e_d = stick_frac = math.nan
+    deadline = time.perf_counter() + MAX_RUN_S
     for k in range(max_periods):
+        if time.perf_counter() > deadline:
+            break
         t_end = (k + 1) * T
         v_start = v
         energy = stuck = 0.0
@@ -246,6 +251,8 @@ def march_smooth(scene, method: str, rtol: float, max_periods: int = MAX_PERIODS
     prev_e = math.nan
     prev_s = np.full(n - 1, np.nan)
     sol = None
+    steady = False
+    deadline = time.perf_counter() + MAX_RUN_S
     for k in range(max_periods):
         y[-1] = 0.0
         s_start = y[1:n] / np.array(sc[1:n])
@@ -257,7 +264,7 @@ def march_smooth(scene, method: str, rtol: float, max_periods: int = MAX_PERIODS
         e_d = m * w0**2 * y[-1] / F0**2
         steady = abs(e_d - prev_e) <= rtol and np.all(np.abs(s_start - prev_s) <= rtol)
         prev_e, prev_s = e_d, s_start
-        if k >= 1 and steady:
+        if (k >= 1 and steady) or time.perf_counter() > deadline:
             break
     t0 = k * T
     dense = sol.sol
