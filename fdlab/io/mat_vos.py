@@ -86,14 +86,15 @@ def _scalar(path: Path, mat: dict, name: str) -> float:
 def _load(path: Path) -> tuple[dict, str, int]:
     raw, sha256 = read_source(path)
     try:
-        level = matfile_version(io.BytesIO(raw))[0]
         mat = scipy.io.loadmat(io.BytesIO(raw), chars_as_strings=True, squeeze_me=False)
     except Exception as exc:  # noqa: BLE001 - scipy raises many types for a bad file
         raise FdlabInputError(
             f"{path}: not a readable MAT-file ({type(exc).__name__}: {exc}); the file is "
             "likely truncated or not a SigLab record - copy it again from the rig PC"
         ) from None
-    return mat, sha256, 4 if level == 0 else 5
+    # loadmat gives a Level 5 file's header as "__header__" and a Level 4 file none;
+    # asking matfile_version as well would parse the header a second time
+    return mat, sha256, 5 if "__header__" in mat else 4
 
 
 def read_vos(path: str | os.PathLike) -> Record:
@@ -194,9 +195,11 @@ def read_vos(path: str | os.PathLike) -> Record:
 
     if "Tvec" in mat:
         tvec = np.asarray(mat["Tvec"], dtype=float).reshape(-1)
-        expected = (trig_delay + np.arange(tdl)) / fs
-        if tvec.size != tdl or (tdl and not np.abs(tvec - expected).max()
-                                <= TVEC_ATOL_PERIODS / fs):
+        expected = np.arange(trig_delay, trig_delay + tdl) / fs
+        dev = tvec - expected if tvec.size == tdl else None
+        if dev is not None:
+            np.abs(dev, out=dev)  # in place: no second temporary
+        if dev is None or (tdl and not dev.max() <= TVEC_ATOL_PERIODS / fs):
             raise FdlabInputError(
                 f"{path}: Tvec does not match SampleRate {fs:g} Hz and TrigDelay {trig_delay} "
                 f"({tvec.size} instants from {tvec[:1].tolist()} s, expected {tdl} from "
@@ -264,10 +267,10 @@ def _timestamp(mat: dict) -> str:
     """``vi_timestamp`` ([Y M D h m s], MATLAB clock) as ISO 8601, or ``""``."""
     if "vi_timestamp" not in mat:
         return ""
-    v = np.asarray(mat["vi_timestamp"], dtype=float).reshape(-1)
-    if v.size != 6 or not np.all(np.isfinite(v)):
+    v = np.asarray(mat["vi_timestamp"], dtype=float).reshape(-1).tolist()
+    if len(v) != 6 or not all(map(math.isfinite, v)):
         return ""
-    sec = float(v[5])
+    sec = v[5]
     whole = int(sec)
     return (f"{int(v[0]):04d}-{int(v[1]):02d}-{int(v[2]):02d}T{int(v[3]):02d}:{int(v[4]):02d}:"
             f"{whole:02d}" + (f".{round((sec - whole) * 1e6):06d}" if sec != whole else ""))
