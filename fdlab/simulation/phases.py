@@ -8,6 +8,7 @@ with dense output otherwise.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -194,6 +195,77 @@ def closed_form_slip(scene, t0: float, x0: float, v0: float, direction: int):
 # --------------------------------------------------------------------------- numerical
 
 
+def _slip_rhs(law, exc, m: float, k: float, c: float, s: float, X: float, V: float, E: float):
+    """Right-hand side of a numerical slip phase in plain floats (it dominates the cost).
+
+    Scaled state ``[x/X, v/V, E_friction/E, W_input/E, E_damper/E, exponent]`` (the
+    Fortran DOP853 takes one absolute tolerance, so every component is O(1)). Past the
+    crossing (``s v < 0``, only inside the step that brackets it) the slip force is
+    continued with its value at rest.
+    """
+    visc = law.viscous
+    force_at = exc.force_at
+    if exc.is_sine:
+        F0, w = float(exc.sin[0]), float(exc.w0)
+
+        def force_at(t):  # noqa: F811 - the one-harmonic fast path
+            return F0 * math.sin(w * t)
+
+    if getattr(law, "delta", None) == 1.0:
+        Fd = law.Fs * law.gamma
+        dF = law.Fs * (1.0 - law.gamma)
+        inv_vs = 1.0 / law.vs
+        f_rest = law.Fs
+
+        def rhs(t, y):
+            v = y[1] * V
+            F = force_at(t)
+            if s * v >= 0:
+                speed = v if v >= 0 else -v
+                e = dF * math.exp(-speed * inv_vs)
+                fr = s * (Fd + e + visc * speed)
+                expo = c + visc - e * inv_vs
+            else:
+                fr = s * f_rest + visc * v
+                expo = c + visc - dF * inv_vs
+            return [v / X, (F - c * v - k * X * y[0] - fr) / (m * V), fr * v / E, F * v / E,
+                    c * v * v / E, expo]
+
+        return rhs
+    slip, slip_dv = law.slip_force_at, law.slip_force_dv_at
+
+    def rhs(t, y):
+        v = y[1] * V
+        speed = v if v >= 0 else -v
+        fr = s * slip(speed) if s * v >= 0 else s * slip(0.0) + visc * v
+        F = force_at(t)
+        return [v / X, (F - c * v - k * X * y[0] - fr) / (m * V), fr * v / E, F * v / E,
+                c * v * v / E, c + slip_dv(speed)]
+
+    return rhs
+
+
+def _hermite_root(g0: float, d0: float, g1: float, d1: float) -> float:
+    """Root in (0, 1) of the cubic Hermite interpolant with values ``g0 > 0 >= g1`` and
+    derivatives ``d0, d1`` (per unit interval): a start for the exact root search."""
+    u = g0 / (g0 - g1)  # secant
+    for _ in range(8):
+        h00, h10 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u
+        h01, h11 = -2 * u**3 + 3 * u**2, u**3 - u**2
+        p = h00 * g0 + h10 * d0 + h01 * g1 + h11 * d1
+        dp = (6 * u**2 - 6 * u) * g0 + (3 * u**2 - 4 * u + 1) * d0 + (6 * u - 6 * u**2) * g1 + (3 * u**2 - 2 * u) * d1
+        if dp == 0:
+            break
+        u_new = u - p / dp
+        if not 0.0 < u_new < 1.0:
+            break
+        if abs(u_new - u) < 1e-15:
+            u = u_new
+            break
+        u = u_new
+    return min(max(u, 1e-12), 1 - 1e-12)
+
+
 class NumericSlip:
     """A slip phase with a velocity-dependent slip force, integrated by DOP853.
 
@@ -213,22 +285,11 @@ class NumericSlip:
         law, exc = scene.law, scene.excitation
         m, k, c = scene.m, scene.stiffness, scene.damping
         s = self.s
-        slip, slip_dv, force_at = law.slip_force_at, law.slip_force_dv_at, exc.force_at
-        visc = law.viscous
-
-        def rhs(t, y):
-            v = y[1]
-            speed = v if v >= 0 else -v
-            fr = s * slip(speed) if s * v >= 0 else s * slip(0.0) + visc * v
-            F = force_at(t)
-            return [v, (F - c * v - k * y[0] - fr) / m, fr * v, F * v, c * v * v, c + slip_dv(speed)]
-
-        self.rhs = rhs
-        vscale = scene.v0
-        # Fortran DOP853 takes one absolute tolerance: the smallest of the state scales
-        # (position v0/w0, velocity v0, energy F0 v0/w0; the exponent is O(1))
-        scales = (vscale / scene.w0, vscale, scene.F0 * vscale / scene.w0, 1.0)
-        self.atol = rtol * min(scales)
+        V = scene.v0
+        X, E = V / scene.w0, scene.F0 * V / scene.w0
+        self._scale = (X, V, E, E, E, 1.0)
+        self.rhs_scaled = _slip_rhs(law, exc, m, k, c, s, X, V, E)
+        self.atol = rtol
         self.t_end = t0
         self.y_end = [x0, v0, 0.0, 0.0, 0.0, 0.0]
         self._dense = None
@@ -236,9 +297,29 @@ class NumericSlip:
     def _solver(self, t, y):
         from scipy.integrate import ode
 
-        r = ode(self.rhs).set_integrator("dop853", rtol=self.rtol, atol=self.atol, nsteps=10**6)
-        r.set_initial_value(y, t)
+        r = ode(self.rhs_scaled).set_integrator("dop853", rtol=self.rtol, atol=self.atol, nsteps=10**6)
+        r.set_initial_value([a / b for a, b in zip(y, self._scale, strict=True)], t)
         return r
+
+    def _unscale(self, yh) -> list:
+        return [a * b for a, b in zip(yh, self._scale, strict=True)]
+
+    def _integrate(self, r, t: float) -> list:
+        r.integrate(t)
+        if not r.successful():
+            from fdlab.errors import FdlabConvergenceError
+
+            raise FdlabConvergenceError(
+                f"slip phase from t = {self.t0:.6g} s: DOP853 failed before t = {t:.6g} s "
+                f"(return code {r.get_return_code()}); the friction law's velocity scale may be "
+                f"far below the motion's (v_s / v0 = {getattr(self.scene.law, 'vs', float('nan')) / self.scene.v0:.3g})"
+            )
+        return self._unscale(r.y)
+
+    def rhs(self, t: float, y) -> list:
+        """Physical time derivative of the physical state."""
+        yh = [a / b for a, b in zip(y, self._scale, strict=True)]
+        return [a * b for a, b in zip(self.rhs_scaled(t, yh), self._scale, strict=True)]
 
     def run(self, t_end: float, xtol: float) -> bool:
         """Integrate until the velocity returns to zero (True) or ``t_end`` (False)."""
@@ -246,19 +327,23 @@ class NumericSlip:
         steps: list[tuple[float, list]] = []
 
         def solout(t, y):
-            steps.append((t, list(y)))
+            steps.append((t, y.tolist()))
             if t > self.t0 and s * y[1] <= 0:
                 return -1
             return 0
 
         r = self._solver(self.t0, self.y_end)
         r.set_solout(solout)
-        r.integrate(t_end)
+        y_stop = self._integrate(r, t_end)
         t_last, y_last = steps[-1]
         if not (t_last > self.t0 and s * y_last[1] <= 0):
-            self.t_end, self.y_end = t_end, list(r.y)
+            self.t_end, self.y_end = t_end, y_stop
             return False
-        t_prev, y_prev = steps[-2] if len(steps) > 1 else (self.t0, self.y_end)
+        y_last = self._unscale(y_last)
+        if len(steps) > 1:
+            t_prev, y_prev = steps[-2][0], self._unscale(steps[-2][1])
+        else:
+            t_prev, y_prev = self.t0, self.y_end
         if t_prev == self.t0:
             t_prev = self._positive_start(t_last)
             if t_prev is None:  # no motion away from v = 0 at all
@@ -276,8 +361,10 @@ class NumericSlip:
             y = cache.get(t) or self._state_from(t_prev, y_prev, t)
             return s * self.rhs(t, y)[1]
 
-        tc = newton_bracketed(g_at, dg_at, t_prev, t_last, xtol,
-                              start=t_prev + (t_last - t_prev) * (s * y_prev[1]) / (s * y_prev[1] - s * y_last[1]))
+        h = t_last - t_prev
+        start = _hermite_root(s * y_prev[1], s * self.rhs(t_prev, y_prev)[1] * h,
+                              s * y_last[1], s * self.rhs(t_last, y_last)[1] * h)
+        tc = newton_bracketed(g_at, dg_at, t_prev, t_last, xtol, start=t_prev + h * start)
         yc = cache.get(tc) or self._state_from(t_prev, y_prev, tc)
         self.t_end, self.y_end = tc, list(yc)
         self.y_end[1] = 0.0
@@ -299,9 +386,7 @@ class NumericSlip:
     def _state_from(self, t_a: float, y_a, t_b: float) -> list:
         if t_b == t_a:
             return list(y_a)
-        r = self._solver(t_a, y_a)
-        r.integrate(t_b)
-        return list(r.y)
+        return self._integrate(self._solver(t_a, y_a), t_b)
 
     @property
     def energies(self) -> tuple[float, float, float]:
@@ -319,7 +404,7 @@ class NumericSlip:
 
             if self.t_end > self.t0:
                 sol = solve_ivp(self.rhs, (self.t0, self.t_end), self.y_end_start, method="DOP853",
-                                rtol=self.rtol, atol=self.atol, dense_output=True)
+                                rtol=self.rtol, atol=self.rtol * np.array(self._scale), dense_output=True)
                 self._dense = sol.sol
             else:
                 self._dense = lambda tt: np.array(self.y_end_start)[:, None] * np.ones(np.size(tt))
