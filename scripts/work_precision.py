@@ -341,7 +341,8 @@ def methods_for(label: str, mode: str) -> list[Method]:
         for mth in FDLAB_SMOOTH:
             out.append(Method(f"fdlab {mth}", "fdlab", tols["smooth"],
                               lambda sc, r, mth=mth: run_fdlab(sc, r, mth),
-                              default_tol=1e-9 if mth == smooth.DEFAULT_METHOD else None))
+                              default_tol=(smooth.DEFAULT_RTOL[mth]
+                                           if mth == smooth.default_method(law) else None)))
         for mth in SCIPY_METHODS:
             out.append(Method(f"scipy {mth}", "baseline", tols["baseline"],
                               lambda sc, r, mth=mth: march_smooth(sc, mth, r)))

@@ -41,9 +41,9 @@ def scene_options(func):
         click.option("--c", type=float, help="Damper [N s/m] (default: none)."),
         click.option("--F0", "F0", type=float, help="Force amplitude [N] (default 1)."),
         click.option("--w0", type=float, help="Excitation frequency [rad/s] (default 1)."),
-        click.option("--rtol", type=float, default=None, help="Integrator tolerance (default 1e-12 event-driven, 1e-9 smooth)."),
+        click.option("--rtol", type=float, default=None, help="Integrator tolerance (default 1e-12 event-driven; 1e-11 LSODA, 1e-9 Radau/BDF)."),
         click.option("--method", type=click.Choice(["Radau", "BDF", "LSODA"]), default=None,
-                     help="Stiff solver for smooth laws (default Radau)."),
+                     help="Stiff solver for smooth laws (default LSODA; Radau for the switch model)."),
     ]
     for opt in reversed(opts):
         func = opt(func)

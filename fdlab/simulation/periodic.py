@@ -366,9 +366,10 @@ def find_periodic_solution(
         Shooting tolerance on ``|P(z) - z|`` relative to ``v0`` (and ``v0/w0``).
     rtol : float, optional
         Integrator tolerance: numerical slip phases (default 1e-12) or smooth laws
-        (default 1e-9).
+        (default per method, :data:`fdlab.simulation.smooth.DEFAULT_RTOL`).
     method : str, optional
-        Smooth laws only: a ``solve_ivp`` method (default Radau).
+        Smooth laws only: a ``solve_ivp`` method (default per law,
+        :data:`fdlab.simulation.smooth.DEFAULT_METHODS`).
     max_iter : int
         Newton iterations at most.
     check_alternatives : bool
@@ -380,12 +381,12 @@ def find_periodic_solution(
     PeriodicSolution
     """
     set_valued = scene.law.set_valued
-    if rtol is None:
-        rtol = 1e-12 if set_valued else 1e-9
-    if method is None:
-        method = smooth.DEFAULT_METHOD
-    if set_valued and method != smooth.DEFAULT_METHOD:
+    if set_valued and method is not None:
         raise FdlabInputError(f"method {method!r} applies to smooth laws only; {scene.law.name} is integrated event-driven")
+    if method is None and not set_valued:
+        method = smooth.default_method(scene.law)
+    if rtol is None:
+        rtol = 1e-12 if set_valued else smooth.DEFAULT_RTOL.get(method, 1e-9)
     # the period map is only as exact as its integrator: closed-form slip phases are exact
     # to rounding; numerical slip phases (DOP853) and smooth laws (Radau) carry an error
     # of order rtol per step, which sets the floor of the shooting residual

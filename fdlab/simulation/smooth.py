@@ -17,8 +17,19 @@ from scipy.integrate import solve_ivp
 from fdlab.errors import FdlabConvergenceError
 from fdlab.friction import LuGre, Switch
 
-#: Default solver for the smooth laws (the work-precision report justifies it).
+#: Default solver per smooth law, from measured error against time (issue 6 note):
+#: LSODA at rtol 1e-11 reaches the error of Radau at 1e-9 (1e-11 .. 1e-9 in e_d) in a
+#: third to a tenth of the time for the viscous, arctan and LuGre laws; on the switch
+#: model (discontinuous inside the band) LSODA chatters and Radau is kept.
+DEFAULT_METHODS = {"viscous": "LSODA", "arctan": "LSODA", "lugre": "LSODA", "switch": "Radau"}
+#: Default relative tolerance per method.
+DEFAULT_RTOL = {"LSODA": 1e-11, "Radau": 1e-9, "BDF": 1e-9}
 DEFAULT_METHOD = "Radau"
+
+
+def default_method(law) -> str:
+    """The default solver of a smooth law."""
+    return DEFAULT_METHODS.get(law.name, DEFAULT_METHOD)
 
 
 def n_states(law) -> int:
