@@ -326,7 +326,9 @@ def _finish(scene, res, y0, rtol, method) -> PeriodicSolution:
 #: A smooth law counts as sticking where |v| <= min(band, STICK_V * v0) and
 #: |a| <= STICK_A * F0 / m: velocity at zero while the acceleration is zero, the paper's
 #: criterion (section 4.2). Continuous sliding crosses v = 0 with |a| >= (|F| - Fd)/m.
-STICK_V, STICK_A = 1e-3, 1e-2
+#: 1 % of v0 is what a measurement resolves as "at rest"; the creep of a regularised
+#: stick (eps v ~ 1) and LuGre's pre-sliding (v ~ F0 w0 / sigma0) stay below it.
+STICK_V, STICK_A = 1e-2, 1e-2
 
 
 def stick_velocity(scene) -> float:
