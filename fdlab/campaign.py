@@ -17,12 +17,8 @@ from pathlib import Path
 from fdlab.errors import FdlabInputError
 from fdlab.io import EXTENSIONS
 from fdlab.record import Channel, Record
+from fdlab.tomlfile import parse_toml
 from fdlab.units import ROLES, known_units, lookup_unit
-
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 RIG_FILE = "rig.toml"
 MANIFEST_FILE = "manifest.csv"
@@ -129,10 +125,7 @@ def load_rig(path: str | os.PathLike) -> Rig:
     """
     path = Path(path)
     text = _read_text(path, RIG_FILE)
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise FdlabInputError(f"{path}: not valid TOML ({exc})") from None
+    doc = parse_toml(text, path)
     rig = doc.get("rig")
     if not isinstance(rig, dict) or "sledge_mass_kg" not in rig:
         raise FdlabInputError(

@@ -31,7 +31,6 @@ A scene file is TOML::
 from __future__ import annotations
 
 import dataclasses
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,11 +39,7 @@ import numpy as np
 from fdlab.errors import FdlabInputError
 from fdlab.excitation import Excitation
 from fdlab.friction import LAWS, FrictionLaw, make_law
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from fdlab.tomlfile import read_toml
 
 #: The paper's scene defaults (section 3).
 PAPER_DEFAULTS = {"m": 1.0, "F0": 1.0, "w0": 1.0}
@@ -212,12 +207,7 @@ def build_scene(scene: dict | None = None, excitation: dict | None = None,
 def load_scene(path: str | Path) -> Scene:
     """Read a scene TOML file (see the module docstring for the layout)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise FdlabInputError(f"{path}: scene file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise FdlabInputError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path, "scene file")
     unknown = sorted(set(data) - {"scene", "excitation", "friction"})
     if unknown:
         raise FdlabInputError(f"{path}: unknown table(s) {', '.join(unknown)}; allowed are [scene], [excitation], [friction]")

@@ -11,6 +11,7 @@ import numpy as np
 from fdlab.cli.common import progress_bar, user_errors
 from fdlab.errors import FdlabInputError
 from fdlab.friction import LAWS
+from fdlab.tomlfile import read_toml
 
 # flag name -> law parameter name (SI); a flag the chosen law does not use is an error
 _LAW_FLAGS = {
@@ -50,28 +51,11 @@ def scene_options(func):
     return func
 
 
-def _read_scene_file(path):
-    import sys
-
-    if sys.version_info >= (3, 11):
-        import tomllib
-    else:  # pragma: no cover
-        import tomli as tomllib
-    p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise FdlabInputError(f"{p}: scene file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise FdlabInputError(f"{p}: not valid TOML ({exc})") from None
-    return data
-
-
 def scene_builder(opts: dict, fr: float | None):
     """A function ``f_r -> Scene`` from the CLI flags (and the scene file they override)."""
     from fdlab.scene import build_scene
 
-    data = _read_scene_file(opts["scene_file"]) if opts.get("scene_file") else {}
+    data = read_toml(opts["scene_file"], "scene file") if opts.get("scene_file") else {}
     where = opts.get("scene_file") or "command line"
     scene = dict(data.get("scene", {}))
     exc = dict(data.get("excitation", {}))

@@ -35,7 +35,6 @@ from __future__ import annotations
 import datetime as _dt
 import math
 import re
-import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -47,12 +46,8 @@ from fdlab.scene import build_law
 from fdlab.synth.acquisition import Acquisition, Sensor
 from fdlab.synth.shaker import Rig
 from fdlab.synth.sweep import Sweep
+from fdlab.tomlfile import read_toml
 from fdlab.units import ROLES
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 #: (default, description) of every scalar key, per table. The single source of the
 #: defaults: the parser and ``fdlab synth --keys`` both read it.
@@ -377,14 +372,4 @@ def parse_scene(doc: dict, path: str | Path = "<scene>") -> SynthScene:
 def load_scene(path: str | Path) -> SynthScene:
     """Read and check a synthetic-campaign scene file."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise FdlabInputError(f"{path}: scene file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FdlabInputError(f"{path}: cannot read the scene file ({exc})") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise FdlabInputError(f"{path}: not valid TOML ({exc})") from None
-    return parse_scene(doc, path)
+    return parse_scene(read_toml(path, "scene file"), path)

@@ -1,0 +1,78 @@
+"""``fdlab simulate`` and ``fdlab curve`` through click's CliRunner."""
+
+import json
+
+import numpy as np
+import pandas as pd
+from click.testing import CliRunner
+
+from fdlab import theory
+from fdlab.cli import main
+
+
+def _run(args):
+    return CliRunner().invoke(main, args, catch_exceptions=False)
+
+
+def test_simulate_json_has_the_documented_keys_and_the_closed_form_value():
+    res = _run(["simulate", "--fr", "0.3", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    for key in ("e_d", "E_d", "f_r", "regime", "stick_fraction", "floquet", "residual", "converged"):
+        assert key in d
+    assert d["converged"] is True
+    assert d["regime"] == "continuous"
+    assert abs(d["e_d"] - theory.coulomb_ed(0.3)) < 1e-9
+    assert abs(d["energy_mismatch"]) < 1e-9
+
+
+def test_simulate_text_reports_energy_check_and_floquet():
+    res = _run(["simulate", "--law", "stribeck", "--fr", "0.8", "--gamma", "0.7", "--vs", "0.01"])
+    assert res.exit_code == 0, res.output
+    assert "stick-slip" in res.output and "floquet" in res.output and "energy check" in res.output
+
+
+def test_scene_file_and_flag_override(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text('[scene]\nm = 2.0\n[excitation]\nF0 = 3.0\nw0 = 5.0\n[friction]\nlaw = "coulomb"\nfr = 0.7\n')
+    d = json.loads(_run(["simulate", "--scene", str(scene), "--json"]).output)
+    # same normalised problem: e_d depends on f_r only (Eq. 10)
+    assert abs(d["e_d"] - theory.coulomb_ed(0.7)) < 1e-9
+    assert abs(d["E_d"] - theory.coulomb_ed(0.7) * 9.0 / (2.0 * 25.0)) < 1e-9
+    d2 = json.loads(_run(["simulate", "--scene", str(scene), "--fr", "0.3", "--json"]).output)
+    assert abs(d2["f_r"] - 0.3) < 1e-12
+
+
+def test_flags_the_law_does_not_use_are_refused():
+    res = CliRunner().invoke(main, ["simulate", "--law", "arctan", "--vs", "0.1"])
+    assert res.exit_code != 0
+    assert "does not use --vs" in res.output
+    assert "Traceback" not in res.output
+
+
+def test_bad_scene_file_is_a_one_line_error(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[scene\nm = 1")
+    res = CliRunner().invoke(main, ["simulate", "--scene", str(bad)])
+    assert res.exit_code != 0 and "not valid TOML" in res.output
+    res = CliRunner().invoke(main, ["simulate", "--scene", str(tmp_path / "missing.toml")])
+    assert res.exit_code != 0 and "not found" in res.output
+
+
+def test_curve_writes_csv_and_png(tmp_path):
+    out = tmp_path / "c" / "curve.csv"
+    res = _run(["curve", "--fr", "0.1:0.9:9", "-o", str(out), "--no-progress"])
+    assert res.exit_code == 0, res.output
+    table = pd.read_csv(out)
+    for col in ("f_r", "e_d", "regime", "stick_fraction", "e_d_theory"):
+        assert col in table.columns
+    np.testing.assert_allclose(table["f_r"], np.linspace(0.1, 0.9, 9))
+    np.testing.assert_allclose(table["e_d"], table["e_d_theory"], atol=1e-9)
+    png = out.with_suffix(".png")
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+    assert not list(out.parent.glob("*.tmp"))
+
+
+def test_curve_range_errors():
+    res = CliRunner().invoke(main, ["curve", "--fr", "0.1:0.9", "-o", "x.csv"])
+    assert res.exit_code != 0 and "START:STOP:COUNT" in res.output
