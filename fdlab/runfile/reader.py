@@ -23,6 +23,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+from h5py import h5a, h5d, h5g, h5s, h5t
 
 from fdlab.errors import FdlabInputError
 from fdlab.runfile.schema import format_version, merged_fields
@@ -122,12 +123,60 @@ def _fields(attrs) -> dict:
     return merged_fields({k: _value(v) for k, v in attrs.items()})
 
 
+#: the numeric fields of a record's compound ``record`` attribute that a RunRecord needs;
+#: read as a subset (HDF5 converts compound fields by name), so that the variable-length
+#: strings of the other fields are not converted for every record
+_RECORD_NUMERIC = (("manifest_index", "<i8"), ("sample_rate_hz", "<f8"), ("t0_s", "<f8"),
+                   ("flagged", "i1"), ("overload", "i1"), ("clipped", "i1"))
+_INDEX_ONLY = (("manifest_index", "<i8"),)
+_FLAGS = (("overload", "i1"), ("clipped", "i1"))
+
+
+class _AttrReader:
+    """Scalar attribute reads through h5py's low-level API, memory types made once.
+
+    ``obj.attrs[name]`` rebuilds the numpy dtype from the file type on every read, which
+    for the 14-field compound of a record costs ~0.25 ms, more than reading its four
+    channels; here the (file type, numpy dtype, memory type) triple is cached per name
+    and reused while the file type is the same (``H5Tequal``).
+    """
+
+    def __init__(self) -> None:
+        self._types: dict = {}
+
+    def read(self, oid, name: bytes, fields: tuple[tuple[str, str], ...] | None = None):
+        """The value of attribute ``name`` of ``oid`` (bytes for strings, np.void for a
+        compound); ``fields`` reads only those (name, dtype) fields of a compound."""
+        attr = h5a.open(oid, name)
+        ftype = attr.get_type()
+        key = (name, fields)
+        hit = self._types.get(key)
+        if hit is None or not hit[0] == ftype:
+            dtype = attr.dtype if fields is None else np.dtype(list(fields))
+            hit = self._types[key] = (ftype, dtype, h5t.py_create(dtype))
+        arr = np.zeros(attr.shape, dtype=hit[1])  # () for the run file's scalar attributes
+        attr.read(arr, mtype=hit[2])
+        return arr[()]
+
+    def text(self, oid, name: bytes) -> str:
+        return _text(self.read(oid, name))
+
+
+def _read_dataset(gid, name: bytes) -> np.ndarray:
+    """A whole dataset of group ``gid`` in its own dtype (as ``ds[()]``, fewer calls)."""
+    d = h5d.open(gid, name)
+    out = np.empty(d.shape, dtype=d.dtype)
+    d.read(h5s.ALL, h5s.ALL, out)
+    return out
+
+
 class RunFile:
     """An open run file; use :func:`open_run`."""
 
     def __init__(self, h5: h5py.File, path: Path) -> None:
         self._f = h5
         self.path = path
+        self._attrs = _AttrReader()
         a, c = h5.attrs, h5["campaign"].attrs
         self.campaign = CampaignInfo(
             sledge_mass_kg=float(c["sledge_mass_kg"]),
@@ -147,8 +196,10 @@ class RunFile:
     @property
     def record_names(self) -> list[str]:
         """Record group names in manifest order."""
-        recs = self._f["records"]
-        return sorted(recs, key=lambda n: int(recs[n].attrs["record"]["manifest_index"]))
+        gid = self._f["records"].id
+        index = {n: int(self._attrs.read(h5g.open(gid, n.encode()), b"record", _INDEX_ONLY)[0])
+                 for n in self._f["records"]}
+        return sorted(index, key=index.__getitem__)
 
     def record_attrs(self, name: str) -> dict:
         """The attributes of one record group, compound ``record`` fields merged in (no
@@ -156,22 +207,35 @@ class RunFile:
         return _fields(self._f["records"][name].attrs)
 
     def read_record(self, name: str) -> RunRecord:
-        """Read one record's samples and metadata."""
-        g = self._f["records"][name]
-        a = _fields(g.attrs)
-        present = [r for r in ROLES if r in g]
-        cal = {r: g[r].attrs["calibration"] for r in present}
+        """Read one record's samples and metadata.
+
+        Low-level reads (one group open, named attributes, datasets read whole into new
+        arrays): the same values as ``g[role][()]`` and ``g.attrs[...]``. The per-channel
+        ``calibration`` compounds are read only when the record's own ``overload`` or
+        ``clipped`` flag is set; the validator checks that those are the OR of the
+        channels' flags, so otherwise every channel's flag is False.
+        """
+        at = self._attrs
+        g = h5g.open(self._f["records"].id, name.encode())
+        r = at.read(g, b"record", _RECORD_NUMERIC)
+        present = [role for role in ROLES if role.encode() in g]
+        channels = {role: _read_dataset(g, role.encode()) for role in present}
+        if r["overload"] or r["clipped"]:
+            cal = {role: at.read(h5d.open(g, role.encode()), b"calibration", _FLAGS)
+                   for role in present}
+            overload = {role: bool(cal[role]["overload"]) for role in present}
+            clipped = {role: bool(cal[role]["clipped"]) for role in present}
+        else:
+            overload = clipped = dict.fromkeys(present, False)
         return RunRecord(
-            name=name, file=a["source_file"], sha256=a["source_sha256"],
-            series=a["series"], excitation_hz=float(a["excitation_hz"]),
-            drive_v=float(a["drive_v"]), direction=a["direction"],
-            sequence=int(a["sequence"]), manifest_index=int(a["manifest_index"]),
-            sample_rate=float(a["sample_rate_hz"]), t0=float(a["t0_s"]),
-            force=g["force"][()], acceleration=g["acceleration"][()],
-            velocity=g["velocity"][()],
-            displacement=g["displacement"][()] if "displacement" in g else None,
-            overload={r: bool(cal[r]["overload"]) for r in present},
-            clipped={r: bool(cal[r]["clipped"]) for r in present},
+            name=name, file=at.text(g, b"source_file"), sha256=at.text(g, b"source_sha256"),
+            series=at.text(g, b"series"), excitation_hz=float(at.read(g, b"excitation_hz")),
+            drive_v=float(at.read(g, b"drive_v")), direction=at.text(g, b"direction"),
+            sequence=int(at.read(g, b"sequence")), manifest_index=int(r["manifest_index"]),
+            sample_rate=float(r["sample_rate_hz"]), t0=float(r["t0_s"]),
+            force=channels["force"], acceleration=channels["acceleration"],
+            velocity=channels["velocity"], displacement=channels.get("displacement"),
+            overload=overload, clipped=dict(clipped),
         )
 
     def iter_records(self, *, series: str | None = None, excitation_hz: float | None = None,
@@ -187,15 +251,16 @@ class RunFile:
         include_flagged : bool
             False skips records with overload or clipping.
         """
-        recs = self._f["records"]
+        gid = self._f["records"].id
+        at = self._attrs
         for name in self.record_names:
-            a = recs[name].attrs
-            if series is not None and _text(a["series"]) != series:
+            g = h5g.open(gid, name.encode())
+            if series is not None and at.text(g, b"series") != series:
                 continue
             if excitation_hz is not None and not math.isclose(
-                    float(a["excitation_hz"]), excitation_hz, rel_tol=1e-9):
+                    float(at.read(g, b"excitation_hz")), excitation_hz, rel_tol=1e-9):
                 continue
-            if not include_flagged and int(a["record"]["flagged"]):
+            if not include_flagged and int(at.read(g, b"record", _RECORD_NUMERIC)["flagged"]):
                 continue
             yield self.read_record(name)
 
