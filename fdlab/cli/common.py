@@ -24,17 +24,6 @@ def user_errors(func):
 
 
 def progress_bar(length: int, label: str, enabled: bool = True):
-    """A click progress bar on stderr (a no-op bar when ``enabled`` is False)."""
-    return click.progressbar(length=length, label=label, file=sys.stderr if enabled else _Null(),
+    """A click progress bar on stderr, hidden when ``enabled`` is False."""
+    return click.progressbar(length=length, label=label, file=sys.stderr, hidden=not enabled,
                              show_pos=True, show_eta=True)
-
-
-class _Null:
-    def write(self, *_):
-        return 0
-
-    def flush(self):
-        pass
-
-    def isatty(self):
-        return False

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import click
 
+from fdlab.cli.common import progress_bar
 from fdlab.errors import FdlabInputError
 from fdlab.ingest import ingest, plan
 from fdlab.runfile import open_run, validate_run
@@ -24,8 +25,7 @@ def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, no_progress: bool
     """Read a SigLab campaign folder into one HDF5 run file."""
     try:
         campaign = plan(campaign_dir)
-        with click.progressbar(length=len(campaign.present), label="ingest", file=sys.stderr,
-                               hidden=no_progress) as bar:
+        with progress_bar(len(campaign.present), "ingest", enabled=not no_progress) as bar:
             report = ingest(campaign, output, strict=strict, on_record=lambda _: bar.update(1))
     except FdlabInputError as exc:
         raise click.ClickException(str(exc)) from None

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
 import click
 
-from fdlab.cli.common import user_errors
+from fdlab.cli.common import progress_bar, user_errors
 from fdlab.errors import FdlabInputError
 from fdlab.processing.blocks import PERIODS_PER_BLOCK
 
@@ -23,7 +22,7 @@ def _run_process(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
     from fdlab.processing.record import ProcessParams
 
     params = ProcessParams(periods_per_block=periods, keep_flagged=keep_flagged)
-    bar = click.progressbar(length=1, label="process", file=sys.stderr, hidden=quiet)
+    bar = progress_bar(1, "process", enabled=not quiet)
     with bar:
         def progress(done: int, total: int) -> None:
             bar.length = total

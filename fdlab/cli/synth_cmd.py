@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from fdlab.cli.common import progress_bar
 from fdlab.errors import FdlabError
 
 
@@ -38,8 +39,7 @@ def synth(scene_file: Path, out_dir: Path, seed: int | None, overwrite: bool,
     try:
         scene = load_scene(scene_file)
         n = len(plan_campaign(scene))
-        with click.progressbar(length=n, label=f"synth {scene.name}", file=click.get_text_stream(
-                "stderr"), hidden=no_progress) as bar:
+        with progress_bar(n, f"synth {scene.name}", enabled=not no_progress) as bar:
             summary = generate_campaign(scene, out_dir, seed, overwrite=overwrite,
                                         progress=lambda _rec: bar.update(1))
     except FdlabError as exc:
