@@ -134,7 +134,7 @@ def process_run(
         mass = run.campaign.sledge_mass_kg
         total = len(run)
         with h5py.File(tmp_h5, "w") as h5:
-            snippets = h5.create_group("snippets")
+            snippets = _SnippetWriter(h5.create_group("snippets"))
             for i, rec in enumerate(run.iter_records()):
                 reason = None if params.keep_flagged else _flag_reason(rec)
                 if reason is not None:
@@ -152,11 +152,10 @@ def process_run(
                     rows.append(res.row)
                     drop_log.extend((rec.file, d) for d in res.drops)
                     if res.snippet is not None:
-                        g = snippets.create_group(rec.name)
-                        for k, v in res.snippet.items():
-                            g.create_dataset(k, data=v.astype(np.float32))
+                        snippets.add(rec.name, res.snippet)
                 if progress is not None:
                     progress(i + 1, total)
+            snippets.close()
             table = pd.DataFrame(rows)
             table = _finish_table(table, mass)
             summary = _summarise(table, mass, run_path, sha, params, drop_log)
@@ -282,10 +281,76 @@ def read_results_table(path: str | os.PathLike) -> pd.DataFrame:
     return pd.DataFrame(data, columns=cols)
 
 
+#: the columns of the snippet table in results.h5 (displacement NaN when there is none)
+SNIPPET_KEYS = ("t", "force", "acceleration", "velocity", "friction", "displacement")
+
+
+class _SnippetWriter:
+    """Appends the snippets of all records to one float32 table in ``/snippets``.
+
+    ``samples`` (rows x :data:`SNIPPET_KEYS`), and per record ``names`` with its rows
+    ``start:stop``. Snippets are buffered and written every ``flush_rows`` rows, so that
+    the file costs a few HDF5 calls per thousand records instead of a group and six
+    datasets per record (about 1 ms each record), and memory stays bounded.
+    """
+
+    def __init__(self, group: h5py.Group, flush_rows: int = 1 << 16) -> None:
+        self.group = group
+        self.flush_rows = flush_rows
+        group.attrs["columns"] = json.dumps(SNIPPET_KEYS)
+        self.samples = group.create_dataset("samples", shape=(0, len(SNIPPET_KEYS)),
+                                            maxshape=(None, len(SNIPPET_KEYS)),
+                                            chunks=(4096, len(SNIPPET_KEYS)), dtype=np.float32)
+        self.names: list[str] = []
+        self.bounds: list[int] = [0]
+        self._buffer: list[np.ndarray] = []
+        self._buffered = 0
+
+    def add(self, name: str, snippet: dict[str, np.ndarray]) -> None:
+        n = len(snippet["t"])
+        block = np.full((n, len(SNIPPET_KEYS)), np.nan, dtype=np.float32)
+        for j, key in enumerate(SNIPPET_KEYS):
+            if key in snippet:
+                block[:, j] = snippet[key]
+        self._buffer.append(block)
+        self._buffered += n
+        self.names.append(name)
+        self.bounds.append(self.bounds[-1] + n)
+        if self._buffered >= self.flush_rows:
+            self._flush()
+
+    def _flush(self) -> None:
+        if not self._buffer:
+            return
+        data = np.concatenate(self._buffer)
+        start = self.samples.shape[0]
+        self.samples.resize(start + len(data), axis=0)
+        self.samples[start:] = data
+        self._buffer, self._buffered = [], 0
+
+    def close(self) -> None:
+        self._flush()
+        self.group.create_dataset("names", data=np.array(self.names, dtype=object),
+                                  dtype=h5py.string_dtype())
+        self.group.create_dataset("bounds", data=np.asarray(self.bounds, dtype=np.int64))
+
+
 def read_snippet(path: str | os.PathLike, name: str) -> dict[str, np.ndarray] | None:
-    """The stored two-period snippet of one record, or None."""
+    """The stored two-period snippet of one record, or None.
+
+    Also reads the layout of results files before the snippet table (one group per
+    record).
+    """
     with h5py.File(path, "r") as h5:
-        if name not in h5["snippets"]:
+        g = h5["snippets"]
+        if "samples" not in g:
+            return {k: g[name][k][()].astype(float) for k in g[name]} if name in g else None
+        names = [n.decode() if isinstance(n, bytes) else n for n in g["names"][()]]
+        if name not in names:
             return None
-        g = h5["snippets"][name]
-        return {k: g[k][()].astype(float) for k in g}
+        i = names.index(name)
+        lo, hi = (int(b) for b in g["bounds"][i:i + 2])
+        block = g["samples"][lo:hi].astype(float)
+        keys = json.loads(g.attrs["columns"])
+        return {k: block[:, j] for j, k in enumerate(keys)
+                if not (k == "displacement" and np.isnan(block[:, j]).all())}
