@@ -92,11 +92,14 @@ class DropLog:
 
 
 def cumulative_integral(y: np.ndarray, dt: float) -> np.ndarray:
-    """Cumulative trapezoidal integral of ``y`` (first element 0), same length as ``y``."""
+    """Cumulative trapezoidal integral of ``y`` along its last axis (first element 0).
+
+    A 2-D ``y`` integrates each row: one call for a stack of signals.
+    """
     y = np.asarray(y)
     out = np.empty(y.shape, dtype=np.result_type(y.dtype, float))
-    out[0] = 0.0
-    np.cumsum(0.5 * dt * (y[1:] + y[:-1]), out=out[1:])
+    out[..., 0] = 0.0
+    np.cumsum(0.5 * dt * (y[..., 1:] + y[..., :-1]), axis=-1, out=out[..., 1:])
     return out
 
 
@@ -104,12 +107,14 @@ def integral_at(y: np.ndarray, cum: np.ndarray, grid: SampleGrid, t: np.ndarray)
     """Integral from the first sample to ``t`` of the piecewise-linear interpolant of ``y``.
 
     ``cum`` is :func:`cumulative_integral` of ``y``; ``t`` must lie within the samples.
+    ``y`` may be a stack of signals (rows); the result then has one row per signal.
     """
     u = (np.asarray(t, dtype=float) - grid.t0) * grid.sample_rate
     i = np.clip(np.floor(u).astype(np.intp), 0, grid.n - 2)
     alpha = u - i
-    dy = y[i + 1] - y[i]
-    return cum[i] + grid.dt * (alpha * y[i] + 0.5 * alpha * alpha * dy)
+    yi = y[..., i]
+    dy = y[..., i + 1] - yi
+    return cum[..., i] + grid.dt * (alpha * yi + 0.5 * alpha * alpha * dy)
 
 
 def _around(grid: SampleGrid, block: Block) -> tuple[slice, SampleGrid]:
@@ -120,11 +125,15 @@ def _around(grid: SampleGrid, block: Block) -> tuple[slice, SampleGrid]:
 
 
 def period_integrals(y: np.ndarray, grid: SampleGrid, block: Block) -> np.ndarray:
-    """Integral of ``y`` over each whole period of ``block`` (exact period boundaries)."""
+    """Integral of ``y`` over each whole period of ``block`` (exact period boundaries).
+
+    ``y`` may be a stack of signals on the grid (rows); the result is then
+    ``(n_signals, n_periods)``.
+    """
     s, sub = _around(grid, block)
-    ys = y[s]
+    ys = y[..., s]
     cum = cumulative_integral(ys, sub.dt)
-    return np.diff(integral_at(ys, cum, sub, block.boundaries()))
+    return np.diff(integral_at(ys, cum, sub, block.boundaries()), axis=-1)
 
 
 def block_mean(y: np.ndarray, grid: SampleGrid, block: Block) -> float:
@@ -142,19 +151,72 @@ def fundamental(y: np.ndarray, grid: SampleGrid, block: Block, t_ref: float | No
     return fundamentals([y], grid, block, t_ref)[0]
 
 
+def interpolant_weights(grid: SampleGrid, ta: float, tb: float) -> tuple[slice, np.ndarray]:
+    """Weights ``w`` with ``integral_ta^tb interp(y) dt = w @ y[s]`` (``s`` the slice).
+
+    The integral of the piecewise-linear interpolant is linear in the samples: the
+    trapezoid weights ``dt (1/2, 1, ..., 1, 1/2)`` between the samples next to ``ta`` and
+    ``tb``, corrected at both ends for the partial sample intervals (the same rule as
+    :func:`integral_at`, as a dot product).
+    """
+    u = (np.array([ta, tb], dtype=float) - grid.t0) * grid.sample_rate
+    ia, ib = np.clip(np.floor(u).astype(np.intp), 0, grid.n - 2)
+    aa, ab = u[0] - ia, u[1] - ib
+    w = np.ones(ib - ia + 2)
+    w[-1] = 0.0
+    w[0] = w[ib - ia] = 0.5
+    if ib == ia:
+        w[0] = 0.0
+    w[ib - ia] += ab - 0.5 * ab * ab
+    w[ib - ia + 1] += 0.5 * ab * ab
+    w[0] -= aa - 0.5 * aa * aa
+    w[1] -= 0.5 * aa * aa
+    return slice(ia, ib + 2), grid.dt * w
+
+
+#: samples per row of the angle-addition table in :func:`cos_sin_sums`
+_PHASOR_ROW = 64
+
+
+def cos_sin_sums(z: np.ndarray, theta0: float, delta: float) -> tuple[np.ndarray, np.ndarray]:
+    """``sum_j z[..., j] cos(theta0 + j delta)`` and the same with ``sin``, per row of ``z``.
+
+    With ``j = q B + r`` (``B = 64``) the angle-addition formulas give both sums from the
+    ``cos`` and ``sin`` of ``B + L / B`` angles instead of ``L``, as small matrix
+    products; the rounding is that of the products (a few 1e-16 relative to
+    ``sum |z|``), no trigonometric function per sample.
+    """
+    z = np.atleast_2d(z)
+    k, n = z.shape
+    B = _PHASOR_ROW
+    Q = -(-n // B)
+    Z = np.zeros((k, Q * B))
+    Z[:, :n] = z
+    Z = Z.reshape(k, Q, B)
+    b = delta * np.arange(B)
+    a = theta0 + (delta * B) * np.arange(Q)
+    CS = Z @ np.stack([np.cos(b), np.sin(b)], axis=1)  # (k, Q, 2)
+    C, S = CS[..., 0], CS[..., 1]
+    ca, sa = np.cos(a), np.sin(a)
+    return C @ ca - S @ sa, C @ sa + S @ ca
+
+
 def fundamentals(ys, grid: SampleGrid, block: Block, t_ref: float | None = None) -> list[complex]:
-    """:func:`fundamental` of several signals on one grid (one phasor for all)."""
+    """:func:`fundamental` of several signals on one grid (one phasor for all).
+
+    The integral is the dot product of the samples with the interpolant weights
+    (:func:`interpolant_weights`) and ``exp(-i w (t - t_ref))`` (:func:`cos_sin_sums`):
+    the same rule as :func:`period_integrals`, without complex temporaries.
+    """
     t_ref = block.t_start if t_ref is None else t_ref
     w = 2.0 * np.pi / block.period
-    s, sub = _around(grid, block)
-    phasor = np.exp(-1j * w * (sub.times() - t_ref))
-    ends = block.boundaries()[[0, -1]]
-    out = []
-    for y in ys:
-        yp = y[s] * phasor
-        total = np.diff(integral_at(yp, cumulative_integral(yp, sub.dt), sub, ends))[0]
-        out.append(complex(2.0 * total / (block.n_periods * block.period)))
-    return out
+    s, weights = interpolant_weights(grid, block.t_start, block.t_end)
+    stack = np.atleast_2d(np.asarray(ys, dtype=float)[..., s]) if not isinstance(ys, list | tuple) \
+        else np.stack([np.asarray(y, dtype=float)[s] for y in ys])
+    t_first = grid.t0 + s.start / grid.sample_rate
+    re, im = cos_sin_sums(stack * weights, w * (t_first - t_ref), w / grid.sample_rate)
+    scale = 2.0 / (block.n_periods * block.period)
+    return [complex(scale * r, -scale * i) for r, i in zip(re, im, strict=True)]
 
 
 def whole_periods(grid: SampleGrid, frequency: float) -> int:
@@ -253,21 +315,27 @@ def periods_max_min(
     lo = np.clip(np.ceil(u[:-1] - 1e-9).astype(np.intp), 0, grid.n - 1)
     hi = np.clip(np.ceil(u[1:] - 1e-9).astype(np.intp), 1, grid.n)  # exclusive
     width = int((hi - lo).max())
-    idx = lo[:, None] + np.arange(width)[None, :]
-    valid = idx < hi[:, None]
-    idx = np.minimum(idx, grid.n - 1)
-    rows = np.arange(len(lo))
-    located = y
+    # the moving average only where it is looked at: samples lo[0] .. max(idx), plus the
+    # halfwidth on each side (so every value is the one of the whole record's average)
+    first, last = int(lo[0]), int(min(grid.n, lo[-1] + width))
+    w0, w1 = max(0, first - halfwidth), min(grid.n, last + halfwidth)
+    local = y[w0:w1]
     if halfwidth > 0:
-        located = np.convolve(y, np.full(2 * halfwidth + 1, 1.0 / (2 * halfwidth + 1)), mode="same")
-    vals = located[idx]
-    jmax = idx[rows, np.argmax(np.where(valid, vals, -np.inf), axis=1)]
-    jmin = idx[rows, np.argmin(np.where(valid, vals, np.inf), axis=1)]
+        local = np.convolve(local, np.full(2 * halfwidth + 1, 1.0 / (2 * halfwidth + 1)), mode="same")
+    off = lo - w0
+    idx = off[:, None] + np.arange(width)[None, :]
+    valid = idx < (hi - w0)[:, None]
+    idx = np.minimum(idx, last - 1 - w0)
+    vals = local[idx]
+    rows = np.arange(len(lo))
+    jmax = idx[rows, np.argmax(np.where(valid, vals, -np.inf), axis=1)] + w0
+    jmin = idx[rows, np.argmin(np.where(valid, vals, np.inf), axis=1)] + w0
     if halfwidth == 0:
         return y[jmax].astype(float), y[jmin].astype(float)
-    ymax = _refine_extreme(y, jmax, halfwidth, sign=1.0)
-    ymin = _refine_extreme(y, jmin, halfwidth, sign=-1.0)
-    return ymax, ymin
+    n = len(jmax)
+    ext = _refine_extremes(y, np.concatenate([jmax, jmin]), halfwidth,
+                           np.repeat([1.0, -1.0], n))
+    return ext[:n], ext[n:]
 
 
 @functools.lru_cache(maxsize=16)
@@ -277,10 +345,13 @@ def _parabola_fit(w: int) -> np.ndarray:
     return np.linalg.pinv(np.stack([np.ones_like(s), s, s * s], axis=1).astype(float))
 
 
-def _parabola_vertex(y: np.ndarray, j: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Vertex offset, vertex value and concavity of the LS parabola through y[j-w : j+w+1]."""
+def _parabola_vertex(y: np.ndarray, j: np.ndarray, w: int,
+                     sign: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertex offset, vertex value and concavity of the LS parabola through
+    ``sign * y[j-w : j+w+1]`` (the fit is linear in ``y``: the coefficients of ``y`` times
+    ``sign``, exactly)."""
     s = np.arange(-w, w + 1)
-    c0, c1, c2 = _parabola_fit(w) @ y[j[:, None] + s[None, :]].T
+    c0, c1, c2 = sign * (_parabola_fit(w) @ y[j[:, None] + s[None, :]].T)
     concave = c2 < 0
     with np.errstate(divide="ignore", invalid="ignore"):
         offset = np.where(concave, -c1 / (2.0 * c2), np.inf)
@@ -288,16 +359,16 @@ def _parabola_vertex(y: np.ndarray, j: np.ndarray, w: int) -> tuple[np.ndarray, 
     return offset, value, concave
 
 
-def _refine_extreme(y: np.ndarray, j: np.ndarray, w: int, sign: float) -> np.ndarray:
+def _refine_extremes(y: np.ndarray, j: np.ndarray, w: int, sign: np.ndarray) -> np.ndarray:
+    """Parabola-refined maxima (``sign`` +1) and minima (-1) at the samples ``j``."""
     out = y[j].astype(float)
-    ys = sign * y
     n = len(y)
     inside = (j - w >= 0) & (j + w < n)
-    jj = j[inside]
-    offset, _, ok = _parabola_vertex(ys, jj, w)
+    jj, sg = j[inside], sign[inside]
+    offset, _, ok = _parabola_vertex(y, jj, w, sg)
     ok &= np.abs(offset) <= w
     j2 = np.clip(jj + np.where(ok, np.round(offset), 0).astype(np.intp), w, n - 1 - w)
-    offset2, value2, ok2 = _parabola_vertex(ys, j2, w)
+    offset2, value2, ok2 = _parabola_vertex(y, j2, w, sg)
     ok2 &= ok & (np.abs(offset2) <= w)
-    out[inside] = np.where(ok2, sign * value2, out[inside])
+    out[inside] = np.where(ok2, sg * value2, out[inside])
     return out

@@ -25,11 +25,11 @@ import numpy as np
 from fdlab.processing.blocks import (
     Block,
     SampleGrid,
-    block_mean,
     fundamentals,
     period_integrals,
     periods_max_min,
 )
+from fdlab.processing.stats import median
 
 
 def friction_force(force: np.ndarray, acceleration: np.ndarray, mass: float) -> np.ndarray:
@@ -135,7 +135,7 @@ def sliding_friction(Fr: np.ndarray, velocity: np.ndarray, fraction: float = 0.5
     neg = Fr[velocity < fraction * vmin]
     if len(pos) == 0 or len(neg) == 0:
         return float("nan")
-    return float(0.5 * (np.median(pos) - np.median(neg)))
+    return float(0.5 * (median(pos) - median(neg)))
 
 
 def block_quantities(
@@ -150,15 +150,23 @@ def block_quantities(
     """F0 (Eq. 20), E_d (Eqs. 18-19), phase and direct friction force of one block.
 
     The mean of F_r over the block is removed before E_d is integrated (see the module
-    docstring: this makes E_d insensitive to DC offsets of all three channels).
+    docstring: this makes E_d insensitive to DC offsets of all three channels). The
+    integral is linear in the integrand, so ``integral (F_r - c) v = integral F_r v -
+    c integral v`` per period: all period integrals (F_r, v, F, a, F_r v) come from one
+    cumulative integral of the stacked signals on the block's samples.
     """
-    Fr = friction_force(force, acceleration, mass)
-    Fr_mean = block_mean(Fr, grid, block)
-    Ed_periods = energy_periods(Fr - Fr_mean, velocity, grid, block)
-    F0_periods = force_amplitude_periods(force, grid, block, peak_halfwidth)
     s = block.sample_slice(grid)
-    v_mean = block_mean(velocity, grid, block)
-    Fh, Vh, Frh = fundamentals([force, velocity, Fr], grid, block)
+    lo, hi = max(0, s.start - 1), min(grid.n, s.stop + 1)  # what the integrals look at
+    F, a, v = force[lo:hi], acceleration[lo:hi], velocity[lo:hi]
+    Fr = friction_force(F, a, mass)
+    stack = np.stack([Fr, v, F, a, Fr * v])
+    sub = SampleGrid(hi - lo, grid.sample_rate, grid.t0 + lo / grid.sample_rate)
+    ints = period_integrals(stack, sub, block)
+    Fr_mean, v_mean, F_mean, a_mean = ints[:4].sum(axis=1) / (block.n_periods * block.period)
+    Ed_periods = ints[4] - Fr_mean * ints[1]
+    F0_periods = force_amplitude_periods(force, grid, block, peak_halfwidth)
+    Fh, Vh, Frh = fundamentals(stack[[2, 1, 0]], sub, block)
+    inner = slice(s.start - lo, s.stop - lo)
     return BlockQuantities(
         F0=float(F0_periods.mean()),
         F0_periods=F0_periods,
@@ -166,11 +174,11 @@ def block_quantities(
         Ed_periods=Ed_periods,
         phase=_lag(Fh, Vh),
         phase_friction=_lag(Fh, Frh),
-        friction_direct=sliding_friction(Fr[s] - Fr_mean, velocity[s] - v_mean),
-        Fr_mean=Fr_mean,
-        force_mean=block_mean(force, grid, block),
-        accel_mean=block_mean(acceleration, grid, block),
-        velocity_mean=v_mean,
+        friction_direct=sliding_friction(Fr[inner] - Fr_mean, v[inner] - v_mean),
+        Fr_mean=float(Fr_mean),
+        force_mean=float(F_mean),
+        accel_mean=float(a_mean),
+        velocity_mean=float(v_mean),
     )
 
 

@@ -39,6 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fdlab.processing.stats import median
+
 #: noise band half-width in standard deviations
 K_SIGMA = 4.0
 #: relative floor of the noise estimate (fraction of the channel's peak magnitude)
@@ -91,10 +93,11 @@ def quantisation_step(x: np.ndarray) -> float:
     an export) are ignored. A record with more distinct values than half its length
     is not quantised at a step that matters.
     """
-    u = np.unique(x)
-    if len(u) < 3 or len(u) > len(x) // 2:
+    srt = np.sort(np.asarray(x, dtype=float).ravel())
+    d = np.diff(srt)
+    d = d[d != 0]  # the steps between distinct values (np.unique without the copy)
+    if len(d) < 2 or len(d) + 1 > len(srt) // 2:
         return 0.0
-    d = np.diff(u)
     d = d[d > 1e-6 * d.max()]
     return float(d.min())
 
@@ -103,7 +106,7 @@ def noise_sigma(x: np.ndarray) -> float:
     """Robust standard deviation of white noise on ``x`` (see the module docstring)."""
     x = np.asarray(x, dtype=float)
     d4 = x[4:] - 4 * x[3:-1] + 6 * x[2:-2] - 4 * x[1:-3] + x[:-4]
-    mad = float(np.median(np.abs(d4 - np.median(d4))))
+    mad = median(np.abs(d4 - median(d4)))
     sigma = 1.4826 * mad / np.sqrt(70.0)
     q = quantisation_step(x)
     floor = REL_FLOOR * float(np.max(np.abs(x))) if len(x) else 0.0
@@ -125,11 +128,17 @@ def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _close_gaps(mask: np.ndarray, gap: int) -> np.ndarray:
+    """``mask`` with its interior runs of False of at most ``gap`` samples set True."""
     starts, ends = _runs(~mask)
+    short = (ends - starts <= gap) & (starts > 0) & (ends < len(mask))
     out = mask.copy()
-    for s, e in zip(starts, ends, strict=True):
-        if e - s <= gap and s > 0 and e < len(mask):
-            out[s:e] = True
+    if short.any():
+        starts, ends = starts[short], ends[short]
+        # +1 at each start, -1 at each end: the running sum is 1 inside the gaps
+        edge = np.zeros(len(mask) + 1, dtype=np.intp)
+        np.add.at(edge, starts, 1)
+        np.add.at(edge, ends, -1)
+        out |= np.cumsum(edge[:-1]) > 0
     return out
 
 
@@ -191,12 +200,12 @@ def classify_regime(
     n_stick = int(is_stick.sum())
     n_cross = int((~is_stick).sum())
     cross_margin = min_a[~is_stick] / a_tol if a_tol > 0 else np.full(n_cross, np.inf)
-    crossing_accel = float(np.median(min_a[~is_stick]) / a_peak) if n_cross and a_peak > 0 else float("nan")
+    crossing_accel = float(median(min_a[~is_stick]) / a_peak) if n_cross and a_peak > 0 else float("nan")
     if n_stick > n_cross:
         regime, share = "stick-slip", n_stick / len(p)
-        margin = float(np.median(longest[is_stick] / min_run))
+        margin = median(longest[is_stick] / min_run)
     else:
         regime, share = "continuous", n_cross / len(p)
-        margin = float(np.median(cross_margin))
+        margin = median(cross_margin)
     confidence = float(share * min(1.0, margin / 2.0))
     return RegimeResult(regime, stick_fraction, confidence, n_stick, n_cross, crossing_accel, sig_v, sig_a)
