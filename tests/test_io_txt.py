@@ -143,3 +143,18 @@ def test_time_column_off_the_sample_rate(tmp_path, rawdata):
 def test_zoom_refused(tmp_path, rawdata):
     _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(9, "Zoom Center Frequency = 50 Hz")),
              "line 10", "zoom")
+
+
+def test_rest_at_the_end_of_a_stroke_is_not_clipping():
+    """The displacement of a sticking sledge sits at its extreme for many samples but
+    arrives there with zero slope; a clipped sine arrives with a steep slope."""
+    from fdlab.io.clipping import clipping_from_plateau
+
+    t = np.linspace(0, 4 * np.pi, 4000)
+    stick = np.clip(np.sin(t), -0.8, 0.8)  # clipped sine: steep entry into +-0.8
+    assert clipping_from_plateau(np.round(stick, 8), 1e-8).runs >= 2
+    # strokes that come to rest at both ends (velocity goes smoothly to zero), with rests
+    u = np.linspace(0, 1, 500)
+    down = 0.5 * (1 + np.cos(np.pi * u))
+    stroke = np.concatenate([down[::-1], np.ones(300), down, np.zeros(300), down[::-1]])
+    assert clipping_from_plateau(np.round(stroke, 8), 1e-8).runs == 0
