@@ -95,6 +95,8 @@ def ingest(
                               f"folder {src}, which fdlab never writes to; choose another -o")
     if not out_dir.is_dir():
         raise FdlabInputError(f"{output}: output folder {out_dir} does not exist")
+    if output.is_dir():
+        raise FdlabInputError(f"{output}: is a folder; -o names the run file to write, e.g. {output / 'run.h5'}")
     report = IngestReport(output=output, channels=dict(campaign.rig.roles),
                           refused=list(campaign.problems), notes=list(campaign.notes))
     rig = campaign.rig

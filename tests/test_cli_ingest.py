@@ -131,3 +131,15 @@ def test_validate_reports_problems(tmp_path, rawdata_campaign):
     r = _run("validate", out)
     assert r.exit_code == 1
     assert "/records/B13_001.vos/force: 'unit' is a required property" in r.output
+
+
+def test_output_that_is_a_folder_and_folders_given_as_run_files(tmp_path, rawdata_campaign):
+    target = tmp_path / "out.h5"
+    target.mkdir()
+    r = _run("ingest", rawdata_campaign, "-o", target, "--no-progress")
+    assert r.exit_code == 1 and "is a folder" in r.output and "Traceback" not in r.output
+    for cmd in ("info", "validate"):
+        r = _run(cmd, target)
+        assert r.exit_code == 1 and "is a folder, not a run file" in r.output
+        r = _run(cmd, tmp_path / "missing.h5")
+        assert r.exit_code == 1 and "no such run file" in r.output

@@ -76,3 +76,14 @@ def test_curve_writes_csv_and_png(tmp_path):
 def test_curve_range_errors():
     res = CliRunner().invoke(main, ["curve", "--fr", "0.1:0.9", "-o", "x.csv"])
     assert res.exit_code != 0 and "START:STOP:COUNT" in res.output
+
+
+def test_zero_friction_on_a_free_mass_is_refused_with_the_reason():
+    res = CliRunner().invoke(main, ["simulate", "--fr", "0"])
+    assert res.exit_code == 1 and "no unique periodic solution" in res.output
+    # with a damper the velocity is no longer neutral: a linear periodic solution, e_d = 0
+    d = json.loads(_run(["simulate", "--fr", "0", "--c", "0.5", "--json"]).output)
+    assert d["converged"] and d["e_d"] == 0.0
+    # the linear steady state: W_in equals the damper loss pi c V^2 with V = F0 / |i m w - ... |
+    v_amp = 1.0 / np.hypot(1.0, 0.5)
+    assert abs(d["W_in"] - np.pi * 0.5 * v_amp**2) < 1e-9

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from fdlab.cli.common import progress_bar
+from fdlab.cli.common import progress_bar, user_errors
 from fdlab.errors import FdlabInputError
 from fdlab.ingest import ingest, plan
 from fdlab.runfile import open_run, validate_run
@@ -21,14 +21,12 @@ from fdlab.runfile import open_run, validate_run
 @click.option("--strict", is_flag=True,
               help="refuse records with overload or clipping instead of flagging them")
 @click.option("--no-progress", is_flag=True, help="no progress bar")
+@user_errors
 def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, no_progress: bool) -> None:
     """Read a SigLab campaign folder into one HDF5 run file."""
-    try:
-        campaign = plan(campaign_dir)
-        with progress_bar(len(campaign.present), "ingest", enabled=not no_progress) as bar:
-            report = ingest(campaign, output, strict=strict, on_record=lambda _: bar.update(1))
-    except FdlabInputError as exc:
-        raise click.ClickException(str(exc)) from None
+    campaign = plan(campaign_dir)
+    with progress_bar(len(campaign.present), "ingest", enabled=not no_progress) as bar:
+        report = ingest(campaign, output, strict=strict, on_record=lambda _: bar.update(1))
     for line in report.notes:
         click.echo(f"note: {line}", err=True)
     for line in report.warnings:
@@ -47,8 +45,10 @@ def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, no_progress: bool
 
 @click.command("validate")
 @click.argument("run_file", type=click.Path(path_type=Path))
+@user_errors
 def validate_cmd(run_file: Path) -> None:
     """Check a run file against raw_data_schema; list what is wrong."""
+    _require_file(run_file)
     problems = validate_run(run_file)
     for line in problems:
         click.echo(f"{run_file}: {line}")
@@ -60,14 +60,13 @@ def validate_cmd(run_file: Path) -> None:
 
 @click.command("info")
 @click.argument("run_file", type=click.Path(path_type=Path))
+@user_errors
 def info_cmd(run_file: Path) -> None:
     """Summary of a run file: series x frequency x direction, rates, lengths, flags."""
-    try:
-        with open_run(run_file) as run:
-            c = run.campaign
-            rows = [run.record_attrs(n) for n in run.record_names]
-    except FdlabInputError as exc:
-        raise click.ClickException(str(exc)) from None
+    _require_file(run_file)
+    with open_run(run_file) as run:
+        c = run.campaign
+        rows = [run.record_attrs(n) for n in run.record_names]
     click.echo(f"{run_file}: {len(rows)} records from {c.source_folder}")
     click.echo(f"fdlab {c.fdlab_version}, format {c.format_version}, ingested {c.created_utc}"
                f"{' (strict)' if c.strict else ''}; sledge mass {c.sledge_mass_kg:g} kg")
@@ -90,6 +89,14 @@ def info_cmd(run_file: Path) -> None:
         click.echo(f"refused at ingest: {len(c.refused)}")
         for line in c.refused:
             click.echo(f"  {line}")
+
+
+def _require_file(run_file: Path) -> None:
+    if not run_file.exists():
+        raise FdlabInputError(f"{run_file}: no such run file")
+    if run_file.is_dir():
+        raise FdlabInputError(f"{run_file}: is a folder, not a run file; give the .h5 file that "
+                              "`fdlab ingest` wrote")
 
 
 COMMANDS = [ingest_cmd, validate_cmd, info_cmd]

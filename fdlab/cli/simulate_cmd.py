@@ -139,6 +139,8 @@ def simulate(fr, start, as_json, **opts):
     d = sol.to_dict()
     if as_json:
         click.echo(json.dumps(_jsonable(d)))
+        if not sol.converged:
+            raise click.exceptions.Exit(2)
         return
     fl = ", ".join(f"{abs(complex(m)):.4g}" for m in sol.floquet)
     lines = [
@@ -197,11 +199,18 @@ def curve(fr_range, output, no_progress, **opts):
     plot_curve(table, png, title=title, gamma=theory_gamma(probe.law))
     ok = int(table["converged"].sum())
     err = np.nanmax(np.abs(table["e_d"] - table["e_d_theory"])) if table["e_d_theory"].notna().any() else float("nan")
-    imax = int(table["e_d"].idxmax())
-    click.echo(f"wrote {out} and {png}: {len(table)} levels, {ok} converged; "
-               f"max e_d {table['e_d'][imax]:.4f} at f_r {table['f_r'][imax]:.4f} "
-               f"(Coulomb theory 4/pi = 1.2732 at sqrt(2)/pi = 0.4502); "
-               f"max |e_d - Coulomb theory| {err:.2e}")
+    line = f"wrote {out} and {png}: {len(table)} levels, {ok} converged"
+    if table["e_d"].notna().any():
+        imax = int(table["e_d"].idxmax())
+        line += (f"; max e_d {table['e_d'][imax]:.4f} at f_r {table['f_r'][imax]:.4f} "
+                 f"(Coulomb theory 4/pi = 1.2732 at sqrt(2)/pi = 0.4502); "
+                 f"max |e_d - Coulomb theory| {err:.2e}")
+    click.echo(line)
+    if ok < len(table):
+        bad = ", ".join(f"{f:g}" for f in table.loc[~table["converged"], "f_r"])
+        click.echo(f"warning: shooting did not converge at f_r = {bad}; their e_d is NaN in the CSV",
+                   err=True)
+        raise click.exceptions.Exit(2)
 
 
 def _jsonable(obj):

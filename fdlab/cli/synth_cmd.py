@@ -6,8 +6,7 @@ from pathlib import Path
 
 import click
 
-from fdlab.cli.common import progress_bar
-from fdlab.errors import FdlabError
+from fdlab.cli.common import progress_bar, user_errors
 
 
 def _print_keys(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
@@ -30,20 +29,18 @@ def _print_keys(ctx: click.Context, _param: click.Parameter, value: bool) -> Non
 @click.option("--no-progress", is_flag=True, help="No progress bar on stderr.")
 @click.option("--keys", is_flag=True, is_eager=True, expose_value=False, callback=_print_keys,
               help="Print the scene keys with their defaults and exit.")
+@user_errors
 def synth(scene_file: Path, out_dir: Path, seed: int | None, overwrite: bool,
           no_progress: bool) -> None:
     """Generate a synthetic SigLab campaign from SCENE_FILE (see synthetic/*.toml)."""
     from fdlab.synth.generate import generate_campaign, plan_campaign
     from fdlab.synth.scene_file import load_scene
 
-    try:
-        scene = load_scene(scene_file)
-        n = len(plan_campaign(scene))
-        with progress_bar(n, f"synth {scene.name}", enabled=not no_progress) as bar:
-            summary = generate_campaign(scene, out_dir, seed, overwrite=overwrite,
-                                        progress=lambda _rec: bar.update(1))
-    except FdlabError as exc:
-        raise click.ClickException(str(exc)) from None
+    scene = load_scene(scene_file)
+    n = len(plan_campaign(scene))
+    with progress_bar(n, f"synth {scene.name}", enabled=not no_progress) as bar:
+        summary = generate_campaign(scene, out_dir, seed, overwrite=overwrite,
+                                    progress=lambda _rec: bar.update(1))
     per = summary.seconds / max(summary.records, 1)
     click.echo(f"wrote {summary.records} records ({summary.vos} .vos, {summary.txt} .txt, "
                f"{summary.overloaded} overloaded) to {summary.folder} in "

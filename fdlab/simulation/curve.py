@@ -60,7 +60,8 @@ def energy_curve(
     Returns
     -------
     pandas.DataFrame
-        Columns :data:`CURVE_COLUMNS`; ``e_d_theory`` is the closed-form Coulomb curve
+        Columns :data:`CURVE_COLUMNS` (``e_d`` is NaN where shooting did not converge,
+        see ``converged`` and ``residual``); ``e_d_theory`` is the closed-form Coulomb curve
         (with the law's gamma = Fd/Fs where it has one) for the free mass under a sine;
         NaN where it does not apply (spring/damper or non-sine scenes).
     """
@@ -72,8 +73,9 @@ def energy_curve(
             ed_th = float(theory.coulomb_ed(sol.f_r, gamma=theory_gamma(scene.law)))
         else:
             ed_th = float("nan")
+        nan = float("nan")
         rows.append({
-            "f_r": sol.f_r, "e_d": sol.e_d, "e_d_theory": ed_th, "regime": sol.regime,
+            "f_r": sol.f_r, "e_d": sol.e_d if sol.converged else nan, "e_d_theory": ed_th, "regime": sol.regime,
             "stick_fraction": sol.stick_fraction, "E_d": sol.E_d, "W_in": sol.W_in,
             "energy_mismatch": sol.energy_mismatch, "phase_lag_rad": sol.phase_lag,
             "converged": sol.converged, "residual": sol.residual, "iterations": sol.iterations,

@@ -383,6 +383,12 @@ def find_periodic_solution(
     PeriodicSolution
     """
     set_valued = scene.law.set_valued
+    if scene.law.static_force == 0 and scene.position_neutral and scene.damping == 0:
+        raise FdlabInputError(
+            "friction force 0 on a mass without spring or damper: the velocity is neutral "
+            "(v = const - F0/(m w0) cos w0 t is periodic for every constant), so there is no "
+            "unique periodic solution, and e_d = 0; give fr > 0 or a damper c"
+        )
     if set_valued and method is not None:
         raise FdlabInputError(f"method {method!r} applies to smooth laws only; {scene.law.name} is integrated event-driven")
     if method is None and not set_valued:
