@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
+from fdlab.atomic import atomic_path
 from fdlab.io.mat_vos import system_clock_for
 
 LABEL_WIDTH = 20  # ChanLabel / EULabel are NCH x 20 char matrices
@@ -174,23 +174,13 @@ def vos_variables(
     return out
 
 
-def _atomic_target(path: Path) -> tuple[int, str]:
-    return tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-
-
 def save_mat(path: str | os.PathLike, variables: Mapping[str, np.ndarray], level: int = 5) -> Path:
     """Write ``variables`` as a MAT-file of the given level (5 or 4), atomically."""
     if level not in (4, 5):
         raise ValueError(f"MAT level must be 4 or 5, got {level}")
     path = Path(path)
-    fd, tmp = _atomic_target(path)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            scipy.io.savemat(fh, dict(variables), format=str(level), oned_as="column")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        scipy.io.savemat(fh, dict(variables), format=str(level), oned_as="column")
     return path
 
 
@@ -265,12 +255,6 @@ def write_txt(
     """
     path = Path(path)
     text = txt_text(channels, sample_rate, trig_delay, **kwargs)
-    fd, tmp = _atomic_target(path)
-    try:
-        with os.fdopen(fd, "w", newline="\n", encoding="ascii") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "w", newline="\n", encoding="ascii") as fh:
+        fh.write(text)
     return path

@@ -13,7 +13,6 @@ import hashlib
 import math
 import os
 import re
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +23,7 @@ from h5py import h5a, h5d, h5g, h5p, h5s, h5t
 from h5py._objects import ObjectID
 
 from fdlab import __version__
+from fdlab.atomic import atomic_path
 from fdlab.campaign import ManifestRow
 from fdlab.errors import FdlabError, FdlabInputError
 from fdlab.record import Channel, Record
@@ -256,10 +256,7 @@ def write_run(
     """
     path = Path(path)
     summary = RunSummary(path=path)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
+    with atomic_path(path) as tmp:
         with h5py.File(tmp, "w", track_order=True) as f:
             now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0)
             root = _node(_set_attrs(f, {
@@ -310,8 +307,4 @@ def write_run(
         if problems:
             raise FdlabError(f"{path}: the written run file fails its schema (a bug in fdlab, "
                              f"please report): {problems[0]}")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return summary

@@ -25,13 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from fdlab.errors import FdlabInputError
+from fdlab.io.mat_vos import DECIMATIONS, SYSTEM_CLOCKS
 from fdlab.io.siglab_write import ChannelSpec
 from fdlab.units import ROLES, lookup_unit
 
-#: SigLab base clocks (Hz): models 20-22 and 20-42, and model 50-21.
-SYSTEM_CLOCKS: tuple[float, ...] = (51200.0, 128000.0)
-#: SigLab decimation factors.
-DECIMATIONS: tuple[int, ...] = (1, 2, 4, 10, 20, 40, 100, 200, 400, 1000)
 #: Frame lengths (samples per channel) the analyzer stores.
 FRAME_MIN, FRAME_MAX = 64, 8192
 #: Resolution of the analyzer's converter.

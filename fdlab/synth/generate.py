@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from fdlab import __version__
+from fdlab.campaign import MANIFEST_COLUMNS, MANIFEST_FILE, RIG_FILE
 from fdlab.errors import FdlabConvergenceError, FdlabInputError
 from fdlab.friction import FrictionLaw
 from fdlab.io.siglab_write import write_txt, write_vos
@@ -40,18 +41,13 @@ from fdlab.synth.acquisition import acquire
 from fdlab.synth.scene_file import SynthScene
 from fdlab.synth.truth import DENSE, period_grid, record_truth
 
-RIG_FILE = "rig.toml"
-MANIFEST_FILE = "manifest.csv"
 TRUTH_FILE = "truth.csv"
 PROVENANCE_FILE = "synth.json"
 
-#: Shooting tolerance on |P(z) - z| relative to v0. The rig's scene has a damper but no
-#: spring, so the position is neutral while the shooting runs on (x, v); Newton then
-#: stalls near 1e-11 on some levels instead of the default 1e-12. 1e-10 of v0 is far below
-#: anything a record resolves (a 16-bit step is 3e-5 of the range).
+#: Shooting tolerance on |P(z) - z| relative to v0: 1e-10 of v0 is far below anything a
+#: record resolves (a 16-bit step is 3e-5 of the range).
 SHOOTING_TOL = 1e-10
 
-MANIFEST_COLUMNS = ("file", "series", "excitation_hz", "drive_v", "direction", "sequence")
 TRUTH_COLUMNS = MANIFEST_COLUMNS + (
     "format", "law", "Fs_N", "Fd_N", "coil_force_N", "F0_N", "E_d_J", "E_eq19_J",
     "E_shaker_J", "W_in_J", "e_d", "f_r", "regime", "stick_fraction", "trigger_time_s",

@@ -23,8 +23,6 @@ from fdlab.errors import FdlabInputError
 from fdlab.synth.shaker import Rig
 from fdlab.theory import F_OPT, THRESHOLD
 
-DIRECTIONS = ("up", "down")
-
 
 @dataclass(frozen=True)
 class Sweep:
