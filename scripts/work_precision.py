@@ -256,8 +256,8 @@ def march_smooth(scene, method: str, rtol: float, max_periods: int = MAX_PERIODS
     for k in range(max_periods):
         y[-1] = 0.0
         s_start = y[1:n] / np.array(sc[1:n])
-        sol = solve_ivp(rhs, (k * T, (k + 1) * T), y, method=method, rtol=rtol, atol=atol,
-                        dense_output=True)
+        sol = solve_ivp(_with_deadline(rhs, deadline), (k * T, (k + 1) * T), y, method=method,
+                        rtol=rtol, atol=atol, dense_output=True)
         if sol.status < 0:
             raise RuntimeError(f"solve_ivp {method}: {sol.message}")
         y = sol.y[:, -1].copy()
@@ -274,6 +274,24 @@ def march_smooth(scene, method: str, rtol: float, max_periods: int = MAX_PERIODS
 
     frac = _smooth_stick_fraction(scene, shifted)
     return Outcome(e_d, s_start, frac, bool(steady), k + 1)
+
+
+class BaselineTimeout(RuntimeError):
+    """A baseline run exceeded MAX_RUN_S (e.g. LSODA chattering on the switch model)."""
+
+
+def _with_deadline(rhs, deadline: float):
+    """``rhs`` that raises :class:`BaselineTimeout` once ``deadline`` has passed, so one
+    chattering solve_ivp call cannot run (and store dense output) for ever."""
+    count = [0]
+
+    def wrapped(t, y):
+        count[0] += 1
+        if count[0] % 2000 == 0 and time.perf_counter() > deadline:
+            raise BaselineTimeout(f"baseline run stopped after {MAX_RUN_S:g} s")
+        return rhs(t, y)
+
+    return wrapped
 
 
 # --------------------------------------------------------------------------- references
