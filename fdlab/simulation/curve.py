@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
 from fdlab import theory
 from fdlab.simulation.periodic import find_periodic_solution
+
+if TYPE_CHECKING:
+    from fdlab.scene import Scene
 
 #: Columns of the curve table, in order.
 CURVE_COLUMNS = (
@@ -39,7 +43,7 @@ def theory_gamma(law) -> float:
 
 
 def energy_curve(
-    scene_at: Callable[[float], object],
+    scene_at: Callable[[float], Scene],
     fr_values: Iterable[float],
     progress: Callable[[int], None] | None = None,
     **solver_options,

@@ -9,6 +9,7 @@ exactly and the friction force is whatever balances the applied force (Eq. 1).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,17 +17,21 @@ from fdlab.errors import FdlabConvergenceError
 from fdlab.simulation.phases import Phase, slip_until_rest, stick_phase
 from fdlab.simulation.roots import first_nonpositive
 
+if TYPE_CHECKING:
+    from fdlab.scene import Scene
+
 #: A period with more phases than this is refused (it would mean chattering).
 MAX_PHASES_PER_PERIOD = 2000
 
 
-def grid_step(scene) -> float:
+def grid_step(scene: Scene) -> float:
     """Grid step on which events are bracketed before they are located exactly."""
     return scene.period / (64.0 * scene.excitation.n_harmonics)
 
 
-def integrate(scene, t0: float, x0: float, v0: float, t1: float, rtol: float = 1e-12,
-              keep: bool = True, sensitivity: bool = False):
+def integrate(scene: Scene, t0: float, x0: float, v0: float, t1: float, rtol: float = 1e-12,
+              keep: bool = True, sensitivity: bool = False
+              ) -> tuple[list[Phase], float, float] | tuple[list[Phase], float, float, float | None]:
     """Integrate a scene with a set-valued law from ``t0`` to ``t1``.
 
     Parameters

@@ -12,8 +12,10 @@ drift of the position over one period is reported as ``drift``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from fdlab.errors import FdlabInputError
 from fdlab.harmonics import crossing_lag
@@ -22,6 +24,9 @@ from fdlab.simulation import event_driven, smooth
 from fdlab.simulation.phases import Phase
 from fdlab.simulation.quadrature import integrate_on
 from fdlab.simulation.shooting import shoot
+
+if TYPE_CHECKING:
+    from fdlab.scene import Scene
 
 
 @dataclass
@@ -60,7 +65,7 @@ class PeriodicSolution:
         Other stable periodic solutions found from other starts (Fs > Fd can have two).
     """
 
-    scene: object
+    scene: Scene
     state0: np.ndarray
     converged: bool
     residual: float
@@ -116,7 +121,7 @@ class PeriodicSolution:
         return crossing_lag(t, s["force"], s["v"], self.period)
 
     # --------------------------------------------------------------- sampling
-    def sample(self, t) -> dict[str, np.ndarray]:
+    def sample(self, t: ArrayLike) -> dict[str, np.ndarray]:
         """The solution at any instants (periodic extension; t = 0 is excitation phase 0).
 
         Returns a dict of arrays: ``x`` (with the drift of the free mass added period by
@@ -348,8 +353,8 @@ def _smooth_stick_fraction(scene, dense) -> float:
 
 
 def find_periodic_solution(
-    scene,
-    start=None,
+    scene: Scene,
+    start: ArrayLike | None = None,
     tol: float = 1e-12,
     rtol: float | None = None,
     method: str | None = None,
