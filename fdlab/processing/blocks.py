@@ -159,9 +159,11 @@ def interpolant_weights(grid: SampleGrid, ta: float, tb: float) -> tuple[slice, 
     ``tb``, corrected at both ends for the partial sample intervals (the same rule as
     :func:`integral_at`, as a dot product).
     """
-    u = (np.array([ta, tb], dtype=float) - grid.t0) * grid.sample_rate
-    ia, ib = np.clip(np.floor(u).astype(np.intp), 0, grid.n - 2)
-    aa, ab = u[0] - ia, u[1] - ib
+    ua = (ta - grid.t0) * grid.sample_rate
+    ub = (tb - grid.t0) * grid.sample_rate
+    ia = min(max(math.floor(ua), 0), grid.n - 2)
+    ib = min(max(math.floor(ub), 0), grid.n - 2)
+    aa, ab = ua - ia, ub - ib
     w = np.ones(ib - ia + 2)
     w[-1] = 0.0
     w[0] = w[ib - ia] = 0.5
@@ -174,49 +176,55 @@ def interpolant_weights(grid: SampleGrid, ta: float, tb: float) -> tuple[slice, 
     return slice(ia, ib + 2), grid.dt * w
 
 
-#: samples per row of the angle-addition table in :func:`cos_sin_sums`
-_PHASOR_ROW = 64
+#: grids longer than this get no cached phase table (memory: 16 bytes per sample)
+_PHASE_CACHE_MAX_N = 1 << 18
 
 
-def cos_sin_sums(z: np.ndarray, theta0: float, delta: float) -> tuple[np.ndarray, np.ndarray]:
-    """``sum_j z[..., j] cos(theta0 + j delta)`` and the same with ``sin``, per row of ``z``.
+def _phase_table(n: int, sample_rate: float, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """``cos`` and ``sin`` of ``w j / sample_rate``, j = 0 .. n-1, ``w = 2 pi / period``."""
+    alpha = (2.0 * np.pi / period) * (np.arange(n) / sample_rate)
+    return np.cos(alpha), np.sin(alpha)
 
-    With ``j = q B + r`` (``B = 64``) the angle-addition formulas give both sums from the
-    ``cos`` and ``sin`` of ``B + L / B`` angles instead of ``L``, as small matrix
-    products; the rounding is that of the products (a few 1e-16 relative to
-    ``sum |z|``), no trigonometric function per sample.
+
+_cached_phase_table = functools.lru_cache(maxsize=8)(_phase_table)
+
+
+def phase_table(grid: SampleGrid, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """``cos`` and ``sin`` of ``w (t_j - t0)`` on the samples of ``grid``, ``w = 2 pi / period``.
+
+    Cached for 8 (length, rate, period) combinations (at most 32 MB): the records of a
+    campaign share their grids and frequencies, so a table is computed once per
+    frequency instead of once per block. Read-only.
     """
-    z = np.atleast_2d(z)
-    k, n = z.shape
-    B = _PHASOR_ROW
-    Q = -(-n // B)
-    Z = np.zeros((k, Q * B))
-    Z[:, :n] = z
-    Z = Z.reshape(k, Q, B)
-    b = delta * np.arange(B)
-    a = theta0 + (delta * B) * np.arange(Q)
-    CS = Z @ np.stack([np.cos(b), np.sin(b)], axis=1)  # (k, Q, 2)
-    C, S = CS[..., 0], CS[..., 1]
-    ca, sa = np.cos(a), np.sin(a)
-    return C @ ca - S @ sa, C @ sa + S @ ca
+    if grid.n <= _PHASE_CACHE_MAX_N:
+        return _cached_phase_table(grid.n, float(grid.sample_rate), float(period))
+    return _phase_table(grid.n, grid.sample_rate, period)
 
 
 def fundamentals(ys, grid: SampleGrid, block: Block, t_ref: float | None = None) -> list[complex]:
     """:func:`fundamental` of several signals on one grid (one phasor for all).
 
     The integral is the dot product of the samples with the interpolant weights
-    (:func:`interpolant_weights`) and ``exp(-i w (t - t_ref))`` (:func:`cos_sin_sums`):
-    the same rule as :func:`period_integrals`, without complex temporaries.
+    (:func:`interpolant_weights`) and ``exp(-i w (t - t_ref))``, the latter from the
+    grid's phase table (:func:`phase_table`, angle ``a_j = w (t_j - t0)``) rotated by
+    ``phi = w (t_ref - t0)``: ``sum z cos(a - phi) = cos phi sum z cos a + sin phi
+    sum z sin a``, and likewise for sin. The same rule as :func:`period_integrals`,
+    without trigonometry per block or complex temporaries.
     """
     t_ref = block.t_start if t_ref is None else t_ref
-    w = 2.0 * np.pi / block.period
     s, weights = interpolant_weights(grid, block.t_start, block.t_end)
-    stack = np.atleast_2d(np.asarray(ys, dtype=float)[..., s]) if not isinstance(ys, list | tuple) \
-        else np.stack([np.asarray(y, dtype=float)[s] for y in ys])
-    t_first = grid.t0 + s.start / grid.sample_rate
-    re, im = cos_sin_sums(stack * weights, w * (t_first - t_ref), w / grid.sample_rate)
+    if isinstance(ys, list | tuple):
+        stack = np.stack([np.asarray(y, dtype=float)[s] for y in ys])
+    else:
+        stack = np.atleast_2d(np.asarray(ys, dtype=float)[..., s])
+    cos_a, sin_a = phase_table(grid, block.period)
+    zc = stack @ (weights * cos_a[s])
+    zs = stack @ (weights * sin_a[s])
+    phi = 2.0 * np.pi / block.period * (t_ref - grid.t0)
+    cp, sp = math.cos(phi), math.sin(phi)
     scale = 2.0 / (block.n_periods * block.period)
-    return [complex(scale * r, -scale * i) for r, i in zip(re, im, strict=True)]
+    return [complex(scale * (cp * c + sp * z), -scale * (cp * z - sp * c))
+            for c, z in zip(zc.tolist(), zs.tolist(), strict=True)]
 
 
 def whole_periods(grid: SampleGrid, frequency: float) -> int:
@@ -310,52 +318,53 @@ def periods_max_min(
         the parabola is not concave (convex) or its vertex leaves the window, the
         sample extreme is kept.
     """
-    b = block.boundaries()
-    u = (b - grid.t0) * grid.sample_rate
-    lo = np.clip(np.ceil(u[:-1] - 1e-9).astype(np.intp), 0, grid.n - 1)
-    hi = np.clip(np.ceil(u[1:] - 1e-9).astype(np.intp), 1, grid.n)  # exclusive
+    n = grid.n
+    c = np.ceil((block.boundaries() - grid.t0) * grid.sample_rate - 1e-9).astype(np.intp)
+    lo = np.minimum(np.maximum(c[:-1], 0), n - 1)
+    hi = np.minimum(np.maximum(c[1:], 1), n)  # exclusive
     width = int((hi - lo).max())
-    # the moving average only where it is looked at: samples lo[0] .. max(idx), plus the
-    # halfwidth on each side (so every value is the one of the whole record's average)
-    first, last = int(lo[0]), int(min(grid.n, lo[-1] + width))
-    w0, w1 = max(0, first - halfwidth), min(grid.n, last + halfwidth)
+    # the moving average only where it is looked at (samples lo[0] .. lo[-1] + width - 1)
+    # plus the halfwidth on each side, so that every value is the whole record's average
+    first, last = int(lo[0]), min(n, int(lo[-1]) + width)
+    w0, w1 = max(0, first - halfwidth), min(n, last + halfwidth)
     local = y[w0:w1]
     if halfwidth > 0:
         local = np.convolve(local, np.full(2 * halfwidth + 1, 1.0 / (2 * halfwidth + 1)), mode="same")
-    off = lo - w0
-    idx = off[:, None] + np.arange(width)[None, :]
-    valid = idx < (hi - w0)[:, None]
-    idx = np.minimum(idx, last - 1 - w0)
+    idx = np.minimum((lo - w0)[:, None] + np.arange(width), last - 1 - w0)
     vals = local[idx]
+    invalid = np.arange(width) >= (hi - lo)[:, None]
     rows = np.arange(len(lo))
-    jmax = idx[rows, np.argmax(np.where(valid, vals, -np.inf), axis=1)] + w0
-    jmin = idx[rows, np.argmin(np.where(valid, vals, np.inf), axis=1)] + w0
+    vals[invalid] = -np.inf
+    jmax = idx[rows, vals.argmax(axis=1)]
+    vals[invalid] = np.inf
+    jmin = idx[rows, vals.argmin(axis=1)]
+    j = np.concatenate([jmax, jmin]) + w0
     if halfwidth == 0:
-        return y[jmax].astype(float), y[jmin].astype(float)
-    n = len(jmax)
-    ext = _refine_extremes(y, np.concatenate([jmax, jmin]), halfwidth,
-                           np.repeat([1.0, -1.0], n))
-    return ext[:n], ext[n:]
+        ext = y[j].astype(float)
+    else:
+        ext = _refine_extremes(y, j, halfwidth, np.repeat([1.0, -1.0], len(lo)))
+    return ext[:len(lo)], ext[len(lo):]
 
 
 @functools.lru_cache(maxsize=16)
-def _parabola_fit(w: int) -> np.ndarray:
-    """Least-squares operator (3, 2w+1) of a parabola on the offsets -w..w."""
+def _parabola_fit(w: int) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares operator (3, 2w+1) of a parabola on the offsets -w..w, and the offsets."""
     s = np.arange(-w, w + 1)
-    return np.linalg.pinv(np.stack([np.ones_like(s), s, s * s], axis=1).astype(float))
+    return np.linalg.pinv(np.stack([np.ones_like(s), s, s * s], axis=1).astype(float)), s
 
 
 def _parabola_vertex(y: np.ndarray, j: np.ndarray, w: int,
                      sign: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Vertex offset, vertex value and concavity of the LS parabola through
-    ``sign * y[j-w : j+w+1]`` (the fit is linear in ``y``: the coefficients of ``y`` times
-    ``sign``, exactly)."""
-    s = np.arange(-w, w + 1)
-    c0, c1, c2 = sign * (_parabola_fit(w) @ y[j[:, None] + s[None, :]].T)
+    """Vertex offset (inf where not concave), vertex value and concavity of the LS parabola
+    through ``sign * y[j-w : j+w+1]`` (the fit is linear: ``sign`` times the
+    coefficients of ``y``, exactly)."""
+    op, s = _parabola_fit(w)
+    c0, c1, c2 = sign * (op @ y[j[:, None] + s].T)
     concave = c2 < 0
     with np.errstate(divide="ignore", invalid="ignore"):
-        offset = np.where(concave, -c1 / (2.0 * c2), np.inf)
+        offset = -c1 / (2.0 * c2)
         value = c0 - c1 * c1 / (4.0 * c2)
+    offset[~concave] = np.inf
     return offset, value, concave
 
 
@@ -363,11 +372,13 @@ def _refine_extremes(y: np.ndarray, j: np.ndarray, w: int, sign: np.ndarray) -> 
     """Parabola-refined maxima (``sign`` +1) and minima (-1) at the samples ``j``."""
     out = y[j].astype(float)
     n = len(y)
-    inside = (j - w >= 0) & (j + w < n)
+    inside = (j >= w) & (j < n - w)
     jj, sg = j[inside], sign[inside]
     offset, _, ok = _parabola_vertex(y, jj, w, sg)
     ok &= np.abs(offset) <= w
-    j2 = np.clip(jj + np.where(ok, np.round(offset), 0).astype(np.intp), w, n - 1 - w)
+    step = np.round(offset)
+    step[~ok] = 0
+    j2 = np.minimum(np.maximum(jj + step.astype(np.intp), w), n - 1 - w)
     offset2, value2, ok2 = _parabola_vertex(y, j2, w, sg)
     ok2 &= ok & (np.abs(offset2) <= w)
     out[inside] = np.where(ok2, sg * value2, out[inside])

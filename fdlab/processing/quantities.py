@@ -189,11 +189,17 @@ def displacement_drift(displacement: np.ndarray, grid: SampleGrid, block: Block)
     periodic motion takes one and the same value; the least-squares slope through those
     points is the drift (exact for a linear drift, whatever the phase of the motion),
     and the line through them and then the mean are removed from the block's samples.
+    Only the block's samples (and one on each side) are looked at; the slope is the
+    closed-form least-squares slope about the mean boundary time.
     """
     b = block.boundaries()
-    xb = np.interp(b, grid.times(), displacement)
-    slope, intercept = np.polyfit(b - b.mean(), xb, 1)
     s = block.sample_slice(grid)
-    t = grid.times()[s]
-    detrended = displacement[s] - (intercept + slope * (t - b.mean()))
-    return float(slope), detrended - detrended.mean()
+    lo, hi = max(0, s.start - 1), min(grid.n, s.stop + 1)
+    t = grid.t0 + np.arange(lo, hi) / grid.sample_rate  # = grid.times()[lo:hi]
+    xb = np.interp(b, t, displacement[lo:hi])
+    tc = b - b.mean()
+    intercept = xb.mean()
+    slope = float(tc @ (xb - intercept) / (tc @ tc))
+    inner = slice(s.start - lo, s.stop - lo)
+    detrended = displacement[s] - (intercept + slope * (t[inner] - b.mean()))
+    return slope, detrended - detrended.mean()

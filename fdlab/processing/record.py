@@ -169,7 +169,7 @@ def _snippet(force, acceleration, velocity, displacement, mass, grid: SampleGrid
     if displacement is not None:
         drift, x_block = displacement_drift(displacement, grid, block)
     s = block.sample_slice(grid)
-    t = grid.times()[s] - block.t_start
+    t = (grid.t0 + np.arange(s.start, s.stop) / grid.sample_rate) - block.t_start
     keep = t >= (block.n_periods - n_periods) * block.period
     out = {
         "t": t[keep] - (block.n_periods - n_periods) * block.period,

@@ -169,18 +169,19 @@ def classify_regime(
     vs, as_ = _moving_average(v, smooth), _moving_average(a, SMOOTH_A)
     v_tol, a_tol = k_sigma * sig_v, k_sigma * sig_a
     band = np.abs(vs) <= v_tol
-    rest = _close_gaps(band & (np.abs(as_) <= a_tol), 2)
+    abs_a = np.abs(as_)
+    rest = _close_gaps(band & (abs_a <= a_tol), 2)
     r_start, r_end = _runs(rest)
     keep = (r_end - r_start) >= min_run
     r_start, r_end = r_start[keep], r_end[keep]
     stick_fraction = float((r_end - r_start).sum() / n) if n else 0.0
-    a_peak = float(np.max(np.abs(as_))) if n else 0.0
+    a_peak = float(abs_a.max()) if n else 0.0
 
     if band.all() or stick_fraction >= STICK_ALL:
         return RegimeResult("stick", stick_fraction, 1.0, 0, 0, float("nan"), sig_v, sig_a)
 
     # events: passages of v through its band between two samples outside it
-    side = np.where(vs > v_tol, 1, np.where(vs < -v_tol, -1, 0))
+    side = (vs > v_tol).astype(np.int8) - (vs < -v_tol)
     out = np.flatnonzero(side != 0)
     p, q = out[:-1], out[1:]
     is_event = (q - p > 1) | (side[p] != side[q])
@@ -194,7 +195,6 @@ def classify_regime(
     np.maximum.at(longest, owner[inside], (r_end - r_start)[inside])
     is_stick = longest >= min_run
     # smallest |a| over each passage, its end samples included
-    abs_a = np.abs(as_)
     seg = np.minimum.reduceat(abs_a, np.ravel(np.column_stack([p, q])))[::2]
     min_a = np.minimum(seg, abs_a[q])
     n_stick = int(is_stick.sum())
