@@ -91,32 +91,6 @@ class DropLog:
         return len(self.entries)
 
 
-def cumulative_integral(y: np.ndarray, dt: float) -> np.ndarray:
-    """Cumulative trapezoidal integral of ``y`` along its last axis (first element 0).
-
-    A 2-D ``y`` integrates each row: one call for a stack of signals.
-    """
-    y = np.asarray(y)
-    out = np.empty(y.shape, dtype=np.result_type(y.dtype, float))
-    out[..., 0] = 0.0
-    np.cumsum(0.5 * dt * (y[..., 1:] + y[..., :-1]), axis=-1, out=out[..., 1:])
-    return out
-
-
-def integral_at(y: np.ndarray, cum: np.ndarray, grid: SampleGrid, t: np.ndarray) -> np.ndarray:
-    """Integral from the first sample to ``t`` of the piecewise-linear interpolant of ``y``.
-
-    ``cum`` is :func:`cumulative_integral` of ``y``; ``t`` must lie within the samples.
-    ``y`` may be a stack of signals (rows); the result then has one row per signal.
-    """
-    u = (np.asarray(t, dtype=float) - grid.t0) * grid.sample_rate
-    i = np.clip(np.floor(u).astype(np.intp), 0, grid.n - 2)
-    alpha = u - i
-    yi = y[..., i]
-    dy = y[..., i + 1] - yi
-    return cum[..., i] + grid.dt * (alpha * yi + 0.5 * alpha * alpha * dy)
-
-
 def _around(grid: SampleGrid, block: Block) -> tuple[slice, SampleGrid]:
     """The samples covering the block plus one on each side, and their grid."""
     inner = block.sample_slice(grid)
@@ -127,13 +101,26 @@ def _around(grid: SampleGrid, block: Block) -> tuple[slice, SampleGrid]:
 def period_integrals(y: np.ndarray, grid: SampleGrid, block: Block) -> np.ndarray:
     """Integral of ``y`` over each whole period of ``block`` (exact period boundaries).
 
+    The exact integral of the piecewise-linear interpolant: with ``i_k`` the sample at or
+    before boundary ``b_k`` and ``p_k`` the integral from sample ``i_k`` to ``b_k``,
+    period ``k`` is ``dt (sum_{i_k <= j < i_k+1} y_j + (y_{i_k+1} - y_{i_k}) / 2) + p_{k+1}
+    - p_k`` (the trapezoid rule between the two samples, one ``add.reduceat`` for all
+    periods, plus the partial sample intervals at both ends).
+
     ``y`` may be a stack of signals on the grid (rows); the result is then
     ``(n_signals, n_periods)``.
     """
     s, sub = _around(grid, block)
-    ys = y[..., s]
-    cum = cumulative_integral(ys, sub.dt)
-    return np.diff(integral_at(ys, cum, sub, block.boundaries()), axis=-1)
+    ys = np.asarray(y, dtype=float)[..., s]
+    u = (block.boundaries() - sub.t0) * sub.sample_rate
+    i = np.minimum(np.maximum(np.floor(u).astype(np.intp), 0), sub.n - 2)
+    alpha = u - i
+    yi = ys[..., i]
+    partial = sub.dt * (alpha * yi + 0.5 * alpha * alpha * (ys[..., i + 1] - yi))
+    sums = np.add.reduceat(ys, i, axis=-1)[..., :-1]
+    sums[..., i[1:] == i[:-1]] = 0.0  # reduceat's value for an empty segment is y[i]
+    trapezoid = sub.dt * (sums + 0.5 * (yi[..., 1:] - yi[..., :-1]))
+    return trapezoid + partial[..., 1:] - partial[..., :-1]
 
 
 def block_mean(y: np.ndarray, grid: SampleGrid, block: Block) -> float:
