@@ -15,6 +15,7 @@ Example
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import os
 from collections.abc import Iterator
@@ -127,7 +128,8 @@ def _fields(attrs) -> dict:
 #: read as a subset (HDF5 converts compound fields by name), so that the variable-length
 #: strings of the other fields are not converted for every record
 _RECORD_NUMERIC = (("manifest_index", "<i8"), ("sample_rate_hz", "<f8"), ("t0_s", "<f8"),
-                   ("flagged", "i1"), ("overload", "i1"), ("clipped", "i1"))
+                   ("n_samples", "<i8"), ("flagged", "i1"), ("overload", "i1"),
+                   ("clipped", "i1"))
 _INDEX_ONLY = (("manifest_index", "<i8"),)
 _FLAGS = (("overload", "i1"), ("clipped", "i1"))
 
@@ -146,27 +148,43 @@ class _AttrReader:
 
     def read(self, oid, name: bytes, fields: tuple[tuple[str, str], ...] | None = None):
         """The value of attribute ``name`` of ``oid`` (bytes for strings, np.void for a
-        compound); ``fields`` reads only those (name, dtype) fields of a compound."""
+        compound); ``fields`` reads only those (name, dtype) fields of a compound.
+
+        The memory type made for the first attribute of that name is reused: HDF5
+        converts from the file type (numbers to numbers, compound fields by name) or
+        refuses, and on refusal the types are made again from this attribute.
+        """
         attr = h5a.open(oid, name)
-        ftype = attr.get_type()
         key = (name, fields)
         hit = self._types.get(key)
-        if hit is None or not hit[0] == ftype:
-            dtype = attr.dtype if fields is None else np.dtype(list(fields))
-            hit = self._types[key] = (ftype, dtype, h5t.py_create(dtype))
-        arr = np.zeros(attr.shape, dtype=hit[1])  # () for the run file's scalar attributes
-        attr.read(arr, mtype=hit[2])
+        if hit is not None:
+            arr = np.zeros(attr.shape, dtype=hit[0])  # () for the run file's scalars
+            try:
+                attr.read(arr, mtype=hit[1])
+                return arr[()]
+            except (TypeError, ValueError, OSError):
+                pass
+        dtype = attr.dtype if fields is None else np.dtype(list(fields))
+        hit = self._types[key] = (dtype, h5t.py_create(dtype))
+        arr = np.zeros(attr.shape, dtype=dtype)
+        attr.read(arr, mtype=hit[1])
         return arr[()]
 
     def text(self, oid, name: bytes) -> str:
         return _text(self.read(oid, name))
 
 
-def _read_dataset(gid, name: bytes) -> np.ndarray:
-    """A whole dataset of group ``gid`` in its own dtype (as ``ds[()]``, fewer calls)."""
-    d = h5d.open(gid, name)
-    out = np.empty(d.shape, dtype=d.dtype)
-    d.read(h5s.ALL, h5s.ALL, out)
+@functools.lru_cache(maxsize=8)
+def _memory_space(n: int) -> h5s.SpaceID:
+    return h5s.create_simple((n,))
+
+
+def _read_channel(gid, name: bytes, n: int) -> np.ndarray:
+    """A 1-D float64 channel dataset of ``n`` samples (the schema's channel type) in as
+    few calls as possible: no shape or dtype query; HDF5 refuses a dataset whose length
+    is not ``n`` (the memory selection must match) and converts another numeric type."""
+    out = np.empty(n)
+    h5d.open(gid, name).read(_memory_space(n), h5s.ALL, out, mtype=h5t.NATIVE_DOUBLE)
     return out
 
 
@@ -219,7 +237,16 @@ class RunFile:
         g = h5g.open(self._f["records"].id, name.encode())
         r = at.read(g, b"record", _RECORD_NUMERIC)
         present = [role for role in ROLES if role.encode() in g]
-        channels = {role: _read_dataset(g, role.encode()) for role in present}
+        n = int(r["n_samples"])
+        channels = {}
+        for role in present:
+            try:
+                channels[role] = _read_channel(g, role.encode(), n)
+            except (OSError, ValueError, TypeError) as exc:
+                raise FdlabInputError(
+                    f"{self.path}: record {name}, channel {role}: not {n} numeric samples "
+                    f"as the record's n_samples says ({exc}); run `fdlab validate` on the "
+                    "file") from None
         if r["overload"] or r["clipped"]:
             cal = {role: at.read(h5d.open(g, role.encode()), b"calibration", _FLAGS)
                    for role in present}
@@ -254,7 +281,8 @@ class RunFile:
         gid = self._f["records"].id
         at = self._attrs
         for name in self.record_names:
-            g = h5g.open(gid, name.encode())
+            if series is not None or excitation_hz is not None or not include_flagged:
+                g = h5g.open(gid, name.encode())
             if series is not None and at.text(g, b"series") != series:
                 continue
             if excitation_hz is not None and not math.isclose(
