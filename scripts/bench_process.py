@@ -9,13 +9,18 @@ frequencies x up/down sweeps. Then, in this one process and interleaved, it time
     displacement datasets;
 (b) :func:`fdlab.processing.pipeline.process_run` without plots (tables, threshold
     report, results.h5 with snippets; the input's SHA-256 included);
-(c) the same with the plots (reported, not part of the target).
+(c) the same with the plots (reported, not part of the target; ``--plots``).
 
-and prints the times and the ratio (b)/(a) (target <= 3). Peak memory of (b) is
-measured in a fresh subprocess (VmHWM and tracemalloc's peak; target < 500 MB), next
-to the peak RSS of a subprocess that only imports the pipeline.
+Each is run ``--repeat`` times, interleaved, and the best wall and CPU
+(``time.process_time``) time is kept; the ratios (b)/(a) are printed for both (target
+<= 3; on a shared machine the CPU ratio is the steadier one). A breakdown of (b) follows,
+timed the same way: the raw data read through h5py's low-level API (what any reader must
+pay), fdlab's run-file reader, the SHA-256 of the input, and the per-record processing
+(:func:`fdlab.processing.record.process_arrays`, timed around each call). Peak memory of
+(b) is measured in a fresh subprocess (VmHWM and tracemalloc's peak; target < 500 MB),
+next to the peak RSS of a subprocess that only imports the pipeline.
 
-    python scripts/bench_process.py [--records 1000] [--samples 8192] [--repeat 3]
+    python scripts/bench_process.py [--records 1000] [--samples 8192] [--repeat 3] [--plots]
 """
 
 from __future__ import annotations
@@ -95,10 +100,64 @@ def plain_read(path: Path) -> int:
     return n
 
 
+def raw_read(path: Path) -> int:
+    """The same datasets through h5py's low-level API into preallocated arrays."""
+    from h5py import h5d, h5g, h5s
+
+    n = 0
+    with h5py.File(path, "r") as h5:
+        gid = h5["records"].id
+        for name in h5["records"]:
+            g = h5g.open(gid, name.encode())
+            for role in ROLE_LABELS:
+                d = h5d.open(g, role.encode())
+                out = np.empty(d.shape, dtype=d.dtype)
+                d.read(h5s.ALL, h5s.ALL, out)
+                n += out.size
+    return n
+
+
+def fdlab_read(path: Path) -> int:
+    from fdlab.runfile import open_run
+
+    with open_run(path) as run:
+        return sum(rec.n_samples for rec in run.iter_records())
+
+
+def sha256(path: Path) -> str:
+    from fdlab.processing.pipeline import file_sha256
+
+    return file_sha256(path)
+
+
+def process_arrays_only(path: Path) -> tuple[float, float]:
+    """(wall, CPU) seconds spent inside process_arrays over the whole run."""
+    from fdlab.processing.record import process_arrays
+    from fdlab.runfile import open_run
+
+    wall = cpu = 0.0
+    with open_run(path) as run:
+        mass = run.campaign.sledge_mass_kg
+        for rec in run.iter_records():
+            t, c = time.perf_counter(), time.process_time()
+            process_arrays(rec.force, rec.acceleration, rec.velocity, rec.displacement,
+                           rec.sample_rate, rec.t0, rec.excitation_hz, mass)
+            wall += time.perf_counter() - t
+            cpu += time.process_time() - c
+    return wall, cpu
+
+
 def process(path: Path, out: Path, plots: bool) -> None:
     from fdlab.processing.pipeline import process_run
 
     process_run(path, out, plots=plots)
+
+
+def timed(fn, *args) -> tuple[float, float]:
+    """(wall, CPU) seconds of one call."""
+    t, c = time.perf_counter(), time.process_time()
+    fn(*args)
+    return time.perf_counter() - t, time.process_time() - c
 
 
 # VmHWM (peak resident set of this process image) rather than getrusage's ru_maxrss,
@@ -126,28 +185,42 @@ def main() -> None:
     ap.add_argument("--records", type=int, default=1000)
     ap.add_argument("--samples", type=int, default=8192)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--plots", action="store_true", help="also time one run with the plots")
     args = ap.parse_args()
+    import fdlab.processing.pipeline  # noqa: F401  (imports are not part of the timing)
+
     with tempfile.TemporaryDirectory() as tmp:
         run = Path(tmp) / "run.h5"
         t = time.perf_counter()
         make_run(run, args.records, args.samples)
         print(f"wrote {run.stat().st_size / 1e6:.0f} MB run file, {args.records} records x "
               f"{args.samples} samples x 4 channels, in {time.perf_counter() - t:.1f} s")
-        best = {"h5py read": np.inf, "process": np.inf}
+        cases = {
+            "h5py read": lambda: timed(plain_read, run),
+            "process": lambda: timed(process, run, Path(tmp) / "out", False),
+            "  raw read (h5py low-level)": lambda: timed(raw_read, run),
+            "  fdlab run-file reader": lambda: timed(fdlab_read, run),
+            "  SHA-256 of the input": lambda: timed(sha256, run),
+            "  process_arrays only": lambda: process_arrays_only(run),
+        }
+        process(run, Path(tmp) / "warm", plots=False)  # caches, lazy imports
+        best = {k: (np.inf, np.inf) for k in cases}
         for _ in range(args.repeat):
-            t = time.perf_counter()
-            plain_read(run)
-            best["h5py read"] = min(best["h5py read"], time.perf_counter() - t)
-            t = time.perf_counter()
-            process(run, Path(tmp) / "out", plots=False)
-            best["process"] = min(best["process"], time.perf_counter() - t)
-        t = time.perf_counter()
-        process(run, Path(tmp) / "out_plots", plots=True)
-        with_plots = time.perf_counter() - t
-        for k, v in best.items():
-            print(f"{k:>10}: {v:7.2f} s  ({1e3 * v / args.records:.2f} ms per record)")
-        print(f"process with plots: {with_plots:.2f} s (plots not part of the target)")
-        print(f"ratio process / h5py read: {best['process'] / best['h5py read']:.2f}  (target <= 3)")
+            for k, fn in cases.items():
+                w, c = fn()
+                best[k] = (min(best[k][0], w), min(best[k][1], c))
+        n = args.records
+        print(f"best of {args.repeat}, interleaved:          wall      CPU   (per record)")
+        for k, (w, c) in best.items():
+            print(f"{k:>30}: {w:7.2f} s {c:7.2f} s   ({1e3 * w / n:.2f} / {1e3 * c / n:.2f} ms)")
+        (rw, rc), (pw, pc) = best["h5py read"], best["process"]
+        print(f"ratio process / h5py read: wall {pw / rw:.2f}, CPU {pc / rc:.2f}  (target <= 3)")
+        rest_c = pc - sum(best[k][1] for k in list(cases)[3:])
+        print(f"  rest of process (tables, threshold report, results.h5, CSV): "
+              f"{rest_c:.2f} s CPU ({1e3 * rest_c / n:.2f} ms per record)")
+        if args.plots:
+            w, _ = timed(process, run, Path(tmp) / "out_plots", True)
+            print(f"process with plots: {w:.2f} s (plots not part of the target)")
         base, _ = peak_memory_mb("from fdlab.processing.pipeline import process_run")
         peak, traced = peak_memory_mb(
             f"from fdlab.processing.pipeline import process_run\n"
