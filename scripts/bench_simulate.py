@@ -178,13 +178,19 @@ def make_cases(n_fig2: int, n_fig4: int, vs_list: list[float]) -> list[Case]:
 def run_baseline(case: Case, tol: Tolerances) -> tuple[np.ndarray, float, int]:
     out = np.empty(case.fr.size)
     periods = 0
-    t0 = time.perf_counter()
+    t0 = _clock()
     for i, f in enumerate(case.fr):
         Fs = f * F0
         g = coulomb_force(Fs) if case.law == "coulomb" else stribeck_force(Fs, **case.params)
         out[i], n = baseline_ed(Fs, g, tol, case.params.get("vs"))
         periods += n
-    return out, time.perf_counter() - t0, periods
+    return out, _clock() - t0, periods
+
+
+#: Time source: this process's CPU time by default (the machine is shared: other
+#: processes inflate wall time, unevenly between the two sides); --clock wall for wall time.
+_CLOCK = {"cpu": time.process_time, "wall": time.perf_counter}
+_clock = _CLOCK["cpu"]
 
 
 def run_fdlab(case: Case) -> tuple[np.ndarray, float, bool]:
@@ -196,13 +202,13 @@ def run_fdlab(case: Case) -> tuple[np.ndarray, float, bool]:
     exc = Excitation.sine(F0=F0, w0=W0)
     out = np.empty(case.fr.size)
     converged = True
-    t0 = time.perf_counter()
+    t0 = _clock()
     for i, f in enumerate(case.fr):
         law = Coulomb(Fs=f * F0) if case.law == "coulomb" else Stribeck(Fs=f * F0, **case.params)
         sol = find_periodic_solution(Scene(m=M, law=law, excitation=exc))
         out[i] = sol.e_d
         converged &= bool(sol.converged)
-    return out, time.perf_counter() - t0, converged
+    return out, _clock() - t0, converged
 
 
 def reference(case: Case) -> tuple[np.ndarray, str]:
@@ -220,7 +226,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="Stribeck velocities [m/s] of the fig4a set")
     ap.add_argument("--only", choices=["fig2", "fig4a"], default=None, help="run one set only")
     ap.add_argument("--baseline-only", action="store_true", help="do not run fdlab's simulator")
+    ap.add_argument("--clock", choices=["cpu", "wall"], default="cpu",
+                    help="time source: this process's CPU time (default) or wall time")
     args = ap.parse_args(argv)
+    global _clock
+    _clock = _CLOCK[args.clock]
+    print(f"times: {args.clock} seconds", file=sys.stderr)
 
     n2 = args.levels or 200
     n4 = args.levels or 100
