@@ -188,6 +188,19 @@ def phase_table(grid: SampleGrid, period: float) -> tuple[np.ndarray, np.ndarray
     return _phase_table(grid.n, grid.sample_rate, period)
 
 
+def _weighted_phase(grid: SampleGrid, ta: float, tb: float,
+                    period: float) -> tuple[slice, np.ndarray, np.ndarray]:
+    """The samples of ``[ta, tb]`` and their interpolant weights times cos and sin of the
+    grid's phase table."""
+    s, weights = interpolant_weights(grid, ta, tb)
+    cos_a, sin_a = phase_table(grid, period)
+    return s, weights * cos_a[s], weights * sin_a[s]
+
+
+#: the same for the span of all whole periods of a grid (one per grid and frequency)
+_span_weighted_phase = functools.lru_cache(maxsize=8)(_weighted_phase)
+
+
 def fundamentals(ys, grid: SampleGrid, block: Block, t_ref: float | None = None) -> list[complex]:
     """:func:`fundamental` of several signals on one grid (one phasor for all).
 
@@ -199,14 +212,13 @@ def fundamentals(ys, grid: SampleGrid, block: Block, t_ref: float | None = None)
     without trigonometry per block or complex temporaries.
     """
     t_ref = block.t_start if t_ref is None else t_ref
-    s, weights = interpolant_weights(grid, block.t_start, block.t_end)
+    s, wcos, wsin = _weighted_phase(grid, block.t_start, block.t_end, block.period)
     if isinstance(ys, list | tuple):
         stack = np.stack([np.asarray(y, dtype=float)[s] for y in ys])
     else:
         stack = np.atleast_2d(np.asarray(ys, dtype=float)[..., s])
-    cos_a, sin_a = phase_table(grid, block.period)
-    zc = stack @ (weights * cos_a[s])
-    zs = stack @ (weights * sin_a[s])
+    zc = stack @ wcos
+    zs = stack @ wsin
     phi = 2.0 * np.pi / block.period * (t_ref - grid.t0)
     cp, sp = math.cos(phi), math.sin(phi)
     scale = 2.0 / (block.n_periods * block.period)
@@ -278,7 +290,12 @@ def upward_zero_crossing(y: np.ndarray, grid: SampleGrid, frequency: float) -> f
     if n < 1:
         return None
     span = Block(0, grid.t_end - n / frequency, 1.0 / frequency, n, False)
-    Y = fundamental(y, grid, span)
+    s, wcos, wsin = _span_weighted_phase(grid, span.t_start, span.t_end, span.period)
+    ys = np.asarray(y, dtype=float)[s]
+    phi = 2.0 * np.pi / span.period * (span.t_start - grid.t0)
+    c, z = float(ys @ wcos), float(ys @ wsin)
+    # as in fundamentals(); the positive scale 2 / (n T) does not change the angle
+    Y = complex(math.cos(phi) * c + math.sin(phi) * z, -(math.cos(phi) * z - math.sin(phi) * c))
     if abs(Y) == 0.0:
         return None
     # y ~ |Y| cos(w (t - t_s) + arg Y) = |Y| sin(w (t - t_s) + arg Y + pi/2): zero, rising,

@@ -129,14 +129,12 @@ def process_arrays(
         Ed_J=float(Ed_periods.mean()),
         Ed_std_J=float(Ed_periods.std(ddof=1)) if len(Ed_periods) > 1 else 0.0,
         regime=regime,
-        stick_fraction=float(np.mean([r.stick_fraction for _, _, r in kept])),
-        regime_confidence=float(np.mean([r.confidence for _, _, r in kept])),
-        crossing_accel=float(np.nanmean([r.crossing_accel for _, _, r in kept]))
-        if any(math.isfinite(r.crossing_accel) for _, _, r in kept) else math.nan,
-        phase_rad=float(np.mean([q.phase for _, q, _ in kept])),
-        phase_friction_rad=float(np.mean([q.phase_friction for _, q, _ in kept])),
-        friction_N_direct=float(np.nanmean([q.friction_direct for _, q, _ in kept]))
-        if any(math.isfinite(q.friction_direct) for _, q, _ in kept) else math.nan,
+        stick_fraction=_mean([r.stick_fraction for _, _, r in kept]),
+        regime_confidence=_mean([r.confidence for _, _, r in kept]),
+        crossing_accel=_mean([r.crossing_accel for _, _, r in kept], skip_nan=True),
+        phase_rad=_mean([q.phase for _, q, _ in kept]),
+        phase_friction_rad=_mean([q.phase_friction for _, q, _ in kept]),
+        friction_N_direct=_mean([q.friction_direct for _, q, _ in kept], skip_nan=True),
         force_offset_N=last_q.force_mean,
         accel_offset_m_s2=last_q.accel_mean,
         velocity_offset_m_s=last_q.velocity_mean,
@@ -148,6 +146,14 @@ def process_arrays(
                               last_block, last_q, params.snippet_periods)
     row["drift_m_s"] = drift
     return RecordResult(row, snippet, drops)
+
+
+def _mean(values: list[float], skip_nan: bool = False) -> float:
+    """Mean of a few per-block numbers in plain Python (one block: the number itself);
+    ``skip_nan`` leaves NaNs out, NaN when nothing is left."""
+    if skip_nan:
+        values = [v for v in values if not math.isnan(v)]
+    return math.fsum(values) / len(values) if values else math.nan
 
 
 def _empty_quantities() -> dict:

@@ -93,13 +93,37 @@ def quantisation_step(x: np.ndarray) -> float:
     an export) are ignored. A record with more distinct values than half its length
     is not quantised at a step that matters.
     """
-    srt = np.sort(np.asarray(x, dtype=float).ravel())
+    x = np.asarray(x, dtype=float).ravel()
+    if _many_distinct(x):
+        return 0.0
+    srt = np.sort(x)
     d = np.diff(srt)
     d = d[d != 0]  # the steps between distinct values (np.unique without the copy)
     if len(d) < 2 or len(d) + 1 > len(srt) // 2:
         return 0.0
     d = d[d > 1e-6 * d.max()]
     return float(d.min())
+
+
+#: bins of the distinct-value bound: about 4 x the block lengths of the rig (4-5 k samples)
+_HASH_BINS = 1 << 14
+
+
+def _many_distinct(x: np.ndarray) -> bool:
+    """True when ``x`` provably holds more than ``len(x) // 2`` distinct values.
+
+    Without sorting: equal values have equal bit patterns (after ``+ 0.0``, which turns
+    -0.0 into 0.0), so they fall into the same of the ``_HASH_BINS`` bins given by their
+    lowest 14 bits, and the number of occupied bins (one ``bincount``) is a lower bound
+    of the number of distinct values. Float noise fills about 1 - exp(-n / bins) of the
+    bins; a quantised record fills few and goes on to the sort. False means "not shown",
+    never "not many"; NaNs (equal for ``np.unique``, not bit for bit) always give False.
+    """
+    n = len(x)
+    if n < 8 or n // 2 >= _HASH_BINS or np.isnan(x).any():
+        return False
+    bits = (x + 0.0).view(np.int64) & (_HASH_BINS - 1)
+    return int(np.count_nonzero(np.bincount(bits, minlength=_HASH_BINS))) > n // 2
 
 
 def noise_sigma(x: np.ndarray) -> float:
