@@ -20,6 +20,7 @@ import json
 import math
 import os
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -127,7 +128,30 @@ def process_run(
     if out.exists() and not out.is_dir():
         raise FdlabInputError(f"{out}: exists and is not a folder; choose another -o")
     out.mkdir(parents=True, exist_ok=True)
-    sha = file_sha256(run_path)
+    # the input's SHA-256 in a second thread while the records are processed: hashlib
+    # releases the GIL while it hashes, so on two cores it costs no wall time
+    hasher = ThreadPoolExecutor(max_workers=1)
+    sha_future = hasher.submit(file_sha256, run_path)
+    try:
+        table, summary, drop_log = _process_records(run_path, out, params, sha_future, progress)
+    finally:
+        hasher.shutdown(wait=True, cancel_futures=True)
+    files = [out / "results.h5"]
+    files.append(_write_csv(out / "records.csv", table))
+    files.append(write_text_atomic(out / "threshold.json", json.dumps(summary, indent=2, default=_json_default) + "\n"))
+    from fdlab.processing.report import render_markdown
+
+    files.append(write_text_atomic(out / "threshold.md", render_markdown(summary)))
+    if plots:
+        from fdlab.plots.process_plots import make_all_plots
+
+        files.extend(make_all_plots(out, table, out / "results.h5", pdf=pdf))
+    return ProcessResult(out, table, summary, drop_log, files)
+
+
+def _process_records(run_path: Path, out: Path, params: ProcessParams, sha_future,
+                     progress) -> tuple[pd.DataFrame, dict, list[tuple[str, str]]]:
+    """Stream the records through process_arrays; write results.h5; the table and summary."""
     rows: list[dict] = []
     drop_log: list[tuple[str, str]] = []
     with open_run(run_path) as run, atomic_path(out / "results.h5") as tmp_h5:
@@ -158,19 +182,9 @@ def process_run(
             snippets.close()
             table = pd.DataFrame(rows)
             table = _finish_table(table, mass)
-            summary = _summarise(table, mass, run_path, sha, params, drop_log)
+            summary = _summarise(table, mass, run_path, sha_future.result(), params, drop_log)
             _write_h5_table(h5, table, summary)
-    files = [out / "results.h5"]
-    files.append(_write_csv(out / "records.csv", table))
-    files.append(write_text_atomic(out / "threshold.json", json.dumps(summary, indent=2, default=_json_default) + "\n"))
-    from fdlab.processing.report import render_markdown
-
-    files.append(write_text_atomic(out / "threshold.md", render_markdown(summary)))
-    if plots:
-        from fdlab.plots.process_plots import make_all_plots
-
-        files.extend(make_all_plots(out, table, out / "results.h5", pdf=pdf))
-    return ProcessResult(out, table, summary, drop_log, files)
+    return table, summary, drop_log
 
 
 def _finish_table(table: pd.DataFrame, mass: float) -> pd.DataFrame:

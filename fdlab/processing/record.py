@@ -176,9 +176,10 @@ def _snippet(force, acceleration, velocity, displacement, mass, grid: SampleGrid
         drift, x_block = displacement_drift(displacement, grid, block)
     s = block.sample_slice(grid)
     t = (grid.t0 + np.arange(s.start, s.stop) / grid.sample_rate) - block.t_start
-    keep = t >= (block.n_periods - n_periods) * block.period
+    cut = (block.n_periods - n_periods) * block.period
+    keep = slice(int(np.searchsorted(t, cut, side="left")), None)  # t >= cut (t increases)
     out = {
-        "t": t[keep] - (block.n_periods - n_periods) * block.period,
+        "t": t[keep] - cut,
         "force": force[s][keep] - q.force_mean,
         "acceleration": acceleration[s][keep] - q.accel_mean,
         "velocity": velocity[s][keep] - q.velocity_mean,

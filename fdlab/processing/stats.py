@@ -27,3 +27,16 @@ def median(x: np.ndarray) -> float:
     if n % 2:
         return float(part[k])
     return float((part[:k].max() + part[k]) / 2.0)
+
+
+def row_medians(x: np.ndarray) -> np.ndarray:
+    """:func:`median` of each row of a 2-D array (one partition for all rows)."""
+    x = np.asarray(x, dtype=float)
+    rows, n = x.shape
+    if n == 0:
+        return np.full(rows, np.nan)
+    k = n // 2
+    part = np.partition(x, k, axis=1)
+    out = part[:, k] if n % 2 else (part[:, :k].max(axis=1) + part[:, k]) / 2.0
+    out[np.isnan(part[:, k:]).any(axis=1)] = np.nan
+    return out

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fdlab.processing.stats import median
+from fdlab.processing.stats import median, row_medians
 
 #: noise band half-width in standard deviations
 K_SIGMA = 4.0
@@ -128,13 +128,18 @@ def _many_distinct(x: np.ndarray) -> bool:
 
 def noise_sigma(x: np.ndarray) -> float:
     """Robust standard deviation of white noise on ``x`` (see the module docstring)."""
+    return float(noise_sigmas(np.asarray(x, dtype=float)[None, :])[0])
+
+
+def noise_sigmas(x: np.ndarray) -> np.ndarray:
+    """:func:`noise_sigma` of each row of a 2-D array (the channels of one block)."""
     x = np.asarray(x, dtype=float)
-    d4 = x[4:] - 4 * x[3:-1] + 6 * x[2:-2] - 4 * x[1:-3] + x[:-4]
-    mad = median(np.abs(d4 - median(d4)))
+    d4 = x[:, 4:] - 4 * x[:, 3:-1] + 6 * x[:, 2:-2] - 4 * x[:, 1:-3] + x[:, :-4]
+    mad = row_medians(np.abs(d4 - row_medians(d4)[:, None]))
     sigma = 1.4826 * mad / np.sqrt(70.0)
-    q = quantisation_step(x)
-    floor = REL_FLOOR * float(np.max(np.abs(x))) if len(x) else 0.0
-    return float(max(sigma, q / np.sqrt(12.0), floor))
+    floor = REL_FLOOR * np.abs(x).max(axis=1) if x.shape[1] else np.zeros(len(x))
+    return np.array([max(s, quantisation_step(row) / np.sqrt(12.0), f)
+                     for s, row, f in zip(sigma.tolist(), x, floor.tolist(), strict=True)])
 
 
 def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
@@ -188,8 +193,7 @@ def classify_regime(
     n = len(v)
     smooth = max(1, int(round(samples_per_period / 64.0)) | 1)
     min_run = max(3, int(round(samples_per_period / 200.0)))
-    sig_v = noise_sigma(v) / np.sqrt(smooth)
-    sig_a = noise_sigma(a) / np.sqrt(SMOOTH_A)
+    sig_v, sig_a = noise_sigmas(np.stack([v, a])) / np.sqrt([smooth, SMOOTH_A])
     vs, as_ = _moving_average(v, smooth), _moving_average(a, SMOOTH_A)
     v_tol, a_tol = k_sigma * sig_v, k_sigma * sig_a
     band = np.abs(vs) <= v_tol
