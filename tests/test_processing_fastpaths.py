@@ -23,7 +23,7 @@ from fdlab.processing.blocks import (
     period_integrals,
     periods_max_min,
 )
-from fdlab.processing.stats import median
+from fdlab.processing.stats import median, row_medians
 from fdlab.processing.stickslip import _close_gaps, _runs, quantisation_step
 from fdlab.record import Channel, Record
 from fdlab.runfile import CampaignMeta, RecordEntry, open_run, write_run
@@ -37,6 +37,11 @@ def test_median_is_numpys_median():
                   np.full(n, 2.5), 10.0 ** RNG.uniform(-300, 300, n)):
             assert median(x) == np.median(x)  # the same value, bit for bit
     assert np.isnan(median(np.array([1.0, np.nan, 3.0]))) and np.isnan(median(np.array([])))
+    for n in (1, 2, 5, 4266):
+        x = RNG.standard_normal((3, n))
+        x[2, 0] = np.nan
+        got = row_medians(x)
+        assert got[0] == np.median(x[0]) and got[1] == np.median(x[1]) and np.isnan(got[2])
 
 
 def _knot_integral(y: np.ndarray, t: np.ndarray, a: float, b: float) -> float:
