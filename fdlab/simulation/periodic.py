@@ -205,8 +205,8 @@ def _phase_energies(scene, phases: list[Phase]):
             continue
         if getattr(law, "constant_slip", False):
             # constant slip force: E_d of the phase is Fd times the distance slid (exact)
-            x = p.state(np.array([p.t_start, p.t_end]))[0]
-            E += float(law.slip_force(0.0)) * abs(x[1] - x[0])
+            x_end = p.state.state_at(p.t_end)[0]
+            E += float(law.slip_force(0.0)) * abs(x_end - p.state.x0)
         else:
             E += integrate_on(fr_v, p.smooth_pieces)
         W += integrate_on(f_v, p.smooth_pieces)

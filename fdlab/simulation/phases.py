@@ -119,7 +119,7 @@ class LinearSlip:
 
     def __init__(self, exc: Excitation, m: float, k: float, c: float, t0: float,
                  x0: float, v0: float, force: float):
-        self.exc, self.t0, self.m, self.force = exc, t0, m, force
+        self.exc, self.t0, self.m, self.force, self.x0 = exc, t0, m, force, x0
         self.kk, self.cc = k / m, c / m
         om = exc._n * exc.w0
         den = self.kk - om**2 + 1j * om * self.cc

@@ -143,7 +143,10 @@ def _hidden_dip(g, a, g_left, ts, gs, stop, xtol):
         return None
     d = np.diff(gs[: last + 2])
     # interior minima: falling into i, rising out of it (i >= 1); i = 0 against g_left
-    cand = np.flatnonzero((d[:-1] <= 0) & (d[1:] >= 0)) + 1
+    turn = (d[:-1] <= 0) & (d[1:] >= 0)
+    if not (turn.any() or (gs[0] <= g_left and d[0] >= 0)):
+        return None  # the usual case: no local minimum before the crossing
+    cand = np.flatnonzero(turn) + 1
     if gs[0] <= g_left and d[0] >= 0:
         cand = np.concatenate(([0], cand))
     for i in cand:
