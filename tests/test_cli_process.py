@@ -64,3 +64,63 @@ def test_user_errors_are_one_line(tmp_path):
     assert result.exit_code == 1 and "threshold.json: not found" in result.output
     result = CliRunner().invoke(main, ["process", str(tmp_path / "x.h5"), "--periods-per-block", "0"])
     assert result.exit_code == 1
+
+
+SMALL_OVERLOAD = """
+[campaign]
+seed = 3
+[acquisition]
+decimation = 40
+frame_length = 4096
+[sweep]
+levels = 6
+[channels.force]
+vrng = 0.013
+[[series]]
+name = "O"
+Fs = 0.7
+frequencies_hz = [13]
+"""
+
+
+def test_flagged_records_are_rejected_with_reason_not_a_crash(tmp_path):
+    """Records whose force channel overloads are kept out of the results with their reason
+    in records.csv (review finding: a rejected row used to crash the results.h5 writer)."""
+    import pandas as pd
+
+    scene = tmp_path / "ovl.toml"
+    scene.write_text(SMALL_OVERLOAD)
+    run = CliRunner()
+    assert run.invoke(main, ["synth", str(scene), "-o", str(tmp_path / "c"), "--no-progress"]).exit_code == 0
+    truth = pd.read_csv(tmp_path / "c" / "truth.csv")
+    assert truth["overload"].any() and not truth["overload"].all()
+    r = run.invoke(main, ["ingest", str(tmp_path / "c"), "-o", str(tmp_path / "r.h5"), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    r = run.invoke(main, ["process", str(tmp_path / "r.h5"), "-o", str(tmp_path / "p"), "--no-plots", "-q"])
+    assert r.exit_code == 0, r.output
+    rec = pd.read_csv(tmp_path / "p" / "records.csv")
+    flagged = set(truth.loc[truth["overload"], "file"])
+    rejected = set(rec.loc[rec["status"] != "ok", "file"])
+    assert rejected == flagged
+    assert all("overload" in s for s in rec.loc[rec["status"] != "ok", "status"])
+    assert (tmp_path / "p" / "results.h5").is_file()
+
+
+def test_process_fails_when_no_record_can_be_processed(demo, tmp_path):
+    out, _ = demo
+    r = CliRunner().invoke(main, ["process", str(out / "run.h5"), "-o", str(tmp_path / "p"),
+                                  "--periods-per-block", "100", "--no-plots", "-q"])
+    assert r.exit_code == 1 and "no record could be processed" in r.output
+
+
+def test_report_on_a_folder_that_is_not_a_summary(tmp_path):
+    (tmp_path / "threshold.json").write_text("{}")
+    r = CliRunner().invoke(main, ["report", str(tmp_path)])
+    assert r.exit_code == 1 and "not a threshold summary" in r.output and "Traceback" not in r.output
+
+
+def test_report_warns_when_eq21_and_direct_friction_disagree(demo):
+    out, _ = demo
+    md = (out / "run" / "threshold.md").read_text()
+    # the synthetic rig's force is not a sine: Eq. 21 reads ~3-4 % low (see the note)
+    assert "differs by" in md and "f_r_direct" in md

@@ -61,6 +61,10 @@ def process_cmd(run_file: Path, out_dir: Path | None, pdf: bool, periods_per_blo
     """Process RUN_FILE (from `fdlab ingest`): E_d, F0, regime, threshold, e_d against f_r."""
     result = _run_process(run_file, out_dir, pdf, periods_per_block, keep_flagged, no_plots, quiet)
     _print_result(result)
+    if result.summary["n_ok"] == 0:
+        click.echo("error: no record could be processed; see the status column of records.csv",
+                   err=True)
+        raise SystemExit(1)
 
 
 @click.command("report")

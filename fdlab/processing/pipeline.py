@@ -30,6 +30,7 @@ import pandas as pd
 
 from fdlab import __version__
 from fdlab.atomic import atomic_path, write_text_atomic
+from fdlab.campaign import REQUIRED_ROLES
 from fdlab.errors import FdlabInputError
 from fdlab.normalise import normalised_energy, normalised_friction
 from fdlab.processing.record import OK, ProcessParams, process_arrays
@@ -80,7 +81,9 @@ def file_sha256(path: str | os.PathLike, chunk: int = 1 << 22) -> str:
 
 
 def _flag_reason(rec) -> str | None:
-    bad = [r for r in rec.overload if rec.overload[r]] + [r for r in rec.clipped if rec.clipped[r]]
+    """Why a record with overload or clipping on a channel the quantities use is rejected
+    (the displacement enters no quantity: a flag there does not reject the record)."""
+    bad = [r for r in REQUIRED_ROLES if rec.overload.get(r) or rec.clipped.get(r)]
     if not bad:
         return None
     return ("rejected: overload/clipping on " + ", ".join(sorted(set(bad)))
@@ -276,7 +279,7 @@ def _write_h5_table(h5: h5py.File, table: pd.DataFrame, summary: dict) -> None:
     g.attrs["columns"] = json.dumps(list(table.columns))
     for col in table.columns:
         values = table[col]
-        if values.dtype == object:
+        if pd.api.types.is_object_dtype(values) or pd.api.types.is_string_dtype(values):
             g.create_dataset(col, data=values.fillna("").astype(str).to_numpy(dtype=object),
                              dtype=h5py.string_dtype())
         else:

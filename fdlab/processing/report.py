@@ -21,10 +21,32 @@ def load_summary(out_dir: str | os.PathLike) -> dict:
     if not path.is_file():
         raise FdlabInputError(f"{path}: not found; give a folder written by `fdlab process`")
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        summary = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise FdlabInputError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno}); "
                               "run `fdlab process` again") from None
+    missing = [k for k in SUMMARY_KEYS if not isinstance(summary, dict) or k not in summary]
+    if missing:
+        raise FdlabInputError(f"{path}: not a threshold summary written by `fdlab process` "
+                              f"(missing {', '.join(missing)}); run `fdlab process` again")
+    return summary
+
+
+#: keys every threshold.json has (written by fdlab.processing.pipeline)
+SUMMARY_KEYS = ("n_records", "n_ok", "n_rejected", "sweeps")
+
+
+#: relative gap between the Eq. 21 and the directly read friction force above which the
+#: report warns (the directly read force is accurate to ~0.1 % on synthetic campaigns)
+FRICTION_GAP_WARN = 0.02
+
+
+def friction_gap(sw: dict) -> float | None:
+    """``friction_N / friction_N_direct_median - 1`` of a sweep, or None if either is missing."""
+    a, b = sw.get("friction_N"), sw.get("friction_N_direct_median")
+    if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)) or b == 0:
+        return None
+    return a / b - 1.0
 
 
 def _f(x, fmt: str = ".4g") -> str:
@@ -102,6 +124,14 @@ def render_markdown(summary: dict) -> str:
             continue
         out.append(f"Method: {sw['method']}. Records on the wrong side of the split: "
                    f"{sw['misclassified']}.")
+        gap = friction_gap(sw)
+        if gap is not None and abs(gap) > FRICTION_GAP_WARN:
+            out.append(f"**Note:** the Eq. 21 friction force ({_f(sw['friction_N'])} N) differs by "
+                       f"{gap * 100:+.1f} % from the friction read directly from F_r while sliding "
+                       f"({_f(sw['friction_N_direct_median'])} N). Eq. 6 holds for a sinusoidal force; "
+                       "a force that is not a sine (shaker armature, back-EMF) moves the real "
+                       "stick-slip threshold, and every f_r of this sweep carries that scale error "
+                       "(`f_r_direct` in records.csv is the cross-check).")
         opt = sw.get("optimum")
         if opt:
             out.append(f"Maximum e_d {opt['e_d_max']:.4f} at f_r {opt['f_r_opt']:.4f} ({opt['method']}); "
