@@ -397,7 +397,7 @@ def find_periodic_solution(
     if set_valued and method is not None:
         raise FdlabInputError(f"method {method!r} applies to smooth laws only; {scene.law.name} is integrated event-driven")
     if method is None and not set_valued:
-        method = smooth.default_method(scene.law)
+        method = smooth.default_method(scene.law, scene)
     if rtol is None:
         rtol = 1e-12 if set_valued else smooth.DEFAULT_RTOL.get(method, 1e-9)
     # the period map is only as exact as its integrator: closed-form slip phases are exact

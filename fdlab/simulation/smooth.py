@@ -27,8 +27,17 @@ DEFAULT_RTOL = {"LSODA": 1e-11, "Radau": 1e-9, "BDF": 1e-9}
 DEFAULT_METHOD = "Radau"
 
 
-def default_method(law) -> str:
-    """The default solver of a smooth law."""
+#: LuGre: above this bristle stiffness ratio sigma0 / (m w0^2) the lightly damped bristle
+#: oscillation makes LSODA crawl (measured on the paper scene: sigma0 = 1e5 -> LSODA 5x
+#: faster than Radau; sigma0 = 1e7 -> Radau 10 s, LSODA > 100 s), so Radau is used.
+LUGRE_LSODA_MAX_STIFFNESS = 1e6
+
+
+def default_method(law, scene=None) -> str:
+    """The default solver of a smooth law (in a scene, for LuGre's stiffness ratio)."""
+    if law.name == "lugre" and scene is not None:
+        ratio = law.sigma0 / (scene.m * scene.w0**2)
+        return "LSODA" if ratio <= LUGRE_LSODA_MAX_STIFFNESS else "Radau"
     return DEFAULT_METHODS.get(law.name, DEFAULT_METHOD)
 
 
