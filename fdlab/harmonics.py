@@ -1,31 +1,9 @@
-"""Fundamental-harmonic quantities of periodic signals sampled over whole periods."""
+"""Zero crossings of sampled periodic signals and the phase shift the paper reads from them."""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-
-
-def fundamental(samples: ArrayLike, n_periods: int = 1) -> complex:
-    """Complex amplitude ``C`` of the fundamental of a signal sampled over whole periods.
-
-    The signal is ``Re(C exp(i w0 t)) + ...`` with ``t`` starting at the first sample;
-    the samples must cover exactly ``n_periods`` periods (end point not repeated).
-    """
-    y = np.asarray(samples, dtype=float)
-    return complex(2.0 * np.fft.rfft(y)[n_periods] / len(y))
-
-
-def phase_lag(force: ArrayLike, velocity: ArrayLike, n_periods: int = 1) -> float:
-    """Phase lag [rad] of the velocity's fundamental behind the force's, in (-pi, pi].
-
-    0 means velocity in phase with force; pi/2 is the frictionless free mass. The paper
-    reads pi/4 at the optimum friction force (section 4.1, Fig. 9d).
-    """
-    cf = fundamental(force, n_periods)
-    cv = fundamental(velocity, n_periods)
-    lag = np.angle(cf) - np.angle(cv)
-    return float((lag + np.pi) % (2 * np.pi) - np.pi)
 
 
 def upward_crossings(y: np.ndarray, t: np.ndarray, level: float = 0.0) -> np.ndarray:

@@ -109,8 +109,9 @@ def energy_periods(Fr: np.ndarray, velocity: np.ndarray, grid: SampleGrid, block
 def block_phase_lag(force: np.ndarray, other: np.ndarray, grid: SampleGrid, block: Block) -> float:
     """Lag of the fundamental of ``other`` behind the force's fundamental, rad in (-pi, pi].
 
-    Unlike :func:`fdlab.harmonics.phase_lag` the block need not hold a whole number of
-    samples per period (exact period boundaries, :func:`fdlab.processing.blocks.fundamental`).
+    The block need not hold a whole number of samples per period (exact period
+    boundaries, :func:`fdlab.processing.blocks.fundamental`). The simulator's phase
+    shift (:func:`fdlab.harmonics.crossing_lag`) is read from zero crossings instead.
     """
     return _lag(*fundamentals([force, other], grid, block))
 
