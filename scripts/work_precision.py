@@ -102,12 +102,13 @@ LEVELS = {"full": (0.2, 0.45, 0.7, 0.9), "quick": (0.3, 0.7)}
 SCIPY_METHODS = ("RK45", "DOP853", "Radau", "BDF", "LSODA")
 FDLAB_SMOOTH = ("Radau", "BDF", "LSODA")
 TOLS = {
-    "full": {"event": (1e-4, 1e-6, 1e-8, 1e-10, 1e-12), "smooth": (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10),
+    "full": {"event": (1e-4, 1e-6, 1e-8, 1e-10, 1e-12), "smooth": (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11),
              "baseline": (1e-3, 1e-4, 1e-6, 1e-8, 1e-10)},
-    "quick": {"event": (1e-4, 1e-8, 1e-12), "smooth": (1e-4, 1e-6, 1e-9),
+    "quick": {"event": (1e-4, 1e-8, 1e-12), "smooth": (1e-4, 1e-6, 1e-9, 1e-11),
               "baseline": (1e-4, 1e-7, 1e-10)},
 }
-REF_RTOL = {"full": 1e-11, "quick": 1e-10}
+#: smooth-law references: Radau, two orders below the tightest swept tolerance where it can
+REF_RTOL = {"full": 1e-12, "quick": 1e-12}
 MAX_PERIODS = 400
 #: a baseline run stops (as not converged) after this many seconds of marching
 MAX_RUN_S = 60.0
