@@ -87,3 +87,8 @@ def test_zero_friction_on_a_free_mass_is_refused_with_the_reason():
     # the linear steady state: W_in equals the damper loss pi c V^2 with V = F0 / |i m w - ... |
     v_amp = 1.0 / np.hypot(1.0, 0.5)
     assert abs(d["W_in"] - np.pi * 0.5 * v_amp**2) < 1e-9
+
+
+def test_lsoda_on_the_switch_model_is_refused_instead_of_hanging():
+    res = CliRunner().invoke(main, ["simulate", "--law", "switch", "--fr", "0.45", "--method", "LSODA"])
+    assert res.exit_code == 1 and "cannot integrate the switch model" in res.output

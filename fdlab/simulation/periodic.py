@@ -398,6 +398,11 @@ def find_periodic_solution(
         raise FdlabInputError(f"method {method!r} applies to smooth laws only; {scene.law.name} is integrated event-driven")
     if method is None and not set_valued:
         method = smooth.default_method(scene.law, scene)
+    if method == "LSODA" and scene.law.name == "switch":
+        raise FdlabInputError(
+            "method 'LSODA' cannot integrate the switch model: its force jumps inside the "
+            "zero-velocity band and LSODA chatters there without end; use Radau (the default) or BDF"
+        )
     if rtol is None:
         rtol = 1e-12 if set_valued else smooth.DEFAULT_RTOL.get(method, 1e-9)
     # the period map is only as exact as its integrator: closed-form slip phases are exact
