@@ -109,6 +109,11 @@ class Excitation:
         return self.a0 == 0 and not np.any(self.cos) and not np.any(self.sin[1:]) and self.sin[0] > 0
 
     @property
+    def half_wave_symmetric(self) -> bool:
+        """True when ``F(t + T/2) = -F(t)``: no mean and no even harmonic."""
+        return self.a0 == 0 and not np.any(self.cos[1::2]) and not np.any(self.sin[1::2])
+
+    @property
     def amplitude(self) -> float:
         """Half of (max - min) over a period (the amplitude of Eq. 20)."""
         cached = self.__dict__.get("_amplitude")

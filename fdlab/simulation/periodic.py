@@ -17,13 +17,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from fdlab.errors import FdlabInputError
+from fdlab.errors import FdlabConvergenceError, FdlabInputError
 from fdlab.harmonics import crossing_lag
 from fdlab.normalise import normalised_energy
 from fdlab.simulation import event_driven, smooth
 from fdlab.simulation.phases import Phase
 from fdlab.simulation.quadrature import integrate_on
-from fdlab.simulation.shooting import shoot
+from fdlab.simulation.shooting import ShootingResult, shoot
 
 if TYPE_CHECKING:
     from fdlab.scene import Scene
@@ -82,6 +82,9 @@ class PeriodicSolution:
     alternatives: list = field(default_factory=list)
     _phases: list | None = field(default=None, repr=False)
     _dense: object | None = field(default=None, repr=False)
+    #: ``x(0) + x(T/2)`` when ``_phases`` cover only [0, T/2) of a half-wave-symmetric
+    #: solution (``x(t + T/2) = mirror - x(t)``, ``v(t + T/2) = -v(t)``)
+    _mirror: float | None = field(default=None, repr=False)
 
     # --------------------------------------------------------------- derived values
     @property
@@ -133,7 +136,13 @@ class PeriodicSolution:
         n_per = np.floor(t / T)
         tau = t - n_per * T
         tau = np.where(tau >= T, tau - T, tau)
-        if self._phases is not None:
+        if self._phases is not None and self._mirror is not None:
+            second = tau >= 0.5 * T
+            x, v, fr = self._sample_phases(np.where(second, tau - 0.5 * T, tau))
+            x = np.where(second, self._mirror - x, x)
+            v = np.where(second, -v, v)
+            fr = np.where(second, -fr, fr)
+        elif self._phases is not None:
             x, v, fr = self._sample_phases(tau)
         else:
             y = self._dense(tau.ravel())
@@ -252,45 +261,90 @@ def _scales(scene) -> np.ndarray:
     return np.array(s)
 
 
-def _solve_from(scene, start, tol, rtol, method, max_iter):
+def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True):
     T = scene.period
     full0 = _start_state(scene, start)
     idx = _shoot_indices(scene)
     scale = _scales(scene)[idx]
     set_valued = scene.law.set_valued
+    fd_step = 1e-7 if set_valued else max(1e-6, np.sqrt(rtol))
 
     def full_from(zr):
         y = full0.copy()
         y[idx] = zr
         return y
 
-    if set_valued and scene.position_neutral:
-        def pmap(zr):
-            y = full_from(zr)
-            phases, x1, v1, dv = event_driven.integrate(scene, 0.0, y[0], y[1], T, rtol=rtol,
-                                                        keep=True, sensitivity=True)
-            M = None if dv is None else np.array([[dv]])
-            return np.array([x1, v1])[idx], M, (phases, x1, v1)
-    elif set_valued:
-        def pmap(zr):
-            y = full_from(zr)
-            phases, x1, v1 = event_driven.integrate(scene, 0.0, y[0], y[1], T, rtol=rtol, keep=True)
-            return np.array([x1, v1])[idx], None, (phases, x1, v1)
-    else:
-        def pmap(zr):
-            sol = smooth.integrate_smooth(scene, 0.0, full_from(zr), T, rtol=rtol, method=method)
-            return sol.y[:, -1][idx], None, None
+    def period_map(t_end: float, sign: float, keep: bool):
+        """``z -> sign * state(t_end)`` from ``z`` at t = 0, on the shooting indices."""
+        if set_valued and scene.position_neutral:
+            def pmap(zr):
+                y = full_from(zr)
+                phases, x1, v1, dv = event_driven.integrate(scene, 0.0, y[0], y[1], t_end, rtol=rtol,
+                                                            keep=keep, sensitivity=True)
+                M = None if dv is None else np.array([[sign * dv]])
+                return sign * np.array([x1, v1])[idx], M, (phases, x1, v1)
+        elif set_valued:
+            def pmap(zr):
+                y = full_from(zr)
+                phases, x1, v1 = event_driven.integrate(scene, 0.0, y[0], y[1], t_end, rtol=rtol, keep=keep)
+                return sign * np.array([x1, v1])[idx], None, (phases, x1, v1)
+        else:
+            def pmap(zr):
+                sol = smooth.integrate_smooth(scene, 0.0, full_from(zr), t_end, rtol=rtol, method=method)
+                return sign * sol.y[:, -1][idx], None, None
+        return pmap
 
-    # one forward period first: with a stick phase it already lands on the solution
-    z1 = pmap(full0[idx])[0]
-    res = shoot(pmap, z1, scale, tol=tol, max_iter=max_iter,
-                fd_step=1e-7 if set_valued else max(1e-6, np.sqrt(rtol)))
-    y0 = full_from(res.state)
-    return res, y0
+    if use_symmetry and scene.excitation.half_wave_symmetric:
+        res = _shoot_half_period(period_map(0.5 * T, -1.0, keep=True), full0[idx], scale, tol,
+                                 max_iter, fd_step)
+        if res is not None:
+            return res, full_from(res.state)
+    pmap = period_map(T, 1.0, keep=True)
+    # one forward period first: with a stick phase it often lands on the solution at once
+    # (the free mass at rest at t = 0 is on its stick-slip solution), else it is a better start
+    first = pmap(full0[idx])
+    if np.all(np.isfinite(first[0])) and np.max(np.abs(first[0] - full0[idx]) / scale) <= tol:
+        res = shoot(pmap, full0[idx], scale, tol=tol, max_iter=max_iter, fd_step=fd_step, first=first)
+    else:
+        res = shoot(pmap, first[0], scale, tol=tol, max_iter=max_iter, fd_step=fd_step)
+    return res, full_from(res.state)
+
+
+def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step):
+    """Shooting on the half-period map ``G(z) = -P_{T/2}(z)``, at half the cost per step.
+
+    The laws are odd in the velocity (and the bristle state) and the spring in the
+    position, so with a half-wave-symmetric excitation (``F(t + T/2) = -F(t)``) the period
+    map is ``P = G o G``: a fixed point of ``G`` is a periodic solution with
+    ``z(t + T/2) = -z(t)``, the monodromy matrix is ``DG^2`` (the Floquet multipliers are
+    the squares of ``G``'s), and ``|P(z) - z| <= (1 + |DG|) |G(z) - z|`` to first order,
+    the full-period residual reported. ``G`` is solved to ``tol / 2`` so that it stays
+    below ``tol``. Returns None (the caller shoots on the full period) when ``G`` does
+    not converge or its fixed point is unstable (a stable solution may then be
+    asymmetric).
+    """
+    try:
+        # one forward half period first, as on the full period (a stick resets the state)
+        first = gmap(z0)
+        if np.all(np.isfinite(first[0])) and np.max(np.abs(first[0] - z0) / scale) <= 0.5 * tol:
+            half = shoot(gmap, z0, scale, tol=0.5 * tol, max_iter=max_iter, fd_step=fd_step, first=first)
+        else:
+            half = shoot(gmap, first[0], scale, tol=0.5 * tol, max_iter=max_iter, fd_step=fd_step)
+    except FdlabConvergenceError:
+        return None  # Newton strayed where the integrator fails: the full period decides
+    if not half.converged:
+        return None
+    rho = float(np.max(np.abs(half.floquet))) if half.floquet.size else 0.0
+    if rho >= 1.0:
+        return None
+    return ShootingResult(half.state, True, half.residual * (1.0 + rho), half.iterations,
+                          half.monodromy @ half.monodromy,
+                          "converged (half-period symmetric shooting)", half.payload, half_period=True)
 
 
 def _finish(scene, res, y0, rtol, method) -> PeriodicSolution:
     T = scene.period
+    mirror = None
     if scene.law.set_valued:
         phases, x1, v1 = res.payload
         E, W, C = _phase_energies(scene, phases)
@@ -298,6 +352,11 @@ def _finish(scene, res, y0, rtol, method) -> PeriodicSolution:
         frac = stick / T
         dense = None
         drift = x1 - y0[0]
+        if res.half_period:
+            # the phases cover [0, T/2); z(t + T/2) = -z(t) gives the second half, with
+            # x(t + T/2) = x(0) + x(T/2) - x(t): energies and stick time double, no drift
+            E, W, C, frac, drift = 2 * E, 2 * W, 2 * C, 2 * frac, 0.0
+            mirror = y0[0] + x1
         used = "event-driven (closed-form slip)" if scene.law.constant_slip else "event-driven (DOP853 slip)"
     else:
         sol = smooth.integrate_smooth(scene, 0.0, y0, T, rtol=rtol, method=method, energies=True, dense=True)
@@ -324,7 +383,7 @@ def _finish(scene, res, y0, rtol, method) -> PeriodicSolution:
         scene=scene, state0=y0, converged=res.converged, residual=res.residual,
         iterations=res.iterations, floquet=fl, E_d=float(E), W_in=float(W), E_damper=float(C),
         drift=float(drift), regime=regime, stick_fraction=float(frac), method=used,
-        message=res.message, _phases=phases, _dense=dense,
+        message=res.message, _phases=phases, _dense=dense, _mirror=mirror,
     )
 
 
@@ -360,6 +419,7 @@ def find_periodic_solution(
     method: str | None = None,
     max_iter: int = 40,
     check_alternatives: bool = False,
+    use_symmetry: bool = True,
 ) -> PeriodicSolution:
     """The stable periodic solution of a scene by single-point shooting.
 
@@ -382,6 +442,10 @@ def find_periodic_solution(
     check_alternatives : bool
         Also shoot from the frictionless sliding state and report a different stable
         solution in ``alternatives``.
+    use_symmetry : bool
+        With a half-wave-symmetric excitation (no mean, no even harmonic), shoot first on
+        the half-period map ``-P_{T/2}`` (half the cost per Newton step); the result is
+        checked on the full period, and the full period map is used where that fails.
 
     Returns
     -------
@@ -414,10 +478,11 @@ def find_periodic_solution(
         tol_eff = max(tol, 1e3 * rtol)
     else:
         tol_eff = max(tol, 10 * rtol)
-    res, y0 = _solve_from(scene, start, tol_eff, rtol, method, max_iter)
+    res, y0 = _solve_from(scene, start, tol_eff, rtol, method, max_iter, use_symmetry)
     sol = _finish(scene, res, y0, rtol, method)
     if check_alternatives:
-        res2, y2 = _solve_from(scene, _frictionless_start(scene), tol_eff, rtol, method, max_iter)
+        res2, y2 = _solve_from(scene, _frictionless_start(scene), tol_eff, rtol, method, max_iter,
+                              use_symmetry)
         if res2.converged:
             alt = _finish(scene, res2, y2, rtol, method)
             scale = max(abs(sol.E_d), 1e-12 * scene.F0 * scene.v0 * scene.period)

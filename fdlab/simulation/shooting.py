@@ -30,10 +30,14 @@ class ShootingResult:
     monodromy: np.ndarray
     message: str
     payload: Any = None
+    #: the state is a fixed point of the half-period map ``-P_{T/2}`` (payload over [0, T/2))
+    half_period: bool = False
 
     @property
     def floquet(self) -> np.ndarray:
         """Floquet multipliers: eigenvalues of the monodromy matrix."""
+        if self.monodromy.shape == (1, 1):
+            return self.monodromy[0].copy()
         return np.linalg.eigvals(self.monodromy)
 
 
@@ -44,6 +48,7 @@ def shoot(
     tol: float = 1e-12,
     max_iter: int = 40,
     fd_step: float = 1e-7,
+    first: tuple[np.ndarray, np.ndarray | None, Any] | None = None,
 ) -> ShootingResult:
     """Find a fixed point ``z = P(z)`` of the period map ``P``.
 
@@ -62,6 +67,8 @@ def shoot(
         Newton iterations at most.
     fd_step : float
         Finite-difference step of the monodromy matrix, relative to ``scale``.
+    first : tuple, optional
+        ``period_map(z0)`` when the caller has it already (not evaluated again).
 
     Returns
     -------
@@ -69,7 +76,7 @@ def shoot(
     """
     z = np.asarray(z0, dtype=float).copy()
     n = len(z)
-    Pz, M, payload = period_map(z)
+    Pz, M, payload = period_map(z) if first is None else first
     res = np.inf
     for it in range(1, max_iter + 1):
         r = Pz - z
@@ -83,14 +90,7 @@ def shoot(
         if np.max(np.abs(M)) < 1e-12:
             z_new = Pz  # the map resets the state: forward iteration is exact
         else:
-            A = np.eye(n) - M
-            try:
-                step = np.linalg.solve(A, r)
-                if not np.all(np.isfinite(step)) or np.linalg.cond(A) > 1e12:
-                    step = r
-            except np.linalg.LinAlgError:
-                step = r
-            z_new = z + step
+            z_new = z + _newton_step(M, r)
         P_new, M_new, pay_new = period_map(z_new)
         # safeguard: fall back to the forward iteration if Newton increases the residual
         r_new = float(np.max(np.abs(P_new - z_new) / scale))
@@ -104,6 +104,22 @@ def shoot(
         M = _monodromy(period_map, z, Pz, scale, fd_step)
     ok = res <= tol
     return ShootingResult(z, ok, res, max_iter, M, "converged" if ok else f"no convergence in {max_iter} iterations", payload)
+
+
+def _newton_step(M: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Solution of ``(I - M) step = r``; the forward step ``r`` where that is singular."""
+    if M.shape == (1, 1):  # the free mass: one shooting variable, no LAPACK call
+        a = 1.0 - float(M[0, 0])
+        step = r / a if a != 0.0 else r
+        return step if np.all(np.isfinite(step)) else r
+    A = np.eye(len(r)) - M
+    try:
+        step = np.linalg.solve(A, r)
+        if not np.all(np.isfinite(step)) or np.linalg.cond(A) > 1e12:
+            step = r
+    except np.linalg.LinAlgError:
+        step = r
+    return step
 
 
 def _monodromy(period_map, z, Pz, scale, fd_step):
