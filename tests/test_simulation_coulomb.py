@@ -42,8 +42,8 @@ def test_very_short_slip_near_full_stick_is_found():
 
 def test_optimum_phase_shift_is_quarter_pi():
     sol = find_periodic_solution(paper_scene("coulomb", theory.F_OPT))
-    # crossing instants from 8192 samples per period with linear interpolation: ~1e-6 rad
-    assert sol.phase_lag == pytest.approx(np.pi / 4, abs=1e-4)
+    # the velocity's crossing is an event located to ~1e-15 T, the force's by Newton
+    assert sol.phase_lag == pytest.approx(np.pi / 4, abs=1e-12)
 
 
 @pytest.mark.parametrize("m, w0, F0", [(1e-3, 1e-1, 1.0), (1e3, 1e4, 5.0), (2.5, 2 * np.pi * 13, 0.7)])
@@ -93,3 +93,32 @@ def test_fs_above_fd_matches_gamma_theory():
     for fr in (0.3, 0.6, 0.8, 0.95):
         sol = find_periodic_solution(paper_scene("coulomb", fr, gamma=0.5))
         assert sol.e_d == pytest.approx(theory.coulomb_ed(fr, gamma=0.5), abs=1e-9)
+
+
+@pytest.mark.parametrize("fr", [0.05, 0.2, float(theory.F_OPT), 0.5, 0.53])
+def test_event_phase_lag_equals_closed_form_in_continuous_sliding(fr):
+    sol = find_periodic_solution(paper_scene("coulomb", fr))
+    assert sol.regime == "continuous"
+    # both exact up to the event location (~1e-15 T) and rounding
+    assert sol.phase_lag == pytest.approx(float(theory.coulomb_phase_shift(fr)), abs=1e-10)
+
+
+@pytest.mark.parametrize("fr", [0.6, 0.8, 0.99])
+def test_event_phase_lag_is_the_break_away_in_stick_slip(fr):
+    # the velocity leaves zero at the break-away tau1 = arcsin f (section 2)
+    sol = find_periodic_solution(paper_scene("coulomb", fr))
+    assert sol.regime == "stick-slip"
+    assert sol.phase_lag == pytest.approx(np.arcsin(fr), abs=1e-10)
+
+
+@pytest.mark.parametrize("fr", [0.2, 0.5, 0.9])
+def test_event_phase_lag_matches_the_sampled_definition(fr):
+    """A non-sine force: the event-based lag against crossing_lag on 8192 samples per
+    period (linear interpolation; within one sample, 2 pi / 8192 = 7.7e-4 rad)."""
+    from fdlab.harmonics import crossing_lag
+
+    exc = Excitation.fourier(1.0, sin=[1.0, 0.2], cos=[0.1, 0.0, 0.1])
+    sol = find_periodic_solution(Scene(m=1.0, law=Coulomb(Fs=fr), excitation=exc))
+    t = np.arange(2 * 8192 + 1) * sol.period / 8192
+    s = sol.sample(t)
+    assert sol.phase_lag == pytest.approx(crossing_lag(t, s["force"], s["v"], sol.period), abs=2 * np.pi / 8192)

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from fdlab.errors import FdlabConvergenceError, FdlabInputError
-from fdlab.harmonics import crossing_lag
+from fdlab.harmonics import crossing_lag, upward_crossings
 from fdlab.normalise import normalised_energy
 from fdlab.simulation import event_driven, smooth
 from fdlab.simulation.phases import Phase
@@ -116,12 +116,38 @@ class PeriodicSolution:
     @property
     def phase_lag(self) -> float:
         """Phase shift from the force's to the velocity's upward zero crossing [rad]
-        (:func:`fdlab.harmonics.crossing_lag`; pi/4 at the Coulomb optimum); NaN in stick."""
+        (the definition of :func:`fdlab.harmonics.crossing_lag`; pi/4 at the Coulomb
+        optimum); NaN in stick. Exact from the events for set-valued laws, from 8192
+        samples per period of the dense output for smooth laws."""
         if self.regime == "stick":
             return float("nan")
+        if self._phases is not None:
+            return self._event_phase_lag()
         t = np.arange(2 * 8192 + 1) * self.period / 8192
         s = self.sample(t)
         return crossing_lag(t, s["force"], s["v"], self.period)
+
+    def _event_phase_lag(self) -> float:
+        """:attr:`phase_lag` from the events: the velocity's upward zero crossings are the
+        starts of the upward slips that follow (cyclically) a stick or a downward slip,
+        exact to the event location; the force's are refined by Newton from a grid."""
+        T = self.period
+        phases = [(p.t_start, p.kind, p.direction) for p in self._phases]
+        if self._mirror is not None:
+            phases += [(t + 0.5 * T, kind, -d) for t, kind, d in phases]
+        tv = [t for i, (t, kind, d) in enumerate(phases)
+              if kind == "slip" and d == 1 and phases[i - 1][2] != 1]
+        exc = self.scene.excitation
+        grid = np.arange(2 * 256 * exc.n_harmonics + 1) * T / (256 * exc.n_harmonics)
+        tf = upward_crossings(exc.force(grid), grid)
+        for _ in range(3):  # Newton on the linear-interpolation estimate
+            tf = tf - np.array([exc.force_at(t) / exc.dforce_at(t) for t in tf])
+        if not tv or tf.size == 0:
+            return float("nan")
+        tv = np.sort(np.array(tv))
+        tv = np.concatenate([tv, tv + T, tv + 2 * T])
+        lags = [(tv[np.searchsorted(tv, t)] - t) % T for t in tf]
+        return float(np.median(2 * np.pi * np.array(lags) / T))
 
     # --------------------------------------------------------------- sampling
     def sample(self, t: ArrayLike) -> dict[str, np.ndarray]:
