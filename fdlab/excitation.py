@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from fdlab.errors import FdlabInputError
+from fdlab.harmonics import upward_crossings
 
 
 @dataclass(frozen=True)
@@ -133,6 +134,21 @@ class Excitation:
             den = y0 - 2 * y1 + y2
             out.append(y1 - 0.125 * (y2 - y0) ** 2 / den if den != 0 else y1)
         return float(0.5 * (out[0] - out[1]))
+
+    @property
+    def upward_zero_crossings(self) -> np.ndarray:
+        """Instants in ``[0, T)`` where the force passes upward through zero: bracketed on
+        64 points per harmonic, refined by Newton to rounding (cached)."""
+        cached = self.__dict__.get("_upward_zero_crossings")
+        if cached is None:
+            n = 64 * self.n_harmonics
+            grid = np.arange(n + 1) * self.period / n
+            tf = upward_crossings(self.force(grid), grid)
+            for _ in range(4):  # Newton from the linear-interpolation estimate
+                tf = tf - np.array([self.force_at(t) / self.dforce_at(t) for t in tf])
+            cached = np.sort(np.mod(tf, self.period))
+            object.__setattr__(self, "_upward_zero_crossings", cached)
+        return cached
 
     @property
     def peak(self) -> float:

@@ -14,8 +14,11 @@ Cases (the paper scene m = 1 kg, w0 = 1 rad/s, F0 = 1 N, so v0 = 1 m/s):
 * ``fig4a``: Stribeck, gamma = 0.7, delta = 1, v_s = 0.001, 0.01, 0.1, 1 m/s, 100 levels
   each; required e_d error <= 1e-6 against a much tighter baseline run (the reference).
 
-Both sides run in this one process on the same levels; the table gives wall times, the
-largest e_d errors and the speed ratio (targets: >= 100 for fig2, >= 20 for fig4a).
+Both sides run in this one process on the same levels; the table gives the times, the
+largest e_d errors and the speed ratio (targets: >= 100 for fig2, >= 20 for fig4a). fdlab
+runs twice: ``energy_curve`` (what ``fdlab curve`` runs, the headline ratio; it continues
+Newton's start along f_r for laws with one periodic solution, Coulomb here) and one
+independent ``find_periodic_solution`` per level (the "per-level" columns).
 
     python scripts/bench_simulate.py                   # everything (several minutes)
     python scripts/bench_simulate.py --levels 20       # reduced set, quick
@@ -193,21 +196,34 @@ _CLOCK = {"cpu": time.process_time, "wall": time.perf_counter}
 _clock = _CLOCK["cpu"]
 
 
-def run_fdlab(case: Case) -> tuple[np.ndarray, float, bool]:
+def run_fdlab(case: Case, api: str = "curve") -> tuple[np.ndarray, float, bool]:
+    """fdlab's e_d on the case's levels: ``api="curve"`` through
+    :func:`fdlab.simulation.energy_curve` (what ``fdlab curve`` runs: the whole table,
+    phase lag and theory column included, with continuation where the law allows it),
+    ``api="solve"`` one independent :func:`find_periodic_solution` per level."""
     from fdlab.excitation import Excitation
     from fdlab.friction import Coulomb, Stribeck
     from fdlab.scene import Scene
     from fdlab.simulation import find_periodic_solution
+    from fdlab.simulation.curve import energy_curve
 
     exc = Excitation.sine(F0=F0, w0=W0)
-    out = np.empty(case.fr.size)
-    converged = True
-    t0 = _clock()
-    for i, f in enumerate(case.fr):
+
+    def scene_at(f: float) -> Scene:
         law = Coulomb(Fs=f * F0) if case.law == "coulomb" else Stribeck(Fs=f * F0, **case.params)
-        sol = find_periodic_solution(Scene(m=M, law=law, excitation=exc))
-        out[i] = sol.e_d
-        converged &= bool(sol.converged)
+        return Scene(m=M, law=law, excitation=exc)
+
+    t0 = _clock()
+    if api == "curve":
+        table = energy_curve(scene_at, case.fr)
+        out, converged = table["e_d"].to_numpy(dtype=float), bool(table["converged"].all())
+    else:
+        out = np.empty(case.fr.size)
+        converged = True
+        for i, f in enumerate(case.fr):
+            sol = find_periodic_solution(scene_at(float(f)))
+            out[i] = sol.e_d
+            converged &= bool(sol.converged)
     return out, _clock() - t0, converged
 
 
@@ -255,9 +271,11 @@ def main(argv: list[str] | None = None) -> int:
                "tol": f"rtol={tol.rtol:g} atol={tol.atol:g} steady={tol.steady:g}"}
         if not args.baseline_only:
             print(f"[{case.name}] fdlab ...", file=sys.stderr, flush=True)
-            fd, t_fd, conv = run_fdlab(case)
-            row.update(t_fd=t_fd, err_fd=float(np.max(np.abs(fd - ref))), conv=conv,
-                       err_cross=float(np.max(np.abs(fd - base))))
+            fd, t_fd, conv = run_fdlab(case, "curve")
+            fd1, t_fd1, conv1 = run_fdlab(case, "solve")
+            row.update(t_fd=t_fd, err_fd=float(np.max(np.abs(fd - ref))), conv=conv and conv1,
+                       err_cross=float(np.max(np.abs(fd - base))), t_solve=t_fd1,
+                       err_solve=float(np.max(np.abs(fd1 - ref))))
         rows.append(row)
         print(f"[{case.name}] baseline {t_base:.2f} s (error {err_base:.1e})"
               + (f", fdlab {row['t_fd']:.3f} s (error {row['err_fd']:.1e})" if "t_fd" in row else ""),
@@ -265,15 +283,16 @@ def main(argv: list[str] | None = None) -> int:
 
     print()
     print(f"{'case':<26} {'n':>4} {'bound':>7} {'baseline s':>11} {'err base':>9} "
-          f"{'fdlab s':>9} {'err fdlab':>9} {'ratio':>8}  ok")
+          f"{'fdlab s':>9} {'err fdlab':>9} {'ratio':>8}  ok   {'per-level s':>11} {'err':>8} {'ratio':>6}")
     for r in rows:
         ok = r["err_base"] <= r["bound"]
         if "t_fd" in r:
             ratio = r["t_base"] / r["t_fd"]
-            ok = ok and r["err_fd"] <= r["bound"] and r["conv"]
+            ok = ok and r["err_fd"] <= r["bound"] and r["err_solve"] <= r["bound"] and r["conv"]
             print(f"{r['case']:<26} {r['n']:>4} {r['bound']:>7.0e} {r['t_base']:>11.2f} "
                   f"{r['err_base']:>9.1e} {r['t_fd']:>9.3f} {r['err_fd']:>9.1e} {ratio:>8.1f}  "
-                  f"{'yes' if ok else 'NO'}")
+                  f"{'yes' if ok else 'NO':<4} {r['t_solve']:>11.3f} {r['err_solve']:>8.1e} "
+                  f"{r['t_base'] / r['t_solve']:>6.1f}")
         else:
             print(f"{r['case']:<26} {r['n']:>4} {r['bound']:>7.0e} {r['t_base']:>11.2f} "
                   f"{r['err_base']:>9.1e} {'-':>9} {'-':>9} {'-':>8}  {'yes' if ok else 'NO'}")
@@ -283,8 +302,9 @@ def main(argv: list[str] | None = None) -> int:
             if sel:
                 tb = sum(r["t_base"] for r in sel)
                 tf = sum(r["t_fd"] for r in sel)
-                print(f"total {key:<9}: baseline {tb:.2f} s, fdlab {tf:.3f} s, ratio {tb / tf:.1f} "
-                      f"(target >= {target:g})")
+                ts = sum(r["t_solve"] for r in sel)
+                print(f"total {key:<9}: baseline {tb:.2f} s, fdlab curve {tf:.3f} s, ratio {tb / tf:.1f} "
+                      f"(target >= {target:g}); one solve per level {ts:.3f} s, ratio {tb / ts:.1f}")
     print()
     for r in rows:
         print(f"{r['case']}: reference = {r['ref']}; baseline {r['tol']}, {r['periods']} periods in all"

@@ -42,6 +42,13 @@ class FrictionLaw:
     n_states: ClassVar[int] = 0
 
     @property
+    def monotone(self) -> bool:
+        """True when the friction force never decreases with the velocity (a monotone
+        graph, like Coulomb with Fs = Fd). Then the difference of two motions of the
+        same scene loses energy, so there is one periodic solution whatever the start."""
+        return False
+
+    @property
     def static_force(self) -> float:
         """The largest friction force, used for f_r = Fs / F0 (Eq. 2, Fig. 4)."""
         raise NotImplementedError
@@ -93,6 +100,10 @@ class Coulomb(FrictionLaw):
     @property
     def static_force(self) -> float:
         return float(self.Fs)
+
+    @property
+    def monotone(self) -> bool:
+        return bool(self.Fd == self.Fs)
 
     @property
     def gamma(self) -> float:
@@ -253,6 +264,10 @@ class ViscousStick(FrictionLaw):
 
     name: ClassVar[str] = "viscous"
 
+    @property
+    def monotone(self) -> bool:
+        return True
+
     def __post_init__(self) -> None:
         _require(np.isfinite(self.Fd) and self.Fd >= 0, self.name, "Fd", self.Fd, "must be >= 0")
         _require(np.isfinite(self.eta) and self.eta > 0, self.name, "eta", self.eta, "must be > 0 m/s")
@@ -293,6 +308,10 @@ class Arctan(FrictionLaw):
     eps: float = 1e3
 
     name: ClassVar[str] = "arctan"
+
+    @property
+    def monotone(self) -> bool:
+        return True
 
     def __post_init__(self) -> None:
         _require(np.isfinite(self.Fd) and self.Fd >= 0, self.name, "Fd", self.Fd, "must be >= 0")

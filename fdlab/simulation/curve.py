@@ -42,10 +42,24 @@ def theory_gamma(law) -> float:
     return float(getattr(law, "gamma", 1.0) or 1.0)
 
 
+def extrapolated_state(levels: list[float], states: list[np.ndarray], fr: float) -> np.ndarray:
+    """The state at ``fr`` on the polynomial through the given levels' states (Lagrange;
+    degree ``len(levels) - 1``, at most 2 is used by :func:`energy_curve`)."""
+    out = np.zeros_like(np.asarray(states[0], dtype=float))
+    for i, (fi, si) in enumerate(zip(levels, states, strict=True)):
+        w = 1.0
+        for j, fj in enumerate(levels):
+            if j != i:
+                w *= (fr - fj) / (fi - fj)
+        out = out + w * np.asarray(si, dtype=float)
+    return out
+
+
 def energy_curve(
     scene_at: Callable[[float], Scene],
     fr_values: Iterable[float],
     progress: Callable[[int], None] | None = None,
+    continuation: bool = True,
     **solver_options,
 ) -> pd.DataFrame:
     """e_d against f_r: one periodic solution per friction level.
@@ -58,6 +72,13 @@ def energy_curve(
         The friction levels.
     progress : callable, optional
         Called with 1 after each level (for a progress bar).
+    continuation : bool
+        For laws with one periodic solution (:attr:`FrictionLaw.monotone`: Coulomb with
+        Fs = Fd, viscous stick, arctan), start Newton from the state extrapolated
+        (quadratically) from the preceding continuous-sliding levels; each level still
+        starts at rest and must meet the same residual, so only the number of Newton
+        steps changes. Other laws can have several stable solutions, and every level is
+        then shot from rest alone.
     **solver_options
         Passed to :func:`~fdlab.simulation.find_periodic_solution`.
 
@@ -70,16 +91,26 @@ def energy_curve(
         NaN where it does not apply (spring/damper or non-sine scenes).
     """
     rows = []
+    run_f: list[float] = []  # the preceding run of converged continuous-sliding levels
+    run_z: list[np.ndarray] = []
+    theory_at: list[float | None] = []  # gamma of the Coulomb curve per level, None: n/a
     for fr in fr_values:
         scene = scene_at(float(fr))
-        sol = find_periodic_solution(scene, **solver_options)
-        if scene.free_mass and scene.excitation.is_sine:
-            ed_th = float(theory.coulomb_ed(sol.f_r, gamma=theory_gamma(scene.law)))
+        guess = None
+        use = continuation and scene.law.monotone and "start" not in solver_options
+        if use and run_f and float(fr) not in run_f:
+            guess = extrapolated_state(run_f[-3:], run_z[-3:], float(fr))
+        sol = find_periodic_solution(scene, guess=guess, **solver_options)
+        if sol.converged and sol.regime == "continuous":
+            run_f.append(float(fr))
+            run_z.append(sol.state0)
         else:
-            ed_th = float("nan")
+            run_f, run_z = [], []
+        # the theory column is filled in below, one vectorised call per gamma
+        theory_at.append(theory_gamma(scene.law) if scene.free_mass and scene.excitation.is_sine else None)
         nan = float("nan")
         rows.append({
-            "f_r": sol.f_r, "e_d": sol.e_d if sol.converged else nan, "e_d_theory": ed_th, "regime": sol.regime,
+            "f_r": sol.f_r, "e_d": sol.e_d if sol.converged else nan, "e_d_theory": nan, "regime": sol.regime,
             "stick_fraction": sol.stick_fraction, "E_d": sol.E_d, "W_in": sol.W_in,
             "energy_mismatch": sol.energy_mismatch, "phase_lag_rad": sol.phase_lag,
             "converged": sol.converged, "residual": sol.residual, "iterations": sol.iterations,
@@ -88,4 +119,8 @@ def energy_curve(
         })
         if progress is not None:
             progress(1)
-    return pd.DataFrame(rows, columns=list(CURVE_COLUMNS))
+    table = pd.DataFrame(rows, columns=list(CURVE_COLUMNS))
+    for gamma in {g for g in theory_at if g is not None}:
+        sel = np.array([g == gamma for g in theory_at])
+        table.loc[sel, "e_d_theory"] = np.atleast_1d(theory.coulomb_ed(table.loc[sel, "f_r"].to_numpy(), gamma=gamma))
+    return table

@@ -11,6 +11,9 @@ drift of the position over one period is reported as ``drift``.
 
 from __future__ import annotations
 
+import bisect
+import math
+import statistics
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -18,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from fdlab.errors import FdlabConvergenceError, FdlabInputError
-from fdlab.harmonics import crossing_lag, upward_crossings
+from fdlab.harmonics import crossing_lag
 from fdlab.normalise import normalised_energy
 from fdlab.simulation import event_driven, smooth
 from fdlab.simulation.phases import Phase
@@ -130,24 +133,22 @@ class PeriodicSolution:
     def _event_phase_lag(self) -> float:
         """:attr:`phase_lag` from the events: the velocity's upward zero crossings are the
         starts of the upward slips that follow (cyclically) a stick or a downward slip,
-        exact to the event location; the force's are refined by Newton from a grid."""
+        exact to the event location; the force's are the excitation's (refined by Newton)."""
         T = self.period
         phases = [(p.t_start, p.kind, p.direction) for p in self._phases]
         if self._mirror is not None:
             phases += [(t + 0.5 * T, kind, -d) for t, kind, d in phases]
         tv = [t for i, (t, kind, d) in enumerate(phases)
               if kind == "slip" and d == 1 and phases[i - 1][2] != 1]
-        exc = self.scene.excitation
-        grid = np.arange(2 * 256 * exc.n_harmonics + 1) * T / (256 * exc.n_harmonics)
-        tf = upward_crossings(exc.force(grid), grid)
-        for _ in range(3):  # Newton on the linear-interpolation estimate
-            tf = tf - np.array([exc.force_at(t) / exc.dforce_at(t) for t in tf])
+        tf = self.scene.excitation.upward_zero_crossings
         if not tv or tf.size == 0:
             return float("nan")
-        tv = np.sort(np.array(tv))
-        tv = np.concatenate([tv, tv + T, tv + 2 * T])
-        lags = [(tv[np.searchsorted(tv, t)] - t) % T for t in tf]
-        return float(np.median(2 * np.pi * np.array(lags) / T))
+        tv = sorted(tv)
+        tv = tv + [t + T for t in tv]
+        # lag from each force crossing to the next velocity crossing (median: plain
+        # floats, numpy's median costs more than the rest here)
+        lags = [(tv[bisect.bisect_left(tv, t)] - t) % T for t in tf]
+        return 2 * math.pi * statistics.median(lags) / T
 
     # --------------------------------------------------------------- sampling
     def sample(self, t: ArrayLike) -> dict[str, np.ndarray]:
@@ -287,7 +288,7 @@ def _scales(scene) -> np.ndarray:
     return np.array(s)
 
 
-def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True):
+def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True, guess=None):
     T = scene.period
     full0 = _start_state(scene, start)
     idx = _shoot_indices(scene)
@@ -299,6 +300,8 @@ def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True):
         y = full0.copy()
         y[idx] = zr
         return y
+
+    z_guess = None if guess is None else _start_state(scene, guess)[idx]
 
     def period_map(t_end: float, sign: float, keep: bool):
         """``z -> sign * state(t_end)`` from ``z`` at t = 0, on the shooting indices."""
@@ -322,7 +325,7 @@ def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True):
 
     if use_symmetry and scene.excitation.half_wave_symmetric:
         res = _shoot_half_period(period_map(0.5 * T, -1.0, keep=True), full0[idx], scale, tol,
-                                 max_iter, fd_step)
+                                 max_iter, fd_step, z_guess)
         if res is not None:
             return res, full_from(res.state)
     pmap = period_map(T, 1.0, keep=True)
@@ -332,11 +335,12 @@ def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True):
     if np.all(np.isfinite(first[0])) and np.max(np.abs(first[0] - full0[idx]) / scale) <= tol:
         res = shoot(pmap, full0[idx], scale, tol=tol, max_iter=max_iter, fd_step=fd_step, first=first)
     else:
-        res = shoot(pmap, first[0], scale, tol=tol, max_iter=max_iter, fd_step=fd_step)
+        z1 = first[0] if z_guess is None else z_guess
+        res = shoot(pmap, z1, scale, tol=tol, max_iter=max_iter, fd_step=fd_step)
     return res, full_from(res.state)
 
 
-def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step):
+def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step, z_guess=None):
     """Shooting on the half-period map ``G(z) = -P_{T/2}(z)``, at half the cost per step.
 
     The laws are odd in the velocity (and the bristle state) and the spring in the
@@ -347,7 +351,7 @@ def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step):
     the full-period residual reported. ``G`` is solved to ``tol / 2`` so that it stays
     below ``tol``. Returns None (the caller shoots on the full period) when ``G`` does
     not converge or its fixed point is unstable (a stable solution may then be
-    asymmetric).
+    asymmetric). Newton starts from ``z_guess`` where given, else from ``G(z0)``.
     """
     try:
         # one forward half period first, as on the full period (a stick resets the state)
@@ -355,7 +359,8 @@ def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step):
         if np.all(np.isfinite(first[0])) and np.max(np.abs(first[0] - z0) / scale) <= 0.5 * tol:
             half = shoot(gmap, z0, scale, tol=0.5 * tol, max_iter=max_iter, fd_step=fd_step, first=first)
         else:
-            half = shoot(gmap, first[0], scale, tol=0.5 * tol, max_iter=max_iter, fd_step=fd_step)
+            z1 = first[0] if z_guess is None else z_guess
+            half = shoot(gmap, z1, scale, tol=0.5 * tol, max_iter=max_iter, fd_step=fd_step)
     except FdlabConvergenceError:
         return None  # Newton strayed where the integrator fails: the full period decides
     if not half.converged:
@@ -446,6 +451,7 @@ def find_periodic_solution(
     max_iter: int = 40,
     check_alternatives: bool = False,
     use_symmetry: bool = True,
+    guess: ArrayLike | None = None,
 ) -> PeriodicSolution:
     """The stable periodic solution of a scene by single-point shooting.
 
@@ -472,6 +478,12 @@ def find_periodic_solution(
         With a half-wave-symmetric excitation (no mean, no even harmonic), shoot first on
         the half-period map ``-P_{T/2}`` (half the cost per Newton step); the result is
         checked on the full period, and the full period map is used where that fails.
+    guess : sequence of float, optional
+        First Newton iterate ``(x, v[, z])`` at t = 0 (e.g. extrapolated from the
+        neighbouring levels of a curve). The motion still starts from ``start``: when one
+        period from there is already periodic (a stick resets the state) that is the
+        answer, and ``guess`` only replaces that period's end state as Newton's start.
+        Where several stable solutions exist, Newton may reach a different one from it.
 
     Returns
     -------
@@ -504,7 +516,7 @@ def find_periodic_solution(
         tol_eff = max(tol, 1e3 * rtol)
     else:
         tol_eff = max(tol, 10 * rtol)
-    res, y0 = _solve_from(scene, start, tol_eff, rtol, method, max_iter, use_symmetry)
+    res, y0 = _solve_from(scene, start, tol_eff, rtol, method, max_iter, use_symmetry, guess)
     sol = _finish(scene, res, y0, rtol, method)
     if check_alternatives:
         res2, y2 = _solve_from(scene, _frictionless_start(scene), tol_eff, rtol, method, max_iter,
