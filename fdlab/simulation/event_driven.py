@@ -93,7 +93,7 @@ def integrate(scene: Scene, t0: float, x0: float, v0: float, t1: float, rtol: fl
                 applied = exc.force_at(t) - k * xs
             elif sens and phases:
                 # reversal without stick: saltation factor a+/a- of the crossing
-                f_slip = float(law.slip_force(0.0))
+                f_slip = float(law.slip_force_at(0.0))
                 s_old = phases[-1].direction
                 a_minus = applied - s_old * f_slip
                 sens = None if a_minus == 0 else sens * (applied + s_old * f_slip) / a_minus

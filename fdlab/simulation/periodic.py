@@ -242,7 +242,7 @@ def _phase_energies(scene, phases: list[Phase]):
         if getattr(law, "constant_slip", False):
             # constant slip force: E_d of the phase is Fd times the distance slid (exact)
             x_end = p.state.state_at(p.t_end)[0]
-            E += float(law.slip_force(0.0)) * abs(x_end - p.state.x0)
+            E += float(law.slip_force_at(0.0)) * abs(x_end - p.state.x0)
         else:
             E += integrate_on(fr_v, p.smooth_pieces)
         W += integrate_on(f_v, p.smooth_pieces)

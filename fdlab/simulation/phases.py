@@ -186,7 +186,7 @@ def closed_form_slip(scene, t0: float, x0: float, v0: float, direction: int):
     law = scene.law
     if not getattr(law, "constant_slip", False):
         return None
-    force = direction * float(law.slip_force(0.0))
+    force = direction * float(law.slip_force_at(0.0))
     if scene.free_mass:
         return FreeMassSlip(scene.excitation, scene.m, t0, x0, v0, force)
     return LinearSlip(scene.excitation, scene.m, scene.stiffness, scene.damping, t0, x0, v0, force)
