@@ -302,6 +302,9 @@ def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True, gu
         return y
 
     z_guess = None if guess is None else _start_state(scene, guess)[idx]
+    # a monotone law has one periodic solution: the start does not pick it, so Newton may
+    # begin at the guess without the period from the start state
+    direct = z_guess is not None and scene.law.monotone
 
     def period_map(t_end: float, sign: float, keep: bool):
         """``z -> sign * state(t_end)`` from ``z`` at t = 0, on the shooting indices."""
@@ -325,10 +328,13 @@ def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True, gu
 
     if use_symmetry and scene.excitation.half_wave_symmetric:
         res = _shoot_half_period(period_map(0.5 * T, -1.0, keep=True), full0[idx], scale, tol,
-                                 max_iter, fd_step, z_guess)
+                                 max_iter, fd_step, z_guess, direct)
         if res is not None:
             return res, full_from(res.state)
     pmap = period_map(T, 1.0, keep=True)
+    if direct:
+        res = shoot(pmap, z_guess, scale, tol=tol, max_iter=max_iter, fd_step=fd_step)
+        return res, full_from(res.state)
     # one forward period first: with a stick phase it often lands on the solution at once
     # (the free mass at rest at t = 0 is on its stick-slip solution), else it is a better start
     first = pmap(full0[idx])
@@ -340,7 +346,7 @@ def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True, gu
     return res, full_from(res.state)
 
 
-def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step, z_guess=None):
+def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step, z_guess=None, direct=False):
     """Shooting on the half-period map ``G(z) = -P_{T/2}(z)``, at half the cost per step.
 
     The laws are odd in the velocity (and the bristle state) and the spring in the
@@ -351,9 +357,12 @@ def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step, z_guess=None):
     the full-period residual reported. ``G`` is solved to ``tol / 2`` so that it stays
     below ``tol``. Returns None (the caller shoots on the full period) when ``G`` does
     not converge or its fixed point is unstable (a stable solution may then be
-    asymmetric). Newton starts from ``z_guess`` where given, else from ``G(z0)``.
+    asymmetric). Newton starts from ``z_guess`` where given, else from ``G(z0)``; with
+    ``direct`` (one periodic solution exists) ``G(z0)`` is not evaluated first.
     """
     try:
+        if z_guess is not None and direct:
+            return _half_result(shoot(gmap, z_guess, scale, tol=0.5 * tol, max_iter=max_iter, fd_step=fd_step))
         # one forward half period first, as on the full period (a stick resets the state)
         first = gmap(z0)
         if np.all(np.isfinite(first[0])) and np.max(np.abs(first[0] - z0) / scale) <= 0.5 * tol:
@@ -363,6 +372,11 @@ def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step, z_guess=None):
             half = shoot(gmap, z1, scale, tol=0.5 * tol, max_iter=max_iter, fd_step=fd_step)
     except FdlabConvergenceError:
         return None  # Newton strayed where the integrator fails: the full period decides
+    return _half_result(half)
+
+
+def _half_result(half):
+    """The full-period result of a converged stable fixed point of ``G``, else None."""
     if not half.converged:
         return None
     rho = float(np.max(np.abs(half.floquet))) if half.floquet.size else 0.0
@@ -484,6 +498,8 @@ def find_periodic_solution(
         period from there is already periodic (a stick resets the state) that is the
         answer, and ``guess`` only replaces that period's end state as Newton's start.
         Where several stable solutions exist, Newton may reach a different one from it.
+        For a monotone law (one periodic solution, :attr:`FrictionLaw.monotone`) Newton
+        starts at ``guess`` directly.
 
     Returns
     -------
