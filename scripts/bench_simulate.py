@@ -21,6 +21,7 @@ Newton's start along f_r for laws with one periodic solution, Coulomb here) and 
 independent ``find_periodic_solution`` per level (the "per-level" columns).
 
     python scripts/bench_simulate.py                   # everything (several minutes)
+    python scripts/bench_simulate.py --repeat 1        # one run of each side
     python scripts/bench_simulate.py --levels 20       # reduced set, quick
     python scripts/bench_simulate.py --baseline-only   # without fdlab's simulator
 """
@@ -244,6 +245,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline-only", action="store_true", help="do not run fdlab's simulator")
     ap.add_argument("--clock", choices=["cpu", "wall"], default="cpu",
                     help="time source: this process's CPU time (default) or wall time")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of each side, interleaved; the quickest of each is reported "
+                         "(the same for both sides; default 3)")
     args = ap.parse_args(argv)
     global _clock
     _clock = _CLOCK[args.clock]
@@ -263,16 +267,24 @@ def main(argv: list[str] | None = None) -> int:
         tol = BASELINE[key]
         print(f"[{case.name}] reference ...", file=sys.stderr, flush=True)
         ref, ref_name = reference(case)
-        print(f"[{case.name}] baseline ...", file=sys.stderr, flush=True)
-        base, t_base, periods = run_baseline(case, tol)
+        # both sides run --repeat times, interleaved, and keep their quickest run: a
+        # burst of load on the shared machine then inflates neither side's number
+        t_base = t_fd = t_fd1 = math.inf
+        for k in range(max(1, args.repeat)):
+            print(f"[{case.name}] baseline (run {k + 1}) ...", file=sys.stderr, flush=True)
+            base, t, periods = run_baseline(case, tol)
+            t_base = min(t_base, t)
+            if not args.baseline_only:
+                print(f"[{case.name}] fdlab (run {k + 1}) ...", file=sys.stderr, flush=True)
+                fd, t, conv = run_fdlab(case, "curve")
+                t_fd = min(t_fd, t)
+                fd1, t, conv1 = run_fdlab(case, "solve")
+                t_fd1 = min(t_fd1, t)
         err_base = float(np.max(np.abs(base - ref)))
         row = {"case": case.name, "n": case.fr.size, "bound": case.bound, "ref": ref_name,
                "t_base": t_base, "err_base": err_base, "periods": periods,
                "tol": f"rtol={tol.rtol:g} atol={tol.atol:g} steady={tol.steady:g}"}
         if not args.baseline_only:
-            print(f"[{case.name}] fdlab ...", file=sys.stderr, flush=True)
-            fd, t_fd, conv = run_fdlab(case, "curve")
-            fd1, t_fd1, conv1 = run_fdlab(case, "solve")
             row.update(t_fd=t_fd, err_fd=float(np.max(np.abs(fd - ref))), conv=conv and conv1,
                        err_cross=float(np.max(np.abs(fd - base))), t_solve=t_fd1,
                        err_solve=float(np.max(np.abs(fd1 - ref))))

@@ -58,8 +58,10 @@ class Phase:
         """Breakpoints of the smooth pieces of the phase (for quadrature)."""
         if self.breakpoints is not None:
             return self.breakpoints
-        n = max(1, int(np.ceil(self.duration / self.piece))) if np.isfinite(self.piece) else 1
-        return np.linspace(self.t_start, self.t_end, n + 1)
+        n = max(1, math.ceil(self.duration / self.piece)) if math.isfinite(self.piece) else 1
+        pieces = self.t_start + (self.t_end - self.t_start) / n * np.arange(n + 1)
+        pieces[-1] = self.t_end
+        return pieces
 
 
 def stick_phase(t0: float, t1: float, x: float) -> Phase:

@@ -62,7 +62,7 @@ def first_nonpositive(
         ts = a + ((b - a) / n) * _STEPS[:n] if n <= n_chunk else a + (b - a) * np.arange(1, n + 1) / n
         ts[-1] = b
         gs = g(ts)
-        bad = np.flatnonzero(gs <= 0)
+        bad = (gs <= 0).nonzero()[0]
         dip = _hidden_dip(g, a, g_left, ts, gs, bad[0] if bad.size else len(ts), xtol)
         if dip is not None:
             lo, hi = dip
@@ -141,12 +141,12 @@ def _hidden_dip(g, a, g_left, ts, gs, stop, xtol):
     last = min(stop, len(gs)) - 2
     if last < 0:
         return None
-    d = np.diff(gs[: last + 2])
+    d = gs[1 : last + 2] - gs[: last + 1]
     # interior minima: falling into i, rising out of it (i >= 1); i = 0 against g_left
     turn = (d[:-1] <= 0) & (d[1:] >= 0)
     if not (turn.any() or (gs[0] <= g_left and d[0] >= 0)):
         return None  # the usual case: no local minimum before the crossing
-    cand = np.flatnonzero(turn) + 1
+    cand = turn.nonzero()[0] + 1
     if gs[0] <= g_left and d[0] >= 0:
         cand = np.concatenate(([0], cand))
     for i in cand:
