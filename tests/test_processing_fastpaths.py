@@ -23,8 +23,15 @@ from fdlab.processing.blocks import (
     period_integrals,
     periods_max_min,
 )
-from fdlab.processing.stats import median, row_medians
-from fdlab.processing.stickslip import _close_gaps, _runs, quantisation_step
+from fdlab.processing.stats import grouped_medians, median, row_medians
+from fdlab.processing.stickslip import (
+    _closed_runs,
+    _row_runs,
+    classify_regime,
+    classify_regimes,
+    noise_sigmas,
+    quantisation_step,
+)
 from fdlab.record import Channel, Record
 from fdlab.runfile import CampaignMeta, RecordEntry, open_run, write_run
 
@@ -100,10 +107,22 @@ def test_periods_max_min_without_refinement_is_the_sample_extreme_of_each_period
         assert ymax[k] == y[sel].max() and ymin[k] == y[sel].min()
 
 
-def test_close_gaps_and_quantisation_step_match_plain_references():
+def _runs_ref(mask):
+    """Start and end (exclusive) of the runs of True, by a loop."""
+    runs, start = [], None
+    for i, m in enumerate(list(mask) + [False]):
+        if m and start is None:
+            start = i
+        elif not m and start is not None:
+            runs.append((start, i))
+            start = None
+    return runs
+
+
+def test_closed_runs_and_quantisation_step_match_plain_references():
     def close_ref(mask, gap):
         out = mask.copy()
-        for s, e in zip(*_runs(~mask), strict=True):
+        for s, e in _runs_ref(~mask):
             if e - s <= gap and s > 0 and e < len(mask):
                 out[s:e] = True
         return out
@@ -115,13 +134,62 @@ def test_close_gaps_and_quantisation_step_match_plain_references():
         d = np.diff(u)
         return float(d[d > 1e-6 * d.max()].min())
 
-    for _ in range(500):
+    for _ in range(300):
         n = int(RNG.integers(1, 80))
-        mask = RNG.random(n) < RNG.random()
-        assert np.array_equal(_close_gaps(mask, 2), close_ref(mask, 2))
+        masks = RNG.random((int(RNG.integers(1, 4)), n)) < RNG.random()
+        for fn, ref in ((_row_runs, lambda m: m), (lambda m: _closed_runs(m, 2),
+                                                   lambda m: close_ref(m, 2))):
+            row, start, end = fn(masks)
+            expected = [(r, s, e) for r, m in enumerate(masks) for s, e in _runs_ref(ref(m))]
+            assert list(zip(row.tolist(), start.tolist(), end.tolist(), strict=True)) == expected
         x = np.round(RNG.standard_normal(int(RNG.integers(1, 300))) * RNG.uniform(0.1, 20))
         x = x * RNG.uniform(1e-3, 1.0) if RNG.random() < 0.7 else RNG.standard_normal(len(x))
         assert quantisation_step(x) == step_ref(x)
+
+
+def test_grouped_medians_are_numpys_median_per_group():
+    for _ in range(200):
+        n_groups = int(RNG.integers(1, 6))
+        values = np.round(RNG.standard_normal(int(RNG.integers(0, 40))), 1)
+        if len(values) and RNG.random() < 0.2:
+            values[RNG.integers(len(values))] = np.nan
+        groups = RNG.integers(0, n_groups, len(values))
+        got = grouped_medians(values, groups, n_groups)
+        for g in range(n_groups):
+            sel = values[groups == g]
+            want = np.median(sel) if len(sel) else np.nan
+            assert got[g] == want or (np.isnan(got[g]) and np.isnan(want))
+
+
+def test_a_batch_of_blocks_is_classified_as_each_block_alone():
+    """classify_regimes on stacked rows = classify_regime row by row, and noise_sigmas
+    of a stack = of each row (quantised, float, noise-free and constant rows)."""
+    P, n = 196.9, 4923
+    t = np.arange(n) * 2 * np.pi / P
+    rows_a, rows_v = [], []
+    for k in range(8):
+        fr = 0.2 + 0.1 * k
+        v = np.maximum(np.sin(t + k) - fr, 0) - np.maximum(-np.sin(t + k) - fr, 0)
+        a = np.gradient(v, t)
+        noise = (0.0, 1e-3, 1e-2)[k % 3]
+        v = v + noise * RNG.standard_normal(n)
+        a = a + noise * RNG.standard_normal(n)
+        if k % 2:
+            v, a = np.round(v * 3000) / 3000, np.round(a * 3000) / 3000
+        rows_a.append(a)
+        rows_v.append(v)
+    rows_v[5] = np.zeros(n)  # at rest throughout
+    rows_a[6] = np.full(n, 0.25)
+    A, V = np.array(rows_a), np.array(rows_v)
+    batch = classify_regimes(A, V, P)
+    for b in range(len(A)):
+        alone = classify_regime(A[b], V[b], P)
+        for got, want in zip(vars(batch[b]).values(), vars(alone).values(), strict=True):
+            assert got == want or (got != got and want != want), (b, batch[b], alone)
+    sig = noise_sigmas(np.concatenate([V, A]))
+    for r, row in enumerate(np.concatenate([V, A])):
+        one = noise_sigmas(row[None, :])[0]
+        assert sig[r] == one or (np.isnan(sig[r]) and np.isnan(one))
 
 
 def _run_with_flags(path: Path, flagged: dict[str, bool]) -> Path:

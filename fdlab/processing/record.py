@@ -20,7 +20,7 @@ from fdlab.processing.blocks import (
     whole_periods,
 )
 from fdlab.processing.quantities import block_quantities, displacement_drift
-from fdlab.processing.stickslip import REGIMES, classify_regime
+from fdlab.processing.stickslip import REGIMES, classify_regimes
 
 #: status of a record that was processed
 OK = "ok"
@@ -65,6 +65,21 @@ class RecordResult:
     drops: list[str]
 
 
+@dataclass(frozen=True)
+class RecordArrays:
+    """The inputs of :func:`process_arrays` for one record (SI arrays), for
+    :func:`process_batch`."""
+
+    force: np.ndarray
+    acceleration: np.ndarray
+    velocity: np.ndarray
+    displacement: np.ndarray | None
+    sample_rate: float
+    t0: float
+    excitation_hz: float
+    meta: dict | None = None
+
+
 def _rejected(row: dict, reason: str) -> RecordResult:
     row["status"] = reason
     return RecordResult(row, None, [reason])
@@ -88,10 +103,62 @@ def process_arrays(
     ``status`` (``ok`` or why the record was rejected), and whose ``drops`` lists every
     block or record that was rejected, with its reason.
     """
+    rec = RecordArrays(force, acceleration, velocity, displacement, sample_rate, t0,
+                       excitation_hz, meta)
+    return process_batch([rec], mass, params)[0]
+
+
+@dataclass
+class _Pending:
+    """A record between the per-block quantities and its regimes (:func:`process_batch`)."""
+
+    rec: RecordArrays
+    row: dict
+    grid: SampleGrid
+    kept: list  # [block, BlockQuantities, RegimeResult or None]
+    drops: list[str]
+
+
+def process_batch(records: list[RecordArrays], mass: float,
+                  params: ProcessParams | None = None) -> list[RecordResult]:
+    """:func:`process_arrays` of several records, each exactly as alone.
+
+    The per-record work runs record by record, but the regime of the steady blocks
+    (:func:`~fdlab.processing.stickslip.classify_regimes`, the dearest step) runs once
+    for all blocks of the batch with one length and one samples-per-period (the
+    records of a sweep share them): a few dozen numpy calls per batch instead of per
+    block.
+    """
     params = ProcessParams() if params is None else params
-    row = dict(meta or {})
+    results: list[RecordResult | _Pending] = [_blocks_of(rec, mass, params) for rec in records]
+    groups: dict[tuple[int, float], list[tuple[_Pending, int]]] = {}
+    for res in results:
+        if isinstance(res, _Pending):
+            P = res.rec.sample_rate / res.rec.excitation_hz
+            for k, (block, _, _) in enumerate(res.kept):
+                s = block.sample_slice(res.grid)
+                groups.setdefault((s.stop - s.start, P), []).append((res, k))
+    for (_, P), members in groups.items():
+        acc, vel = [], []
+        for res, k in members:
+            block, q, _ = res.kept[k]
+            s = block.sample_slice(res.grid)
+            acc.append(res.rec.acceleration[s] - q.accel_mean)
+            vel.append(res.rec.velocity[s] - q.velocity_mean)
+        for (res, k), r in zip(members, classify_regimes(np.stack(acc), np.stack(vel), P),
+                               strict=True):
+            res.kept[k][2] = r
+    return [_finish(res, mass, params) if isinstance(res, _Pending) else res
+            for res in results]
+
+
+def _blocks_of(rec: RecordArrays, mass: float, params: ProcessParams) -> RecordResult | _Pending:
+    """Blocks and per-block quantities of one record, transient blocks dropped; or the
+    record rejected."""
+    row = dict(rec.meta or {})
     row.update(_empty_quantities())
-    grid = SampleGrid(len(force), float(sample_rate), float(t0))
+    force, excitation_hz, sample_rate = rec.force, rec.excitation_hz, rec.sample_rate
+    grid = SampleGrid(len(force), float(sample_rate), float(rec.t0))
     P = sample_rate / excitation_hz
     row["samples_per_period"] = P
     n_whole = whole_periods(grid, excitation_hz)
@@ -104,7 +171,7 @@ def process_arrays(
     drops: list[str] = []
     kept = []
     for block in blocks:
-        q = block_quantities(force, acceleration, velocity, mass, grid, block, halfwidth)
+        q = block_quantities(force, rec.acceleration, rec.velocity, mass, grid, block, halfwidth)
         half = len(q.F0_periods) // 2
         if half >= 1:
             a, b = q.F0_periods[:half].mean(), q.F0_periods[-half:].mean()
@@ -112,12 +179,16 @@ def process_arrays(
                 drops.append(f"block {block.index}: transient: force amplitude changes by "
                              f"{100 * (b / a - 1):+.1f} % within the block")
                 continue
-        s = block.sample_slice(grid)
-        r = classify_regime(acceleration[s] - q.accel_mean, velocity[s] - q.velocity_mean, P)
-        kept.append((block, q, r))
+        kept.append([block, q, None])
     if not kept:
         return RecordResult({**row, "status": "rejected: no steady block"}, None,
                             drops + ["rejected: no steady block"])
+    return _Pending(rec, row, grid, kept, drops)
+
+
+def _finish(pending: _Pending, mass: float, params: ProcessParams) -> RecordResult:
+    """The row and snippet of a record whose kept blocks have their regimes."""
+    rec, row, kept = pending.rec, pending.row, pending.kept
     Ed_periods = np.concatenate([q.Ed_periods for _, q, _ in kept])
     F0_periods = np.concatenate([q.F0_periods for _, q, _ in kept])
     regimes = [r.regime for _, _, r in kept]
@@ -142,10 +213,10 @@ def process_arrays(
         n_periods=int(len(Ed_periods)),
         status=OK,
     )
-    snippet, drift = _snippet(force, acceleration, velocity, displacement, mass, grid,
-                              last_block, last_q, params.snippet_periods)
+    snippet, drift = _snippet(rec.force, rec.acceleration, rec.velocity, rec.displacement,
+                              mass, pending.grid, last_block, last_q, params.snippet_periods)
     row["drift_m_s"] = drift
-    return RecordResult(row, snippet, drops)
+    return RecordResult(row, snippet, pending.drops)
 
 
 def _mean(values: list[float], skip_nan: bool = False) -> float:

@@ -29,8 +29,11 @@ def median(x: np.ndarray) -> float:
     return float((part[:k].max() + part[k]) / 2.0)
 
 
-def row_medians(x: np.ndarray) -> np.ndarray:
-    """:func:`median` of each row of a 2-D array (one partition for all rows)."""
+def row_medians(x: np.ndarray, finite: bool = False) -> np.ndarray:
+    """:func:`median` of each row of a 2-D array (one partition for all rows).
+
+    ``finite=True`` says that the caller has checked ``x`` holds no NaN (the NaN check
+    is then skipped; the values are the same)."""
     x = np.asarray(x, dtype=float)
     rows, n = x.shape
     if n == 0:
@@ -38,5 +41,28 @@ def row_medians(x: np.ndarray) -> np.ndarray:
     k = n // 2
     part = np.partition(x, k, axis=1)
     out = part[:, k] if n % 2 else (part[:, :k].max(axis=1) + part[:, k]) / 2.0
-    out[np.isnan(part[:, k:]).any(axis=1)] = np.nan
+    if not finite:
+        out[np.isnan(part[:, k:]).any(axis=1)] = np.nan
+    return out
+
+
+def grouped_medians(values: np.ndarray, groups: np.ndarray, n_groups: int) -> np.ndarray:
+    """:func:`median` of ``values[groups == g]`` for every ``g < n_groups`` (NaN for an
+    empty group or one holding NaN), from one sort by (group, value) instead of one
+    partition per group: for the few per-event numbers of a batch of blocks."""
+    values = np.asarray(values, dtype=float)
+    groups = np.asarray(groups, dtype=np.intp)
+    out = np.full(n_groups, np.nan)
+    if len(values) == 0:
+        return out
+    srt = values[np.lexsort((values, groups))]  # NaN sorts last within its group
+    counts = np.bincount(groups, minlength=n_groups)
+    first = np.cumsum(counts) - counts
+    has = counts > 0
+    lo = (first + (counts - 1) // 2)[has]
+    hi = (first + counts // 2)[has]
+    odd = (counts % 2 == 1)[has]
+    out[has] = np.where(odd, srt[lo], (srt[lo] + srt[hi]) / 2.0)
+    nan = np.bincount(groups, weights=np.isnan(values), minlength=n_groups) > 0
+    out[nan] = np.nan
     return out

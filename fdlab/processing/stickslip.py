@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fdlab.processing.stats import median, row_medians
+from fdlab.processing.stats import grouped_medians, row_medians
 
 #: noise band half-width in standard deviations
 K_SIGMA = 4.0
@@ -94,8 +94,12 @@ def quantisation_step(x: np.ndarray) -> float:
     is not quantised at a step that matters.
     """
     x = np.asarray(x, dtype=float).ravel()
-    if _many_distinct(x):
-        return 0.0
+    return 0.0 if _many_distinct(x) else _step_by_sort(x)
+
+
+def _step_by_sort(x: np.ndarray) -> float:
+    """:func:`quantisation_step` of a 1-D array, by sorting (without the distinct-value
+    bound)."""
     srt = np.sort(x)
     d = np.diff(srt)
     d = d[d != 0]  # the steps between distinct values (np.unique without the copy)
@@ -119,11 +123,20 @@ def _many_distinct(x: np.ndarray) -> bool:
     bins; a quantised record fills few and goes on to the sort. False means "not shown",
     never "not many"; NaNs (equal for ``np.unique``, not bit for bit) always give False.
     """
-    n = len(x)
-    if n < 8 or n // 2 >= _HASH_BINS or np.isnan(x).any():
-        return False
+    x = np.asarray(x, dtype=float)
+    return bool(_many_distinct_rows(x[None, :], finite=not np.isnan(x).any())[0])
+
+
+def _many_distinct_rows(x: np.ndarray, finite: bool) -> np.ndarray:
+    """:func:`_many_distinct` of each row of a 2-D array; ``finite=False`` gives False
+    for every row (a NaN anywhere: not shown). One ``bincount`` per row: a table of bins
+    for all rows at once would outgrow the cache and cost twice as much."""
+    rows, n = x.shape
+    if not finite or n < 8 or n // 2 >= _HASH_BINS:
+        return np.zeros(rows, dtype=bool)
     bits = (x + 0.0).view(np.int64) & (_HASH_BINS - 1)
-    return int(np.count_nonzero(np.bincount(bits, minlength=_HASH_BINS))) > n // 2
+    return np.array([np.count_nonzero(np.bincount(b, minlength=_HASH_BINS)) > n // 2
+                     for b in bits], dtype=bool)
 
 
 def noise_sigma(x: np.ndarray) -> float:
@@ -132,14 +145,22 @@ def noise_sigma(x: np.ndarray) -> float:
 
 
 def noise_sigmas(x: np.ndarray) -> np.ndarray:
-    """:func:`noise_sigma` of each row of a 2-D array (the channels of one block)."""
+    """:func:`noise_sigma` of each row of a 2-D array (the channels of one block, or of
+    a batch of blocks)."""
     x = np.asarray(x, dtype=float)
-    d4 = x[:, 4:] - 4 * x[:, 3:-1] + 6 * x[:, 2:-2] - 4 * x[:, 1:-3] + x[:, :-4]
-    mad = row_medians(np.abs(d4 - row_medians(d4)[:, None]))
+    rows, n = x.shape
+    # finite rows: no NaN checks in the medians (the same values), one bincount
+    finite = bool(np.isfinite(x).all())
+    d4 = np.diff(x, n=4, axis=1)  # x[4:] - 4 x[3:-1] + 6 x[2:-2] - 4 x[1:-3] + x[:-4]
+    d4 -= row_medians(d4, finite)[:, None]
+    np.abs(d4, out=d4)
+    mad = row_medians(d4, finite)
     sigma = 1.4826 * mad / np.sqrt(70.0)
-    floor = REL_FLOOR * np.abs(x).max(axis=1) if x.shape[1] else np.zeros(len(x))
-    return np.array([max(s, quantisation_step(row) / np.sqrt(12.0), f)
-                     for s, row, f in zip(sigma.tolist(), x, floor.tolist(), strict=True)])
+    floor = REL_FLOOR * np.abs(x).max(axis=1) if n else np.zeros(rows)
+    many = _many_distinct_rows(x, finite)
+    step = [0.0 if m else _step_by_sort(row) for m, row in zip(many.tolist(), x, strict=True)]
+    return np.array([max(s, q / np.sqrt(12.0), f)
+                     for s, q, f in zip(sigma.tolist(), step, floor.tolist(), strict=True)])
 
 
 def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
@@ -149,26 +170,38 @@ def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
     return np.convolve(x, kernel, mode="same")
 
 
-def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Start (inclusive) and end (exclusive) indices of the runs of True in ``mask``."""
-    m = np.concatenate(([False], mask, [False]))
-    d = np.diff(m.astype(np.int8))
-    return np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+def _row_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row, start (inclusive) and end (exclusive) of the runs of True in each row of a 2-D
+    ``mask``, row by row: one comparison of the rows padded with False on both sides,
+    whose changes then alternate start, end within each row."""
+    rows, n = mask.shape
+    m = np.zeros((rows, n + 2), dtype=bool)
+    m[:, 1:-1] = mask
+    t = np.flatnonzero(m[:, 1:] != m[:, :-1])
+    starts, ends = t[0::2], t[1::2]
+    row = starts // (n + 1)
+    return row, starts - row * (n + 1), ends - row * (n + 1)
 
 
-def _close_gaps(mask: np.ndarray, gap: int) -> np.ndarray:
-    """``mask`` with its interior runs of False of at most ``gap`` samples set True."""
-    starts, ends = _runs(~mask)
-    short = (ends - starts <= gap) & (starts > 0) & (ends < len(mask))
-    out = mask.copy()
-    if short.any():
-        starts, ends = starts[short], ends[short]
-        # +1 at each start, -1 at each end: the running sum is 1 inside the gaps
-        edge = np.zeros(len(mask) + 1, dtype=np.intp)
-        np.add.at(edge, starts, 1)
-        np.add.at(edge, ends, -1)
-        out |= np.cumsum(edge[:-1]) > 0
-    return out
+def _closed_runs(mask: np.ndarray, gap: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_row_runs` of ``mask`` after its interior runs of False of at most ``gap``
+    samples are set True: two runs of one row merge where at most ``gap`` samples lie
+    between them."""
+    row, start, end = _row_runs(mask)
+    if len(start) < 2:
+        return row, start, end
+    first = np.ones(len(start), dtype=bool)  # the first run of each merged run
+    first[1:] = (row[1:] != row[:-1]) | (start[1:] - end[:-1] > gap)
+    last = np.ones(len(start), dtype=bool)
+    last[:-1] = first[1:]
+    return row[first], start[first], end[last]
+
+
+def _moving_average_rows(x: np.ndarray, width: int) -> np.ndarray:
+    """:func:`_moving_average` of each row (``np.convolve`` row by row: the same values)."""
+    if width <= 1:
+        return x
+    return np.stack([_moving_average(row, width) for row in x])
 
 
 def classify_regime(
@@ -190,50 +223,92 @@ def classify_regime(
     """
     a = np.asarray(acceleration, dtype=float)
     v = np.asarray(velocity, dtype=float)
-    n = len(v)
+    return classify_regimes(a[None, :], v[None, :], samples_per_period, k_sigma)[0]
+
+
+def classify_regimes(
+    acceleration: np.ndarray,
+    velocity: np.ndarray,
+    samples_per_period: float,
+    k_sigma: float = K_SIGMA,
+) -> list[RegimeResult]:
+    """:func:`classify_regime` of each row of ``(blocks, samples)`` arrays: a batch of
+    blocks of one length and one ``samples_per_period`` (the blocks of several records
+    of a sweep) in one pass, each row decided on its own exactly as alone.
+
+    The rows are handled in one flattened index space: runs of rest and velocity
+    passages never cross a row boundary (runs are found row by row, a passage needs
+    two samples outside the band in one row), and a run of rest belongs to the last
+    passage that starts at or before it in its own row.
+    """
+    a = np.asarray(acceleration, dtype=float)
+    v = np.asarray(velocity, dtype=float)
+    rows, n = v.shape
     smooth = max(1, int(round(samples_per_period / 64.0)) | 1)
     min_run = max(3, int(round(samples_per_period / 200.0)))
-    sig_v, sig_a = noise_sigmas(np.stack([v, a])) / np.sqrt([smooth, SMOOTH_A])
-    vs, as_ = _moving_average(v, smooth), _moving_average(a, SMOOTH_A)
+    sig = noise_sigmas(np.concatenate([v, a]))
+    sig_v, sig_a = sig[:rows] / np.sqrt(smooth), sig[rows:] / np.sqrt(SMOOTH_A)
+    vs, as_ = _moving_average_rows(v, smooth), _moving_average_rows(a, SMOOTH_A)
     v_tol, a_tol = k_sigma * sig_v, k_sigma * sig_a
-    band = np.abs(vs) <= v_tol
+    band = np.abs(vs) <= v_tol[:, None]
     abs_a = np.abs(as_)
-    rest = _close_gaps(band & (abs_a <= a_tol), 2)
-    r_start, r_end = _runs(rest)
-    keep = (r_end - r_start) >= min_run
-    r_start, r_end = r_start[keep], r_end[keep]
-    stick_fraction = float((r_end - r_start).sum() / n) if n else 0.0
-    a_peak = float(abs_a.max()) if n else 0.0
+    r_row, r_start, r_end = _closed_runs(band & (abs_a <= a_tol[:, None]), 2)
+    r_len = r_end - r_start
+    keep = r_len >= min_run
+    r_row, r_start, r_len = r_row[keep], r_start[keep], r_len[keep]
+    stick_fraction = (np.bincount(r_row, weights=r_len, minlength=rows) / n if n
+                      else np.zeros(rows))
+    a_peak = abs_a.max(axis=1) if n else np.zeros(rows)
+    all_stick = band.all(axis=1) | (stick_fraction >= STICK_ALL)
 
-    if band.all() or stick_fraction >= STICK_ALL:
-        return RegimeResult("stick", stick_fraction, 1.0, 0, 0, float("nan"), sig_v, sig_a)
-
-    # events: passages of v through its band between two samples outside it
-    side = (vs > v_tol).astype(np.int8) - (vs < -v_tol)
-    out = np.flatnonzero(side != 0)
+    # events: passages of v through its band between two samples outside it (one row)
+    side = ((vs > v_tol[:, None]).astype(np.int8) - (vs < -v_tol[:, None])).ravel()
+    out = np.flatnonzero(side)
     p, q = out[:-1], out[1:]
-    is_event = (q - p > 1) | (side[p] != side[q])
+    is_event = (p // n == q // n) & ((q - p > 1) | (side[p] != side[q])) if n else p > 0
     p, q = p[is_event], q[is_event]
-    if len(p) == 0:
-        return RegimeResult("continuous", 0.0, 0.0, 0, 0, float("nan"), sig_v, sig_a)
-    # longest run of rest inside each passage
+    e_row = p // n if n else p
+    # longest run of rest inside each passage (flat indices: row * n + sample)
     longest = np.zeros(len(p), dtype=np.intp)
-    owner = np.searchsorted(p, r_start, side="right") - 1
-    inside = (owner >= 0) & (r_end <= q[np.clip(owner, 0, None)] + 1)
-    np.maximum.at(longest, owner[inside], (r_end - r_start)[inside])
+    if len(p):
+        g_start = r_row * n + r_start
+        owner = np.searchsorted(p, g_start, side="right") - 1
+        inside = (owner >= 0) & (g_start + r_len <= q[np.clip(owner, 0, None)] + 1)
+        np.maximum.at(longest, owner[inside], r_len[inside])
     is_stick = longest >= min_run
     # smallest |a| over each passage, its end samples included
-    seg = np.minimum.reduceat(abs_a, np.ravel(np.column_stack([p, q])))[::2]
-    min_a = np.minimum(seg, abs_a[q])
-    n_stick = int(is_stick.sum())
-    n_cross = int((~is_stick).sum())
-    cross_margin = min_a[~is_stick] / a_tol if a_tol > 0 else np.full(n_cross, np.inf)
-    crossing_accel = float(median(min_a[~is_stick]) / a_peak) if n_cross and a_peak > 0 else float("nan")
-    if n_stick > n_cross:
-        regime, share = "stick-slip", n_stick / len(p)
-        margin = median(longest[is_stick] / min_run)
-    else:
-        regime, share = "continuous", n_cross / len(p)
-        margin = median(cross_margin)
-    confidence = float(share * min(1.0, margin / 2.0))
-    return RegimeResult(regime, stick_fraction, confidence, n_stick, n_cross, crossing_accel, sig_v, sig_a)
+    flat_a = abs_a.ravel()
+    seg = np.minimum.reduceat(flat_a, np.ravel(np.column_stack([p, q])))[::2] if len(p) else p
+    min_a = np.minimum(seg, flat_a[q])
+    n_events = np.bincount(e_row, minlength=rows)
+    n_stick = np.bincount(e_row[is_stick], minlength=rows)
+    cross = ~is_stick
+    tol = a_tol[e_row[cross]]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross_margin = np.where(tol > 0, min_a[cross] / tol, np.inf)
+    med_min_a = grouped_medians(min_a[cross], e_row[cross], rows)
+    med_cross = grouped_medians(cross_margin, e_row[cross], rows)
+    med_stick = grouped_medians(longest[is_stick] / min_run, e_row[is_stick], rows)
+
+    results = []
+    for b in range(rows):
+        sv, sa = sig_v[b], sig_a[b]
+        if all_stick[b]:
+            results.append(RegimeResult("stick", float(stick_fraction[b]), 1.0, 0, 0,
+                                        float("nan"), sv, sa))
+            continue
+        events, ns = int(n_events[b]), int(n_stick[b])
+        if events == 0:
+            results.append(RegimeResult("continuous", 0.0, 0.0, 0, 0, float("nan"), sv, sa))
+            continue
+        nc = events - ns
+        crossing_accel = (float(med_min_a[b] / a_peak[b]) if nc and a_peak[b] > 0
+                          else float("nan"))
+        if ns > nc:
+            regime, share, margin = "stick-slip", ns / events, med_stick[b]
+        else:
+            regime, share, margin = "continuous", nc / events, med_cross[b]
+        confidence = float(share * min(1.0, margin / 2.0))
+        results.append(RegimeResult(regime, float(stick_fraction[b]), confidence, ns, nc,
+                                    crossing_accel, sv, sa))
+    return results

@@ -130,7 +130,6 @@ def _fields(attrs) -> dict:
 _RECORD_NUMERIC = (("manifest_index", "<i8"), ("sample_rate_hz", "<f8"), ("t0_s", "<f8"),
                    ("n_samples", "<i8"), ("flagged", "i1"), ("overload", "i1"),
                    ("clipped", "i1"))
-_INDEX_ONLY = (("manifest_index", "<i8"),)
 _FLAGS = (("overload", "i1"), ("clipped", "i1"))
 
 
@@ -179,12 +178,12 @@ def _memory_space(n: int) -> h5s.SpaceID:
     return h5s.create_simple((n,))
 
 
-def _read_channel(gid, name: bytes, n: int) -> np.ndarray:
+def _read_channel(dset, n: int) -> np.ndarray:
     """A 1-D float64 channel dataset of ``n`` samples (the schema's channel type) in as
     few calls as possible: no shape or dtype query; HDF5 refuses a dataset whose length
     is not ``n`` (the memory selection must match) and converts another numeric type."""
     out = np.empty(n)
-    h5d.open(gid, name).read(_memory_space(n), h5s.ALL, out, mtype=h5t.NATIVE_DOUBLE)
+    dset.read(_memory_space(n), h5s.ALL, out, mtype=h5t.NATIVE_DOUBLE)
     return out
 
 
@@ -214,10 +213,18 @@ class RunFile:
     @property
     def record_names(self) -> list[str]:
         """Record group names in manifest order."""
+        return [name for name, _ in self._index()]
+
+    def _index(self) -> list[tuple[str, np.void]]:
+        """(name, numeric fields of its ``record`` compound) of every record, in manifest
+        order. The compound is read once here and handed to :meth:`_read_record`:
+        opening it decodes its 13-field type, the dearest attribute access of a record
+        (~45 us), so reading it again per record would cost that twice. A few numbers
+        per record, like the one row per record that the processing keeps."""
         gid = self._f["records"].id
-        index = {n: int(self._attrs.read(h5g.open(gid, n.encode()), b"record", _INDEX_ONLY)[0])
-                 for n in self._f["records"]}
-        return sorted(index, key=index.__getitem__)
+        fields = [(n, self._attrs.read(h5g.open(gid, n.encode()), b"record", _RECORD_NUMERIC))
+                  for n in self._f["records"]]
+        return sorted(fields, key=lambda nf: int(nf[1]["manifest_index"]))
 
     def record_attrs(self, name: str) -> dict:
         """The attributes of one record group, compound ``record`` fields merged in (no
@@ -233,20 +240,32 @@ class RunFile:
         ``clipped`` flag is set; the validator checks that those are the OR of the
         channels' flags, so otherwise every channel's flag is False.
         """
-        at = self._attrs
         g = h5g.open(self._f["records"].id, name.encode())
-        r = at.read(g, b"record", _RECORD_NUMERIC)
-        present = [role for role in ROLES if role.encode() in g]
+        return self._read_record(name, g, self._attrs.read(g, b"record", _RECORD_NUMERIC))
+
+    def _read_record(self, name: str, g, r: np.void) -> RunRecord:
+        """:meth:`read_record` of the open group ``g`` whose numeric ``record`` fields
+        are ``r``."""
+        at = self._attrs
         n = int(r["n_samples"])
         channels = {}
-        for role in present:
+        for role in ROLES:
+            key = role.encode()
             try:
-                channels[role] = _read_channel(g, role.encode(), n)
-            except (OSError, ValueError, TypeError) as exc:
+                try:
+                    # one lookup: a missing channel is a KeyError (no `key in g` first)
+                    dset = h5d.open(g, key)
+                except KeyError:
+                    if key not in g:
+                        continue
+                    raise
+                channels[role] = _read_channel(dset, n)
+            except (OSError, ValueError, TypeError, KeyError) as exc:
                 raise FdlabInputError(
                     f"{self.path}: record {name}, channel {role}: not {n} numeric samples "
                     f"as the record's n_samples says ({exc}); run `fdlab validate` on the "
                     "file") from None
+        present = list(channels)
         if r["overload"] or r["clipped"]:
             cal = {role: at.read(h5d.open(g, role.encode()), b"calibration", _FLAGS)
                    for role in present}
@@ -280,17 +299,16 @@ class RunFile:
         """
         gid = self._f["records"].id
         at = self._attrs
-        for name in self.record_names:
-            if series is not None or excitation_hz is not None or not include_flagged:
-                g = h5g.open(gid, name.encode())
+        for name, r in self._index():
+            if not include_flagged and int(r["flagged"]):
+                continue
+            g = h5g.open(gid, name.encode())
             if series is not None and at.text(g, b"series") != series:
                 continue
             if excitation_hz is not None and not math.isclose(
                     float(at.read(g, b"excitation_hz")), excitation_hz, rel_tol=1e-9):
                 continue
-            if not include_flagged and int(at.read(g, b"record", _RECORD_NUMERIC)["flagged"]):
-                continue
-            yield self.read_record(name)
+            yield self._read_record(name, g, r)
 
     def __len__(self) -> int:
         return len(self._f["records"])
