@@ -113,13 +113,27 @@ def period_integrals(y: np.ndarray, grid: SampleGrid, block: Block) -> np.ndarra
     s, sub = _around(grid, block)
     ys = np.asarray(y, dtype=float)[..., s]
     u = (block.boundaries() - sub.t0) * sub.sample_rate
-    i = np.minimum(np.maximum(np.floor(u).astype(np.intp), 0), sub.n - 2)
+    return period_integrals_rows(ys[..., None, :], u[None, :], sub.dt)[..., 0, :]
+
+
+def period_integrals_rows(ys: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    """:func:`period_integrals` of ``B`` windows at once: ``ys`` ``(..., B, W)`` holds the
+    samples of each window (signals first), ``u`` ``(B, K + 1)`` the period boundaries of
+    each in samples from its first sample; returns ``(..., B, K)``. One ``reduceat``
+    over the flattened windows (the segment from one window's last boundary to the
+    next window's first is computed and dropped)."""
+    nb, width = ys.shape[-2:]
+    lead = ys.shape[:-2]
+    i = np.minimum(np.maximum(np.floor(u).astype(np.intp), 0), width - 2)
     alpha = u - i
-    yi = ys[..., i]
-    partial = sub.dt * (alpha * yi + 0.5 * alpha * alpha * (ys[..., i + 1] - yi))
-    sums = np.add.reduceat(ys, i, axis=-1)[..., :-1]
-    sums[..., i[1:] == i[:-1]] = 0.0  # reduceat's value for an empty segment is y[i]
-    trapezoid = sub.dt * (sums + 0.5 * (yi[..., 1:] - yi[..., :-1]))
+    yi = np.take_along_axis(ys, np.broadcast_to(i, lead + i.shape), axis=-1)
+    y1 = np.take_along_axis(ys, np.broadcast_to(i + 1, lead + i.shape), axis=-1)
+    partial = dt * (alpha * yi + 0.5 * alpha * alpha * (y1 - yi))
+    flat = (i + (np.arange(nb) * width)[:, None]).ravel()
+    sums = np.add.reduceat(ys.reshape(lead + (nb * width,)), flat, axis=-1)
+    sums = sums.reshape(lead + i.shape)[..., :-1]
+    sums[..., i[:, 1:] == i[:, :-1]] = 0.0  # reduceat's value for an empty segment is y[i]
+    trapezoid = dt * (sums + 0.5 * (yi[..., 1:] - yi[..., :-1]))
     return trapezoid + partial[..., 1:] - partial[..., :-1]
 
 
@@ -148,19 +162,30 @@ def interpolant_weights(grid: SampleGrid, ta: float, tb: float) -> tuple[slice, 
     """
     ua = (ta - grid.t0) * grid.sample_rate
     ub = (tb - grid.t0) * grid.sample_rate
+    w = interpolant_weights_rows(np.array([ua]), np.array([ub]), grid.n, grid.dt)[0]
     ia = min(max(math.floor(ua), 0), grid.n - 2)
     ib = min(max(math.floor(ub), 0), grid.n - 2)
+    return slice(ia, ib + 2), w[ia:ib + 2]
+
+
+def interpolant_weights_rows(ua: np.ndarray, ub: np.ndarray, n: int, dt: float) -> np.ndarray:
+    """:func:`interpolant_weights` of ``B`` spans ``[ua, ub]`` (in samples) of ``n``-sample
+    windows, as ``(B, n)`` weights, zero outside each span's samples."""
+    rows = np.arange(len(ua))
+    ia = np.minimum(np.maximum(np.floor(ua).astype(np.intp), 0), n - 2)
+    ib = np.minimum(np.maximum(np.floor(ub).astype(np.intp), 0), n - 2)
     aa, ab = ua - ia, ub - ib
-    w = np.ones(ib - ia + 2)
-    w[-1] = 0.0
-    w[0] = w[ib - ia] = 0.5
-    if ib == ia:
-        w[0] = 0.0
-    w[ib - ia] += ab - 0.5 * ab * ab
-    w[ib - ia + 1] += 0.5 * ab * ab
-    w[0] -= aa - 0.5 * aa * aa
-    w[1] -= 0.5 * aa * aa
-    return slice(ia, ib + 2), grid.dt * w
+    j = np.arange(n)
+    w = ((j >= ia[:, None]) & (j < ib[:, None] + 1)).astype(float)
+    w[rows, ib + 1] = 0.0
+    w[rows, ia] = 0.5
+    w[rows, ib] = 0.5
+    w[rows[ib == ia], ia[ib == ia]] = 0.0
+    w[rows, ib] += ab - 0.5 * ab * ab
+    w[rows, ib + 1] += 0.5 * ab * ab
+    w[rows, ia] -= aa - 0.5 * aa * aa
+    w[rows, ia + 1] -= 0.5 * aa * aa
+    return dt * w
 
 
 #: grids longer than this get no cached phase table (memory: 16 bytes per sample)
@@ -217,13 +242,17 @@ def fundamentals(ys, grid: SampleGrid, block: Block, t_ref: float | None = None)
         stack = np.stack([np.asarray(y, dtype=float)[s] for y in ys])
     else:
         stack = np.atleast_2d(np.asarray(ys, dtype=float)[..., s])
-    zc = stack @ wcos
-    zs = stack @ wsin
-    phi = 2.0 * np.pi / block.period * (t_ref - grid.t0)
+    return rotate_phasors(stack @ wcos, stack @ wsin, block, t_ref - grid.t0)
+
+
+def rotate_phasors(zc: np.ndarray, zs: np.ndarray, block: Block, dt_ref: float) -> list[complex]:
+    """The complex amplitudes of :func:`fundamentals` from the sums ``zc = sum z w cos a``
+    and ``zs = sum z w sin a`` of each signal, ``dt_ref = t_ref - t0`` of their grid."""
+    phi = 2.0 * np.pi / block.period * dt_ref
     cp, sp = math.cos(phi), math.sin(phi)
     scale = 2.0 / (block.n_periods * block.period)
     return [complex(scale * (cp * c + sp * z), -scale * (cp * z - sp * c))
-            for c, z in zip(zc.tolist(), zs.tolist(), strict=True)]
+            for c, z in zip(np.ravel(zc).tolist(), np.ravel(zs).tolist(), strict=True)]
 
 
 def whole_periods(grid: SampleGrid, frequency: float) -> int:
@@ -322,32 +351,73 @@ def periods_max_min(
         the parabola is not concave (convex) or its vertex leaves the window, the
         sample extreme is kept.
     """
-    n = grid.n
-    c = np.ceil((block.boundaries() - grid.t0) * grid.sample_rate - 1e-9).astype(np.intp)
-    lo = np.minimum(np.maximum(c[:-1], 0), n - 1)
-    hi = np.minimum(np.maximum(c[1:], 1), n)  # exclusive
+    return periods_max_min_batch([(y, grid, block)], halfwidth)[0]
+
+
+def periods_max_min_batch(items, halfwidth: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`periods_max_min` of several blocks ``(y, grid, block)`` (of one or several
+    records), each as alone: the moving average per block (``np.convolve``, the same
+    values), then the extremes of all periods of all blocks located in one pass over
+    the averages laid end to end, and all parabolas fitted at once on the signals laid
+    end to end (each fit stays inside its own record)."""
+    kernel = np.full(2 * halfwidth + 1, 1.0 / (2 * halfwidth + 1)) if halfwidth > 0 else None
+    locals_, starts, stops, clip, offsets = [], [], [], [], []
+    signals: dict[int, int] = {}  # id of a signal -> its index in ``ys``
+    ys, y_of = [], []
+    base = 0
+    for y, grid, block in items:
+        n = grid.n
+        c = np.ceil((block.boundaries() - grid.t0) * grid.sample_rate - 1e-9).astype(np.intp)
+        lo = np.minimum(np.maximum(c[:-1], 0), n - 1)
+        hi = np.minimum(np.maximum(c[1:], 1), n)  # exclusive
+        width = int((hi - lo).max())
+        # the moving average only where it is looked at (samples lo[0] .. lo[-1] + width
+        # - 1) plus the halfwidth on each side, so that every value is the whole
+        # record's average
+        first, last = int(lo[0]), min(n, int(lo[-1]) + width)
+        w0, w1 = max(0, first - halfwidth), min(n, last + halfwidth)
+        local = y[w0:w1]
+        if kernel is not None:
+            local = np.convolve(local, kernel, mode="same")
+        locals_.append(local)
+        starts.append(lo - w0 + base)
+        stops.append(hi - w0 + base)
+        clip.append(np.full(len(lo), last - 1 - w0 + base))
+        offsets.append(np.full(len(lo), w0 - base))
+        base += len(local)
+        if id(y) not in signals:
+            signals[id(y)] = len(ys)
+            ys.append(y)
+        y_of.append(signals[id(y)])
+    lo, hi = np.concatenate(starts), np.concatenate(stops)
     width = int((hi - lo).max())
-    # the moving average only where it is looked at (samples lo[0] .. lo[-1] + width - 1)
-    # plus the halfwidth on each side, so that every value is the whole record's average
-    first, last = int(lo[0]), min(n, int(lo[-1]) + width)
-    w0, w1 = max(0, first - halfwidth), min(n, last + halfwidth)
-    local = y[w0:w1]
-    if halfwidth > 0:
-        local = np.convolve(local, np.full(2 * halfwidth + 1, 1.0 / (2 * halfwidth + 1)), mode="same")
-    idx = np.minimum((lo - w0)[:, None] + np.arange(width), last - 1 - w0)
-    vals = local[idx]
+    idx = np.minimum(lo[:, None] + np.arange(width), np.concatenate(clip)[:, None])
+    vals = np.concatenate(locals_)[idx] if len(locals_) > 1 else locals_[0][idx]
     invalid = np.arange(width) >= (hi - lo)[:, None]
     rows = np.arange(len(lo))
     vals[invalid] = -np.inf
     jmax = idx[rows, vals.argmax(axis=1)]
     vals[invalid] = np.inf
     jmin = idx[rows, vals.argmin(axis=1)]
-    j = np.concatenate([jmax, jmin]) + w0
+    shift = np.concatenate(offsets)
+    counts = [len(st) for st in starts]
+    # the signals laid end to end: extreme k is sample j[k] of signal ``sig[k]``
+    sig = np.repeat(y_of, counts)
+    sig = np.concatenate([sig, sig])
+    j = np.concatenate([jmax, jmin]) + shift[np.r_[rows, rows]]
+    lengths = np.array([len(y) for y in ys])
+    y_base = (np.cumsum(lengths) - lengths)[sig]
+    flat = ys[0] if len(ys) == 1 else np.concatenate(ys)
     if halfwidth == 0:
-        ext = y[j].astype(float)
+        ext = flat[j + y_base].astype(float)
     else:
-        ext = _refine_extremes(y, j, halfwidth, np.repeat([1.0, -1.0], len(lo)))
-    return ext[:len(lo)], ext[len(lo):]
+        ext = _refine_extremes(flat, j, halfwidth, np.repeat([1.0, -1.0], len(lo)),
+                               y_base, lengths[sig])
+    out, k0, total = [], 0, len(lo)
+    for cnt in counts:
+        out.append((ext[k0:k0 + cnt], ext[total + k0:total + k0 + cnt]))
+        k0 += cnt
+    return out
 
 
 @functools.lru_cache(maxsize=16)
@@ -372,18 +442,25 @@ def _parabola_vertex(y: np.ndarray, j: np.ndarray, w: int,
     return offset, value, concave
 
 
-def _refine_extremes(y: np.ndarray, j: np.ndarray, w: int, sign: np.ndarray) -> np.ndarray:
-    """Parabola-refined maxima (``sign`` +1) and minima (-1) at the samples ``j``."""
-    out = y[j].astype(float)
-    n = len(y)
+def _refine_extremes(y: np.ndarray, j: np.ndarray, w: int, sign: np.ndarray,
+                     base: np.ndarray | int = 0, n: np.ndarray | int | None = None) -> np.ndarray:
+    """Parabola-refined maxima (``sign`` +1) and minima (-1) at the samples ``j``.
+
+    ``y`` may hold several records one after another: extreme ``k`` is then sample
+    ``j[k]`` of the record of ``n[k]`` samples starting at ``y[base[k]]`` (the windows
+    stay inside it)."""
+    n = len(y) if n is None else n
+    base = np.broadcast_to(base, j.shape)
+    n = np.broadcast_to(n, j.shape)
+    out = y[j + base].astype(float)
     inside = (j >= w) & (j < n - w)
-    jj, sg = j[inside], sign[inside]
-    offset, _, ok = _parabola_vertex(y, jj, w, sg)
+    jj, sg, bb, nn = j[inside], sign[inside], base[inside], n[inside]
+    offset, _, ok = _parabola_vertex(y, jj + bb, w, sg)
     ok &= np.abs(offset) <= w
     step = np.round(offset)
     step[~ok] = 0
-    j2 = np.minimum(np.maximum(jj + step.astype(np.intp), w), n - 1 - w)
-    offset2, value2, ok2 = _parabola_vertex(y, j2, w, sg)
+    j2 = np.minimum(np.maximum(jj + step.astype(np.intp), w), nn - 1 - w)
+    offset2, value2, ok2 = _parabola_vertex(y, j2 + bb, w, sg)
     ok2 &= ok & (np.abs(offset2) <= w)
     out[inside] = np.where(ok2, sg * value2, out[inside])
     return out

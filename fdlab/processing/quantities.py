@@ -25,9 +25,15 @@ import numpy as np
 from fdlab.processing.blocks import (
     Block,
     SampleGrid,
+    _around,
     fundamentals,
+    interpolant_weights_rows,
     period_integrals,
+    period_integrals_rows,
     periods_max_min,
+    periods_max_min_batch,
+    phase_table,
+    rotate_phasors,
 )
 from fdlab.processing.stats import median
 
@@ -101,6 +107,21 @@ def force_amplitude_periods(
     return 0.5 * (fmax - fmin)
 
 
+def force_amplitudes_periods(items) -> list[np.ndarray]:
+    """:func:`force_amplitude_periods` of the blocks of :func:`blocks_quantities`'s
+    ``items``, those with one peak halfwidth in one :func:`periods_max_min_batch`."""
+    out: list[np.ndarray | None] = [None] * len(items)
+    by_width: dict[int, list[int]] = {}
+    for k, item in enumerate(items):
+        by_width.setdefault(item[5], []).append(k)
+    for halfwidth, ks in by_width.items():
+        extremes = periods_max_min_batch([(items[k][0], items[k][3], items[k][4]) for k in ks],
+                                         halfwidth)
+        for k, (fmax, fmin) in zip(ks, extremes, strict=True):
+            out[k] = 0.5 * (fmax - fmin)
+    return out
+
+
 def energy_periods(Fr: np.ndarray, velocity: np.ndarray, grid: SampleGrid, block: Block) -> np.ndarray:
     """Integral of F_r v over each whole period (Eq. 19 / Eq. 7 with exact boundaries), J."""
     return period_integrals(Fr * velocity, grid, block)
@@ -129,14 +150,29 @@ def sliding_friction(Fr: np.ndarray, velocity: np.ndarray, fraction: float = 0.5
     ``v < fraction * min(v)``, so that a DC offset of F_r cancels. NaN when either side has
     no samples (the block does not slide both ways).
     """
-    vmax, vmin = float(np.max(velocity)), float(np.min(velocity))
-    if not (vmax > 0 > vmin):
-        return float("nan")
-    pos = Fr[velocity > fraction * vmax]
-    neg = Fr[velocity < fraction * vmin]
-    if len(pos) == 0 or len(neg) == 0:
-        return float("nan")
-    return float(0.5 * (median(pos) - median(neg)))
+    Fr = np.asarray(Fr, dtype=float)
+    velocity = np.asarray(velocity, dtype=float)
+    return sliding_frictions(Fr[None, :], velocity[None, :], fraction)[0]
+
+
+def sliding_frictions(Fr: np.ndarray, velocity: np.ndarray, fraction: float = 0.5) -> list[float]:
+    """:func:`sliding_friction` of each row of ``(blocks, samples)`` arrays."""
+    if velocity.shape[1] == 0:
+        return [float("nan")] * len(velocity)
+    vmax, vmin = velocity.max(axis=1), velocity.min(axis=1)
+    pos_all = velocity > (fraction * vmax)[:, None]
+    neg_all = velocity < (fraction * vmin)[:, None]
+    out = []
+    for b, (hi, lo) in enumerate(zip(vmax.tolist(), vmin.tolist(), strict=True)):
+        if not (hi > 0 > lo):
+            out.append(float("nan"))
+            continue
+        pos, neg = Fr[b][pos_all[b]], Fr[b][neg_all[b]]
+        if len(pos) == 0 or len(neg) == 0:
+            out.append(float("nan"))
+            continue
+        out.append(float(0.5 * (median(pos) - median(neg))))
+    return out
 
 
 def block_quantities(
@@ -154,33 +190,75 @@ def block_quantities(
     docstring: this makes E_d insensitive to DC offsets of all three channels). The
     integral is linear in the integrand, so ``integral (F_r - c) v = integral F_r v -
     c integral v`` per period: all period integrals (F_r, v, F, a, F_r v) come from one
-    cumulative integral of the stacked signals on the block's samples.
+    pass over the stacked signals on the block's samples.
     """
-    s = block.sample_slice(grid)
-    lo, hi = max(0, s.start - 1), min(grid.n, s.stop + 1)  # what the integrals look at
-    F, a, v = force[lo:hi], acceleration[lo:hi], velocity[lo:hi]
-    Fr = friction_force(F, a, mass)
-    stack = np.stack([Fr, v, F, a, Fr * v])
-    sub = SampleGrid(hi - lo, grid.sample_rate, grid.t0 + lo / grid.sample_rate)
-    ints = period_integrals(stack, sub, block)
-    Fr_mean, v_mean, F_mean, a_mean = ints[:4].sum(axis=1) / (block.n_periods * block.period)
-    Ed_periods = ints[4] - Fr_mean * ints[1]
-    F0_periods = force_amplitude_periods(force, grid, block, peak_halfwidth)
-    Fh, Vh, Frh = fundamentals(stack[[2, 1, 0]], sub, block)
-    inner = slice(s.start - lo, s.stop - lo)
-    return BlockQuantities(
-        F0=float(F0_periods.mean()),
-        F0_periods=F0_periods,
-        Ed=float(Ed_periods.mean()),
-        Ed_periods=Ed_periods,
-        phase=_lag(Fh, Vh),
-        phase_friction=_lag(Fh, Frh),
-        friction_direct=sliding_friction(Fr[inner] - Fr_mean, v[inner] - v_mean),
-        Fr_mean=float(Fr_mean),
-        force_mean=float(F_mean),
-        accel_mean=float(a_mean),
-        velocity_mean=float(v_mean),
-    )
+    return blocks_quantities([(force, acceleration, velocity, grid, block, peak_halfwidth)],
+                             mass)[0]
+
+
+def blocks_quantities(items, mass: float) -> list[BlockQuantities]:
+    """:func:`block_quantities` of several blocks (of one or several records), each as
+    alone: ``items`` holds ``(force, acceleration, velocity, grid, block, peak_halfwidth)``.
+
+    Blocks with the same window (samples, position of the block in it, sample rate,
+    period, periods) are stacked as rows, so that F_r, the period integrals, the
+    fundamentals and the sliding samples take a few numpy calls per group of blocks
+    instead of per block. F0 (:func:`force_amplitude_periods`) stays per block.
+    """
+    out: list[BlockQuantities | None] = [None] * len(items)
+    F0_periods = force_amplitudes_periods(items)
+    groups: dict[tuple, list[tuple[int, slice, SampleGrid, slice, SampleGrid]]] = {}
+    for k, (_, _, _, grid, block, _) in enumerate(items):
+        s = block.sample_slice(grid)
+        lo, hi = max(0, s.start - 1), min(grid.n, s.stop + 1)  # what the integrals look at
+        sub = SampleGrid(hi - lo, grid.sample_rate, grid.t0 + lo / grid.sample_rate)
+        s2, sub2 = _around(sub, block)  # the samples of the period integrals in ``sub``
+        key = (hi - lo, s.start - lo, s.stop - lo, s2.start, s2.stop, grid.sample_rate,
+               block.period, block.n_periods)
+        groups.setdefault(key, []).append((k, slice(lo, hi), sub, s2, sub2))
+    for key, members in groups.items():
+        _, i0, i1, j0, j1, fs, period, n_periods = key
+        stack = np.empty((5, len(members), key[0]))  # F_r, v, F, a, F_r v per block
+        for b, (k, win, _, _, _) in enumerate(members):
+            force, acceleration, velocity = items[k][:3]
+            stack[2, b], stack[3, b], stack[1, b] = force[win], acceleration[win], velocity[win]
+        np.subtract(stack[2], mass * stack[3], out=stack[0])  # Eq. 18
+        np.multiply(stack[0], stack[1], out=stack[4])
+        blocks = [items[k][4] for k, *_ in members]
+        t_start = np.array([bl.t_start for bl in blocks])
+        sub_t0 = np.array([m[2].t0 for m in members])
+        sub2_t0 = np.array([m[4].t0 for m in members])
+        u = ((t_start[:, None] + period * np.arange(n_periods + 1)) - sub2_t0[:, None]) * fs
+        ints = period_integrals_rows(stack[..., j0:j1], u, 1.0 / fs)
+        means = ints[:4].sum(axis=-1) / (n_periods * period)
+        Fr_mean, v_mean, F_mean, a_mean = means
+        Ed_periods = ints[4] - Fr_mean[:, None] * ints[1]
+        # fundamentals of F, v and F_r over the whole periods (as blocks.fundamentals)
+        t_end = np.array([bl.t_end for bl in blocks])
+        weights = interpolant_weights_rows((t_start - sub_t0) * fs, (t_end - sub_t0) * fs,
+                                           key[0], 1.0 / fs)
+        cos_a, sin_a = phase_table(members[0][2], period)
+        zc = np.einsum("sbj,bj->sb", stack[:3], weights * cos_a)
+        zs = np.einsum("sbj,bj->sb", stack[:3], weights * sin_a)
+        friction = sliding_frictions(stack[0][:, i0:i1] - Fr_mean[:, None],
+                                     stack[1][:, i0:i1] - v_mean[:, None])
+        for b, (k, _, sub, _, _) in enumerate(members):
+            block = items[k][4]
+            Frh, Vh, Fh = rotate_phasors(zc[:, b], zs[:, b], block, block.t_start - sub.t0)
+            out[k] = BlockQuantities(
+                F0=float(F0_periods[k].mean()),
+                F0_periods=F0_periods[k],
+                Ed=float(Ed_periods[b].mean()),
+                Ed_periods=Ed_periods[b],
+                phase=_lag(Fh, Vh),
+                phase_friction=_lag(Fh, Frh),
+                friction_direct=friction[b],
+                Fr_mean=float(Fr_mean[b]),
+                force_mean=float(F_mean[b]),
+                accel_mean=float(a_mean[b]),
+                velocity_mean=float(v_mean[b]),
+            )
+    return out
 
 
 def displacement_drift(displacement: np.ndarray, grid: SampleGrid, block: Block) -> tuple[float, np.ndarray]:

@@ -19,7 +19,7 @@ from fdlab.processing.blocks import (
     upward_zero_crossing,
     whole_periods,
 )
-from fdlab.processing.quantities import block_quantities, displacement_drift
+from fdlab.processing.quantities import blocks_quantities, displacement_drift
 from fdlab.processing.stickslip import REGIMES, classify_regimes
 
 #: status of a record that was processed
@@ -115,7 +115,8 @@ class _Pending:
     rec: RecordArrays
     row: dict
     grid: SampleGrid
-    kept: list  # [block, BlockQuantities, RegimeResult or None]
+    halfwidth: int  # of the parabola at the force extremes (Eq. 20), samples
+    kept: list  # [block, BlockQuantities or None, RegimeResult or None]
     drops: list[str]
 
 
@@ -123,21 +124,37 @@ def process_batch(records: list[RecordArrays], mass: float,
                   params: ProcessParams | None = None) -> list[RecordResult]:
     """:func:`process_arrays` of several records, each exactly as alone.
 
-    The per-record work runs record by record, but the regime of the steady blocks
-    (:func:`~fdlab.processing.stickslip.classify_regimes`, the dearest step) runs once
-    for all blocks of the batch with one length and one samples-per-period (the
-    records of a sweep share them): a few dozen numpy calls per batch instead of per
-    block.
+    The records are planned one by one, but the per-block quantities
+    (:func:`~fdlab.processing.quantities.blocks_quantities`) and the regime of the steady
+    blocks (:func:`~fdlab.processing.stickslip.classify_regimes`) run once for all blocks
+    of the batch with one layout (the records of a sweep share it): a few dozen numpy
+    calls per batch instead of per block.
     """
     params = ProcessParams() if params is None else params
-    results: list[RecordResult | _Pending] = [_blocks_of(rec, mass, params) for rec in records]
+    results = [_plan(rec, params) for rec in records]
+    pending = [res for res in results if isinstance(res, _Pending)]
+    items = [(res.rec.force, res.rec.acceleration, res.rec.velocity, res.grid, block,
+              res.halfwidth) for res in pending for block, _, _ in res.kept]
+    quantities = iter(blocks_quantities(items, mass))
+    for res in pending:
+        kept = []
+        for block, _, _ in res.kept:
+            q = next(quantities)
+            half = len(q.F0_periods) // 2
+            if half >= 1:
+                a, b = q.F0_periods[:half].mean(), q.F0_periods[-half:].mean()
+                if abs(b - a) > params.steady_tol * max(abs(a), abs(b)):
+                    res.drops.append(f"block {block.index}: transient: force amplitude "
+                                     f"changes by {100 * (b / a - 1):+.1f} % within the block")
+                    continue
+            kept.append([block, q, None])
+        res.kept = kept
     groups: dict[tuple[int, float], list[tuple[_Pending, int]]] = {}
-    for res in results:
-        if isinstance(res, _Pending):
-            P = res.rec.sample_rate / res.rec.excitation_hz
-            for k, (block, _, _) in enumerate(res.kept):
-                s = block.sample_slice(res.grid)
-                groups.setdefault((s.stop - s.start, P), []).append((res, k))
+    for res in pending:
+        P = res.rec.sample_rate / res.rec.excitation_hz
+        for k, (block, _, _) in enumerate(res.kept):
+            s = block.sample_slice(res.grid)
+            groups.setdefault((s.stop - s.start, P), []).append((res, k))
     for (_, P), members in groups.items():
         acc, vel = [], []
         for res, k in members:
@@ -148,13 +165,13 @@ def process_batch(records: list[RecordArrays], mass: float,
         for (res, k), r in zip(members, classify_regimes(np.stack(acc), np.stack(vel), P),
                                strict=True):
             res.kept[k][2] = r
-    return [_finish(res, mass, params) if isinstance(res, _Pending) else res
+    return [res if isinstance(res, RecordResult) else _finish(res, mass, params)
             for res in results]
 
 
-def _blocks_of(rec: RecordArrays, mass: float, params: ProcessParams) -> RecordResult | _Pending:
-    """Blocks and per-block quantities of one record, transient blocks dropped; or the
-    record rejected."""
+def _plan(rec: RecordArrays, params: ProcessParams) -> RecordResult | _Pending:
+    """The blocks of one record (``kept`` lists them all, before the transient check), or
+    the record rejected as too short."""
     row = dict(rec.meta or {})
     row.update(_empty_quantities())
     force, excitation_hz, sample_rate = rec.force, rec.excitation_hz, rec.sample_rate
@@ -168,27 +185,15 @@ def _blocks_of(rec: RecordArrays, mass: float, params: ProcessParams) -> RecordR
     t_up = upward_zero_crossing(force, grid, excitation_hz)
     blocks = plan_blocks(grid, excitation_hz, params.periods_per_block, align_time=t_up)
     halfwidth = int(round(P * params.peak_window_deg / 360.0)) if params.peak_window_deg > 0 else 0
-    drops: list[str] = []
-    kept = []
-    for block in blocks:
-        q = block_quantities(force, rec.acceleration, rec.velocity, mass, grid, block, halfwidth)
-        half = len(q.F0_periods) // 2
-        if half >= 1:
-            a, b = q.F0_periods[:half].mean(), q.F0_periods[-half:].mean()
-            if abs(b - a) > params.steady_tol * max(abs(a), abs(b)):
-                drops.append(f"block {block.index}: transient: force amplitude changes by "
-                             f"{100 * (b / a - 1):+.1f} % within the block")
-                continue
-        kept.append([block, q, None])
-    if not kept:
-        return RecordResult({**row, "status": "rejected: no steady block"}, None,
-                            drops + ["rejected: no steady block"])
-    return _Pending(rec, row, grid, kept, drops)
+    return _Pending(rec, row, grid, halfwidth, [[block, None, None] for block in blocks], [])
 
 
 def _finish(pending: _Pending, mass: float, params: ProcessParams) -> RecordResult:
     """The row and snippet of a record whose kept blocks have their regimes."""
     rec, row, kept = pending.rec, pending.row, pending.kept
+    if not kept:
+        return RecordResult({**row, "status": "rejected: no steady block"}, None,
+                            pending.drops + ["rejected: no steady block"])
     Ed_periods = np.concatenate([q.Ed_periods for _, q, _ in kept])
     F0_periods = np.concatenate([q.F0_periods for _, q, _ in kept])
     regimes = [r.regime for _, _, r in kept]
