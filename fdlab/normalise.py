@@ -13,6 +13,8 @@ def reference_velocity(F0: ArrayLike, m: float, w0: float) -> np.ndarray | float
 
 def normalised_energy(E_d: ArrayLike, m: float, w0: float, F0: ArrayLike) -> np.ndarray | float:
     """e_d = m w0^2 E_d / F0^2 (Eq. 10)."""
+    if isinstance(E_d, float) and isinstance(F0, float):  # the simulator's scalars
+        return m * w0**2 * E_d / F0**2
     out = m * w0**2 * np.asarray(E_d, dtype=float) / np.asarray(F0, dtype=float) ** 2
     return out if np.ndim(out) else float(out)
 
