@@ -16,7 +16,8 @@ Each is run ``--repeat`` times, interleaved, and the best wall and CPU
 <= 3; on a shared machine the CPU ratio is the steadier one). A breakdown of (b) follows,
 timed the same way: the raw data read through h5py's low-level API (what any reader must
 pay), fdlab's run-file reader, the SHA-256 of the input, and the per-record processing
-(:func:`fdlab.processing.record.process_arrays`, timed around each call). Peak memory of
+(:func:`fdlab.processing.record.process_batch`, timed around each call on the batches of
+16 records that the pipeline makes). Peak memory of
 (b) is measured in a fresh subprocess (VmHWM and tracemalloc's peak; target < 500 MB),
 next to the peak RSS of a subprocess that only imports the pipeline.
 
@@ -130,21 +131,40 @@ def sha256(path: Path) -> str:
     return file_sha256(path)
 
 
-def process_arrays_only(path: Path) -> tuple[float, float]:
-    """(wall, CPU) seconds spent inside process_arrays over the whole run."""
-    from fdlab.processing.record import process_arrays
+def process_batches_only(path: Path) -> tuple[float, float]:
+    """(wall, CPU) seconds spent inside process_batch over the whole run, in batches of
+    the pipeline's size."""
+    from fdlab.processing.pipeline import BATCH_RECORDS
+    from fdlab.processing.record import RecordArrays, process_batch
     from fdlab.runfile import open_run
 
     wall = cpu = 0.0
     with open_run(path) as run:
         mass = run.campaign.sledge_mass_kg
-        for rec in run.iter_records():
-            t, c = time.perf_counter(), time.process_time()
-            process_arrays(rec.force, rec.acceleration, rec.velocity, rec.displacement,
-                           rec.sample_rate, rec.t0, rec.excitation_hz, mass)
-            wall += time.perf_counter() - t
-            cpu += time.process_time() - c
+        batch = []
+        for last, rec in _flag_last(run.iter_records()):
+            batch.append(RecordArrays(rec.force, rec.acceleration, rec.velocity, rec.displacement,
+                                      rec.sample_rate, rec.t0, rec.excitation_hz))
+            if len(batch) == BATCH_RECORDS or last:
+                t, c = time.perf_counter(), time.process_time()
+                process_batch(batch, mass)
+                wall += time.perf_counter() - t
+                cpu += time.process_time() - c
+                batch = []
     return wall, cpu
+
+
+def _flag_last(it):
+    """(is_last, item) for each item of an iterator."""
+    it = iter(it)
+    try:
+        prev = next(it)
+    except StopIteration:
+        return
+    for item in it:
+        yield False, prev
+        prev = item
+    yield True, prev
 
 
 def process(path: Path, out: Path, plots: bool) -> None:
@@ -201,7 +221,7 @@ def main() -> None:
             "  raw read (h5py low-level)": lambda: timed(raw_read, run),
             "  fdlab run-file reader": lambda: timed(fdlab_read, run),
             "  SHA-256 of the input": lambda: timed(sha256, run),
-            "  process_arrays only": lambda: process_arrays_only(run),
+            "  process_batch only": lambda: process_batches_only(run),
         }
         process(run, Path(tmp) / "warm", plots=False)  # caches, lazy imports
         best = {k: (np.inf, np.inf) for k in cases}

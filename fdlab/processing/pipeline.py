@@ -239,13 +239,18 @@ def _summarise(table: pd.DataFrame, mass: float, run_path: Path, sha: str,
                params: ProcessParams, drop_log) -> dict:
     """Thresholds and optima per sweep; fills f_r and f_r_scaling in ``table``."""
     sweeps = []
+    # f_r and its scaling filled in per sweep, written to the table once (a .loc
+    # assignment per sweep costs ~0.5 ms)
+    f_r_all = table["f_r"].to_numpy(dtype=float, copy=True)
+    scaling_all = table["f_r_scaling"].to_numpy(dtype=object, copy=True)
     for key, sub in _sweeps(table):
         th = find_threshold(sub["F0_N"], sub["regime"], sub["stick_fraction"],
                             sub["regime_confidence"], sub["drive_v"], sub["file"],
                             sub["crossing_accel"])
         f_r = scaled_friction(sub["F0_N"], th)
-        table.loc[sub.index, "f_r"] = f_r
-        table.loc[sub.index, "f_r_scaling"] = "threshold" if th.scaled else "unscaled"
+        rows = table.index.get_indexer(sub.index)
+        f_r_all[rows] = f_r
+        scaling_all[rows] = "threshold" if th.scaled else "unscaled"
         entry = {**key, "n_records": int(len(sub)), **th.to_dict()}
         if th.scaled:
             opt = measured_optimum(f_r, sub["e_d"], ED_MAX, F_OPT)
@@ -260,6 +265,8 @@ def _summarise(table: pd.DataFrame, mass: float, run_path: Path, sha: str,
         direct = sub["friction_N_direct"].to_numpy(float)
         entry["friction_N_direct_median"] = float(np.nanmedian(direct)) if np.isfinite(direct).any() else math.nan
         sweeps.append(entry)
+    table["f_r"] = f_r_all
+    table["f_r_scaling"] = scaling_all
     n_ok = int((table["status"] == OK).sum())
     return {
         "fdlab_version": __version__,

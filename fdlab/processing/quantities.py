@@ -261,7 +261,8 @@ def blocks_quantities(items, mass: float) -> list[BlockQuantities]:
     return out
 
 
-def displacement_drift(displacement: np.ndarray, grid: SampleGrid, block: Block) -> tuple[float, np.ndarray]:
+def displacement_drift(displacement: np.ndarray, grid: SampleGrid, block: Block,
+                       first: int = 0) -> tuple[float, np.ndarray]:
     """Drift rate (m/s) of the LDV displacement over the block and the detrended samples.
 
     The displacement is interpolated at the block's ``N + 1`` period boundaries, where a
@@ -269,16 +270,21 @@ def displacement_drift(displacement: np.ndarray, grid: SampleGrid, block: Block)
     points is the drift (exact for a linear drift, whatever the phase of the motion),
     and the line through them and then the mean are removed from the block's samples.
     Only the block's samples (and one on each side) are looked at; the slope is the
-    closed-form least-squares slope about the mean boundary time.
+    closed-form least-squares slope about the mean boundary time, and the block's mean
+    after detrending follows from the line's value at the mean sample time. ``first``:
+    the detrended samples from the block's sample ``first`` on (the whole block's mean
+    removed), e.g. for a snippet.
     """
     b = block.boundaries()
     s = block.sample_slice(grid)
     lo, hi = max(0, s.start - 1), min(grid.n, s.stop + 1)
     t = grid.t0 + np.arange(lo, hi) / grid.sample_rate  # = grid.times()[lo:hi]
     xb = np.interp(b, t, displacement[lo:hi])
-    tc = b - b.mean()
+    b_mean = b.mean()
+    tc = b - b_mean
     intercept = xb.mean()
     slope = float(tc @ (xb - intercept) / (tc @ tc))
-    inner = slice(s.start - lo, s.stop - lo)
-    detrended = displacement[s] - (intercept + slope * (t[inner] - b.mean()))
-    return slope, detrended - detrended.mean()
+    t_mean = grid.t0 + (s.start + s.stop - 1) / (2.0 * grid.sample_rate)  # of the samples
+    offset = displacement[s].mean() - (intercept + slope * (t_mean - b_mean))
+    k = s.start + first
+    return slope, displacement[k:s.stop] - (intercept + slope * (t[k - lo:s.stop - lo] - b_mean)) - offset

@@ -247,20 +247,26 @@ def _empty_quantities() -> dict:
 def _snippet(force, acceleration, velocity, displacement, mass, grid: SampleGrid,
              block: Block, q, n_periods: int) -> tuple[dict[str, np.ndarray], float]:
     """The last ``n_periods`` of the block, offsets removed, time from the block start."""
-    drift = math.nan
-    if displacement is not None:
-        drift, x_block = displacement_drift(displacement, grid, block)
     s = block.sample_slice(grid)
-    t = (grid.t0 + np.arange(s.start, s.stop) / grid.sample_rate) - block.t_start
     cut = (block.n_periods - n_periods) * block.period
-    keep = slice(int(np.searchsorted(t, cut, side="left")), None)  # t >= cut (t increases)
+    # the first sample with t >= cut: the times from two samples before its estimate on
+    est = max(s.start, math.floor((block.t_start + cut - grid.t0) * grid.sample_rate) - 2)
+    while True:
+        t = (grid.t0 + np.arange(est, s.stop) / grid.sample_rate) - block.t_start
+        k = int(np.searchsorted(t, cut, side="left"))  # t >= cut (t increases)
+        if k > 0 or est == s.start:
+            break
+        est = s.start
+    keep = slice(est + k, s.stop)
     out = {
-        "t": t[keep] - cut,
-        "force": force[s][keep] - q.force_mean,
-        "acceleration": acceleration[s][keep] - q.accel_mean,
-        "velocity": velocity[s][keep] - q.velocity_mean,
+        "t": t[k:] - cut,
+        "force": force[keep] - q.force_mean,
+        "acceleration": acceleration[keep] - q.accel_mean,
+        "velocity": velocity[keep] - q.velocity_mean,
     }
     out["friction"] = out["force"] - mass * out["acceleration"]
+    drift = math.nan
     if displacement is not None:
-        out["displacement"] = x_block[keep]
+        drift, out["displacement"] = displacement_drift(displacement, grid, block,
+                                                        first=keep.start - s.start)
     return out, drift

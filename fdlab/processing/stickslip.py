@@ -265,7 +265,11 @@ def classify_regimes(
     side = ((vs > v_tol[:, None]).astype(np.int8) - (vs < -v_tol[:, None])).ravel()
     out = np.flatnonzero(side)
     p, q = out[:-1], out[1:]
-    is_event = (p // n == q // n) & ((q - p > 1) | (side[p] != side[q])) if n else p > 0
+    is_event = (q - p > 1) | (side[p] != side[q])
+    # no passage from one row's last sample outside the band to the next row's first
+    cut = np.searchsorted(out, np.arange(1, rows) * n)  # first sample out of row >= r
+    cut = cut[(cut >= 1) & (cut < len(out))]
+    is_event[cut - 1] = False
     p, q = p[is_event], q[is_event]
     e_row = p // n if n else p
     # longest run of rest inside each passage (flat indices: row * n + sample)
