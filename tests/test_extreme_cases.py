@@ -312,3 +312,22 @@ def test_stribeck_viscous_d_100_balances_energy():
     # an upper bound from the viscous law: |v| <= (F0 - 0)/d while sliding, so
     # E_d <= int F v dt <= F0^2 T / d
     assert 0 < sol.E_d <= 2 * math.pi / 100.0
+
+
+@pytest.mark.parametrize("fr", [0.2, 0.7])
+def test_coulomb_just_below_undamped_resonance(fr):
+    """w_n/w0 = 0.999, no damper: the amplitude is ~200-500 v0/w0 (below pi/4 F0 Coulomb
+    friction cannot bound the response at resonance itself, Den Hartog), I - M is nearly
+    singular (multipliers ~0.999) and the full Newton step overshoots; the damped Newton
+    step must still reach it. Reference: one period of the independent scipy integration
+    from fdlab's state, and the energy balance W_in = E_d."""
+    scene = Scene(m=1.0, law=Coulomb(Fs=fr), excitation=Excitation.sine(1.0, 1.0), k=0.999**2)
+    sol = solve(scene)
+    assert sol.converged and sol.regime == "continuous"
+    amp = float(np.max(np.abs(sol.state0)))
+    assert amp > 100
+    x1, v1, E = scipy_period(scene, sol.state0[0], sol.state0[1])
+    # scipy DOP853 at rtol 1e-12 over one period of a response of amplitude ~amp: 1e-9 amp
+    assert abs(x1 - sol.state0[0]) < 1e-9 * amp and abs(v1 - sol.state0[1]) < 1e-9 * amp
+    assert E == pytest.approx(sol.E_d, rel=1e-9)
+    assert abs(sol.energy_mismatch) < 1e-9

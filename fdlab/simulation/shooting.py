@@ -87,13 +87,23 @@ def shoot(
             M = _monodromy(period_map, z, Pz, scale, fd_step)
         if res <= tol:
             return ShootingResult(z, True, res, it, M, "converged", payload)
-        if np.max(np.abs(M)) < 1e-12:
-            z_new = Pz  # the map resets the state: forward iteration is exact
+        newton = np.max(np.abs(M)) >= 1e-12
+        if newton:
+            step = _newton_step(M, r)
+            z_new = z + step
         else:
-            z_new = z + _newton_step(M, r)
+            z_new = Pz  # the map resets the state: forward iteration is exact
         P_new, M_new, pay_new = period_map(z_new)
-        # safeguard: fall back to the forward iteration if Newton increases the residual
+        # safeguard: where the full Newton step increases the residual (the stick/slip
+        # pattern changed on the way, or I - M is nearly singular), halve it up to six times, then fall back to the
+        # forward iteration
         r_new = float(np.max(np.abs(P_new - z_new) / scale))
+        lam = 1.0
+        while newton and (not np.isfinite(r_new) or r_new > 2 * res) and lam > 1 / 64:
+            lam *= 0.5
+            z_new = z + lam * step
+            P_new, M_new, pay_new = period_map(z_new)
+            r_new = float(np.max(np.abs(P_new - z_new) / scale))
         if not np.isfinite(r_new) or r_new > 2 * res:
             z_new = Pz
             P_new, M_new, pay_new = period_map(z_new)
