@@ -356,42 +356,49 @@ def periods_max_min(
 
 def periods_max_min_batch(items, halfwidth: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
     """:func:`periods_max_min` of several blocks ``(y, grid, block)`` (of one or several
-    records), each as alone: the moving average per block (``np.convolve``, the same
-    values), then the extremes of all periods of all blocks located in one pass over
-    the averages laid end to end, and all parabolas fitted at once on the signals laid
-    end to end (each fit stays inside its own record)."""
-    kernel = np.full(2 * halfwidth + 1, 1.0 / (2 * halfwidth + 1)) if halfwidth > 0 else None
-    locals_, starts, stops, clip, offsets = [], [], [], [], []
-    signals: dict[int, int] = {}  # id of a signal -> its index in ``ys``
-    ys, y_of = [], []
-    base = 0
-    for y, grid, block in items:
-        n = grid.n
-        c = np.ceil((block.boundaries() - grid.t0) * grid.sample_rate - 1e-9).astype(np.intp)
-        lo = np.minimum(np.maximum(c[:-1], 0), n - 1)
-        hi = np.minimum(np.maximum(c[1:], 1), n)  # exclusive
-        width = int((hi - lo).max())
-        # the moving average only where it is looked at (samples lo[0] .. lo[-1] + width
-        # - 1) plus the halfwidth on each side, so that every value is the whole
+    records), each as alone: the period bounds of all blocks with one number of periods
+    in one 2-D computation, the moving average per block (``np.convolve``, the same
+    values), then the extremes of all periods of all blocks located in one pass over the
+    averages laid end to end, and all parabolas fitted at once on the signals laid end
+    to end (each fit stays inside its own record)."""
+    by_periods: dict[int, list[int]] = {}
+    for k, (_, _, block) in enumerate(items):
+        by_periods.setdefault(block.n_periods, []).append(k)
+    order: list[int] = []
+    parts: list[tuple[np.ndarray, ...]] = []
+    for n_periods, ks in by_periods.items():
+        grids = [items[k][1] for k in ks]
+        blocks = [items[k][2] for k in ks]
+        n = np.array([g.n for g in grids])
+        t0 = np.array([g.t0 for g in grids])[:, None]
+        fs = np.array([g.sample_rate for g in grids])[:, None]
+        t_start = np.array([bl.t_start for bl in blocks])[:, None]
+        period = np.array([bl.period for bl in blocks])[:, None]
+        # as Block.boundaries(), row by row
+        c = np.ceil(((t_start + period * np.arange(n_periods + 1)) - t0) * fs - 1e-9).astype(np.intp)
+        lo = np.minimum(np.maximum(c[:, :-1], 0), (n - 1)[:, None])
+        hi = np.minimum(np.maximum(c[:, 1:], 1), n[:, None])  # exclusive
+        # the moving average only where it is looked at (samples lo[0] .. lo[-1] +
+        # width - 1) plus the halfwidth on each side, so that every value is the whole
         # record's average
-        first, last = int(lo[0]), min(n, int(lo[-1]) + width)
-        w0, w1 = max(0, first - halfwidth), min(n, last + halfwidth)
-        local = y[w0:w1]
-        if kernel is not None:
-            local = np.convolve(local, kernel, mode="same")
-        locals_.append(local)
-        starts.append(lo - w0 + base)
-        stops.append(hi - w0 + base)
-        clip.append(np.full(len(lo), last - 1 - w0 + base))
-        offsets.append(np.full(len(lo), w0 - base))
-        base += len(local)
-        if id(y) not in signals:
-            signals[id(y)] = len(ys)
-            ys.append(y)
-        y_of.append(signals[id(y)])
-    lo, hi = np.concatenate(starts), np.concatenate(stops)
+        last = np.minimum(n, lo[:, -1] + (hi - lo).max(axis=1))
+        w0 = np.maximum(0, lo[:, 0] - halfwidth)
+        w1 = np.minimum(n, last + halfwidth)
+        order += ks
+        parts.append((lo, hi, last, w0, w1))
+    lo, hi = (np.concatenate([p_[i].ravel() for p_ in parts]) for i in (0, 1))
+    last, w0, w1 = (np.concatenate([p_[i] for p_ in parts]) for i in (2, 3, 4))
+    kernel = np.full(2 * halfwidth + 1, 1.0 / (2 * halfwidth + 1)) if halfwidth > 0 else None
+    locals_ = []
+    for k, a, b in zip(order, w0.tolist(), w1.tolist(), strict=True):
+        local = items[k][0][a:b]
+        locals_.append(np.convolve(local, kernel, mode="same") if kernel is not None else local)
+    counts = np.array([items[k][2].n_periods for k in order])
+    owner = np.repeat(np.arange(len(order)), counts)  # the block of each period
+    shift = (w0 - (np.cumsum(w1 - w0) - (w1 - w0)))[owner]  # sample = averages index + shift
+    lo, hi = lo - shift, hi - shift
     width = int((hi - lo).max())
-    idx = np.minimum(lo[:, None] + np.arange(width), np.concatenate(clip)[:, None])
+    idx = np.minimum(lo[:, None] + np.arange(width), (last[owner] - 1 - shift)[:, None])
     vals = np.concatenate(locals_)[idx] if len(locals_) > 1 else locals_[0][idx]
     invalid = np.arange(width) >= (hi - lo)[:, None]
     rows = np.arange(len(lo))
@@ -399,12 +406,16 @@ def periods_max_min_batch(items, halfwidth: int = 0) -> list[tuple[np.ndarray, n
     jmax = idx[rows, vals.argmax(axis=1)]
     vals[invalid] = np.inf
     jmin = idx[rows, vals.argmin(axis=1)]
-    shift = np.concatenate(offsets)
-    counts = [len(st) for st in starts]
     # the signals laid end to end: extreme k is sample j[k] of signal ``sig[k]``
-    sig = np.repeat(y_of, counts)
+    signals: dict[int, int] = {}  # id of a signal -> its index in ``ys``
+    ys = []
+    for k in order:
+        if id(items[k][0]) not in signals:
+            signals[id(items[k][0])] = len(ys)
+            ys.append(items[k][0])
+    sig = np.array([signals[id(items[k][0])] for k in order])[owner]
     sig = np.concatenate([sig, sig])
-    j = np.concatenate([jmax, jmin]) + shift[np.r_[rows, rows]]
+    j = np.concatenate([jmax, jmin]) + np.concatenate([shift, shift])
     lengths = np.array([len(y) for y in ys])
     y_base = (np.cumsum(lengths) - lengths)[sig]
     flat = ys[0] if len(ys) == 1 else np.concatenate(ys)
@@ -413,9 +424,10 @@ def periods_max_min_batch(items, halfwidth: int = 0) -> list[tuple[np.ndarray, n
     else:
         ext = _refine_extremes(flat, j, halfwidth, np.repeat([1.0, -1.0], len(lo)),
                                y_base, lengths[sig])
-    out, k0, total = [], 0, len(lo)
-    for cnt in counts:
-        out.append((ext[k0:k0 + cnt], ext[total + k0:total + k0 + cnt]))
+    out: list[tuple[np.ndarray, np.ndarray] | None] = [None] * len(items)
+    total, k0 = len(lo), 0
+    for k, cnt in zip(order, counts.tolist(), strict=True):
+        out[k] = (ext[k0:k0 + cnt], ext[total + k0:total + k0 + cnt])
         k0 += cnt
     return out
 

@@ -35,7 +35,7 @@ from fdlab.processing.blocks import (
     phase_table,
     rotate_phasors,
 )
-from fdlab.processing.stats import median
+from fdlab.processing.stats import mean, median
 
 
 def friction_force(force: np.ndarray, acceleration: np.ndarray, mass: float) -> np.ndarray:
@@ -140,7 +140,8 @@ def block_phase_lag(force: np.ndarray, other: np.ndarray, grid: SampleGrid, bloc
 def _lag(F: complex, V: complex) -> float:
     if F == 0 or V == 0:
         return float("nan")
-    return float(np.angle(F / V))
+    z = F / V
+    return float(np.arctan2(z.imag, z.real))  # np.angle(z) without its wrapper
 
 
 def sliding_friction(Fr: np.ndarray, velocity: np.ndarray, fraction: float = 0.5) -> float:
@@ -246,9 +247,9 @@ def blocks_quantities(items, mass: float) -> list[BlockQuantities]:
             block = items[k][4]
             Frh, Vh, Fh = rotate_phasors(zc[:, b], zs[:, b], block, block.t_start - sub.t0)
             out[k] = BlockQuantities(
-                F0=float(F0_periods[k].mean()),
+                F0=mean(F0_periods[k]),
                 F0_periods=F0_periods[k],
-                Ed=float(Ed_periods[b].mean()),
+                Ed=mean(Ed_periods[b]),
                 Ed_periods=Ed_periods[b],
                 phase=_lag(Fh, Vh),
                 phase_friction=_lag(Fh, Frh),

@@ -20,6 +20,7 @@ from fdlab.processing.blocks import (
     whole_periods,
 )
 from fdlab.processing.quantities import blocks_quantities, displacement_drift
+from fdlab.processing.stats import mean, std1
 from fdlab.processing.stickslip import REGIMES, classify_regimes
 
 #: status of a record that was processed
@@ -142,7 +143,7 @@ def process_batch(records: list[RecordArrays], mass: float,
             q = next(quantities)
             half = len(q.F0_periods) // 2
             if half >= 1:
-                a, b = q.F0_periods[:half].mean(), q.F0_periods[-half:].mean()
+                a, b = mean(q.F0_periods[:half]), mean(q.F0_periods[-half:])
                 if abs(b - a) > params.steady_tol * max(abs(a), abs(b)):
                     res.drops.append(f"block {block.index}: transient: force amplitude "
                                      f"changes by {100 * (b / a - 1):+.1f} % within the block")
@@ -200,10 +201,10 @@ def _finish(pending: _Pending, mass: float, params: ProcessParams) -> RecordResu
     regime = max(REGIMES, key=regimes.count)
     last_block, last_q, _ = kept[-1]
     row.update(
-        F0_N=float(F0_periods.mean()),
-        F0_std_N=float(F0_periods.std(ddof=1)) if len(F0_periods) > 1 else 0.0,
-        Ed_J=float(Ed_periods.mean()),
-        Ed_std_J=float(Ed_periods.std(ddof=1)) if len(Ed_periods) > 1 else 0.0,
+        F0_N=mean(F0_periods),
+        F0_std_N=std1(F0_periods) if len(F0_periods) > 1 else 0.0,
+        Ed_J=mean(Ed_periods),
+        Ed_std_J=std1(Ed_periods) if len(Ed_periods) > 1 else 0.0,
         regime=regime,
         stick_fraction=_mean([r.stick_fraction for _, _, r in kept]),
         regime_confidence=_mean([r.confidence for _, _, r in kept]),

@@ -10,6 +10,8 @@ when the input holds a NaN.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -66,3 +68,16 @@ def grouped_medians(values: np.ndarray, groups: np.ndarray, n_groups: int) -> np
     nan = np.bincount(groups, weights=np.isnan(values), minlength=n_groups) > 0
     out[nan] = np.nan
     return out
+
+
+def mean(x: np.ndarray) -> float:
+    """``x.mean()`` of a 1-D float array without numpy's Python-level wrapper (the same
+    sum and division, so the same value)."""
+    return float(x.sum() / len(x))
+
+
+def std1(x: np.ndarray) -> float:
+    """``x.std(ddof=1)`` of a 1-D float array of at least two values, the same operations
+    as numpy's (mean, squared deviations, their sum over n - 1, square root)."""
+    d = x - x.sum() / len(x)
+    return math.sqrt((d * d).sum() / (len(x) - 1))

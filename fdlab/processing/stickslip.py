@@ -109,34 +109,27 @@ def _step_by_sort(x: np.ndarray) -> float:
     return float(d.min())
 
 
-#: bins of the distinct-value bound: about 4 x the block lengths of the rig (4-5 k samples)
-_HASH_BINS = 1 << 14
-
-
 def _many_distinct(x: np.ndarray) -> bool:
     """True when ``x`` provably holds more than ``len(x) // 2`` distinct values.
 
-    Without sorting: equal values have equal bit patterns (after ``+ 0.0``, which turns
-    -0.0 into 0.0), so they fall into the same of the ``_HASH_BINS`` bins given by their
-    lowest 14 bits, and the number of occupied bins (one ``bincount``) is a lower bound
-    of the number of distinct values. Float noise fills about 1 - exp(-n / bins) of the
-    bins; a quantised record fills few and goes on to the sort. False means "not shown",
-    never "not many"; NaNs (equal for ``np.unique``, not bit for bit) always give False.
+    Shown by its first ``len(x) // 2 + 1`` values being all distinct (one sort of half
+    the samples, cheaper than the sort of all of them that finds the step): float noise
+    passes, a quantised record repeats values at once and goes on to the full sort.
+    False means "not shown", never "not many"; NaNs (equal for ``np.unique``, not for
+    ``!=``) always give False, as does -0.0 beside 0.0 (equal, as for ``np.unique``).
     """
     x = np.asarray(x, dtype=float)
     return bool(_many_distinct_rows(x[None, :], finite=not np.isnan(x).any())[0])
 
 
 def _many_distinct_rows(x: np.ndarray, finite: bool) -> np.ndarray:
-    """:func:`_many_distinct` of each row of a 2-D array; ``finite=False`` gives False
-    for every row (a NaN anywhere: not shown). One ``bincount`` per row: a table of bins
-    for all rows at once would outgrow the cache and cost twice as much."""
+    """:func:`_many_distinct` of each row of a 2-D array (one sort for all rows);
+    ``finite=False`` gives False for every row (a NaN anywhere: not shown)."""
     rows, n = x.shape
-    if not finite or n < 8 or n // 2 >= _HASH_BINS:
+    if not finite or n < 8:
         return np.zeros(rows, dtype=bool)
-    bits = (x + 0.0).view(np.int64) & (_HASH_BINS - 1)
-    return np.array([np.count_nonzero(np.bincount(b, minlength=_HASH_BINS)) > n // 2
-                     for b in bits], dtype=bool)
+    head = np.sort(x[:, :n // 2 + 1], axis=1)
+    return (head[:, 1:] != head[:, :-1]).all(axis=1)
 
 
 def noise_sigma(x: np.ndarray) -> float:
