@@ -337,7 +337,8 @@ class _SnippetWriter:
     ``samples`` (rows x :data:`SNIPPET_KEYS`), and per record ``names`` with its rows
     ``start:stop``. Snippets are buffered and written every ``flush_rows`` rows, so that
     the file costs a few HDF5 calls per thousand records instead of a group and six
-    datasets per record (about 1 ms each record), and memory stays bounded.
+    datasets per record (about 1 ms each record), and memory stays bounded; the float32
+    table of a flush is built column by column from the buffered snippets.
     """
 
     def __init__(self, group: h5py.Group, flush_rows: int = 1 << 16) -> None:
@@ -349,16 +350,12 @@ class _SnippetWriter:
                                             chunks=(4096, len(SNIPPET_KEYS)), dtype=np.float32)
         self.names: list[str] = []
         self.bounds: list[int] = [0]
-        self._buffer: list[np.ndarray] = []
+        self._buffer: list[dict[str, np.ndarray]] = []
         self._buffered = 0
 
     def add(self, name: str, snippet: dict[str, np.ndarray]) -> None:
         n = len(snippet["t"])
-        block = np.full((n, len(SNIPPET_KEYS)), np.nan, dtype=np.float32)
-        for j, key in enumerate(SNIPPET_KEYS):
-            if key in snippet:
-                block[:, j] = snippet[key]
-        self._buffer.append(block)
+        self._buffer.append(snippet)
         self._buffered += n
         self.names.append(name)
         self.bounds.append(self.bounds[-1] + n)
@@ -368,7 +365,18 @@ class _SnippetWriter:
     def _flush(self) -> None:
         if not self._buffer:
             return
-        data = np.concatenate(self._buffer)
+        # one float32 table for the buffered snippets, column by column
+        data = np.full((self._buffered, len(SNIPPET_KEYS)), np.nan, dtype=np.float32)
+        for j, key in enumerate(SNIPPET_KEYS):
+            if all(key in snip for snip in self._buffer):
+                data[:, j] = np.concatenate([snip[key] for snip in self._buffer])
+            else:  # a column some records lack (displacement): record by record
+                row = 0
+                for snip in self._buffer:
+                    n = len(snip["t"])
+                    if key in snip:
+                        data[row:row + n, j] = snip[key]
+                    row += n
         start = self.samples.shape[0]
         self.samples.resize(start + len(data), axis=0)
         self.samples[start:] = data

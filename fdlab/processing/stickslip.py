@@ -149,7 +149,7 @@ def noise_sigmas(x: np.ndarray) -> np.ndarray:
     np.abs(d4, out=d4)
     mad = row_medians(d4, finite)
     sigma = 1.4826 * mad / np.sqrt(70.0)
-    floor = REL_FLOOR * np.abs(x).max(axis=1) if n else np.zeros(rows)
+    floor = REL_FLOOR * np.maximum(x.max(axis=1), -x.min(axis=1)) if n else np.zeros(rows)
     many = _many_distinct_rows(x, finite)
     step = [0.0 if m else _step_by_sort(row) for m, row in zip(many.tolist(), x, strict=True)]
     return np.array([max(s, q / np.sqrt(12.0), f)
