@@ -20,8 +20,10 @@ from fdlab.processing.blocks import (
     Block,
     SampleGrid,
     fundamentals,
+    interpolant_weights_rows,
     period_integrals,
     periods_max_min,
+    phase_sums,
 )
 from fdlab.processing.stats import grouped_medians, median, row_medians
 from fdlab.processing.stickslip import (
@@ -241,3 +243,20 @@ def test_reader_names_the_channel_whose_length_disagrees(tmp_path):
     with open_run(path) as run, pytest.raises(
             FdlabInputError, match=r"run\.h5: record r1\.vos, channel acceleration: not 512"):
         list(run.iter_records())
+
+
+def test_phase_sums_equal_the_dense_interpolant_weights():
+    """phase_sums (one product with the phase table plus corrections at the window ends)
+    against the weights of interpolant_weights_rows over the whole window."""
+    n, dt = 300, 1.0 / 2560
+    a = np.arange(n) * 0.1
+    cos_a, sin_a = np.cos(a), np.sin(a)
+    for lo_end in (0.0, 0.7, 1.0, 1.9, 2.5, 40.2):
+        for hi_end in (0.0, 0.3, 1.2, 2.6, 50.5):
+            ua = np.array([lo_end, RNG.uniform(0, 2)])
+            ub = np.array([n - 1 - hi_end, n - 1 - RNG.uniform(0, 2)])
+            ys = RNG.standard_normal((3, 2, n))
+            w = interpolant_weights_rows(ua, ub, n, dt)
+            zc, zs = phase_sums(ys, ua, ub, dt, cos_a, sin_a)
+            assert_allclose(zc, np.einsum("sbj,bj->sb", ys, w * cos_a), rtol=1e-12, atol=1e-15)
+            assert_allclose(zs, np.einsum("sbj,bj->sb", ys, w * sin_a), rtol=1e-12, atol=1e-15)

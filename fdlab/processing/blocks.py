@@ -171,21 +171,60 @@ def interpolant_weights(grid: SampleGrid, ta: float, tb: float) -> tuple[slice, 
 def interpolant_weights_rows(ua: np.ndarray, ub: np.ndarray, n: int, dt: float) -> np.ndarray:
     """:func:`interpolant_weights` of ``B`` spans ``[ua, ub]`` (in samples) of ``n``-sample
     windows, as ``(B, n)`` weights, zero outside each span's samples."""
-    rows = np.arange(len(ua))
+    return _weights_at(*_span_ends(ua, ub, n), np.arange(n), dt)
+
+
+def _span_ends(ua: np.ndarray, ub: np.ndarray, n: int):
+    """The samples before the ends of spans ``[ua, ub]`` and the fractions after them."""
     ia = np.minimum(np.maximum(np.floor(ua).astype(np.intp), 0), n - 2)
     ib = np.minimum(np.maximum(np.floor(ub).astype(np.intp), 0), n - 2)
-    aa, ab = ua - ia, ub - ib
-    j = np.arange(n)
-    w = ((j >= ia[:, None]) & (j < ib[:, None] + 1)).astype(float)
-    w[rows, ib + 1] = 0.0
-    w[rows, ia] = 0.5
-    w[rows, ib] = 0.5
-    w[rows[ib == ia], ia[ib == ia]] = 0.0
-    w[rows, ib] += ab - 0.5 * ab * ab
-    w[rows, ib + 1] += 0.5 * ab * ab
-    w[rows, ia] -= aa - 0.5 * aa * aa
-    w[rows, ia + 1] -= 0.5 * aa * aa
+    return ia, ib, ua - ia, ub - ib
+
+
+def _weights_at(ia, ib, aa, ab, cols: np.ndarray, dt: float) -> np.ndarray:
+    """The interpolant weights of the spans at the sorted columns ``cols``, which hold
+    every sample ``ia, ia + 1, ib, ib + 1`` of each span."""
+    rows = np.arange(len(ia))
+    at = (lambda p: p) if len(cols) and cols[-1] == len(cols) - 1 else (
+        lambda p: np.searchsorted(cols, p))
+    w = ((cols >= ia[:, None]) & (cols < ib[:, None] + 1)).astype(float)
+    w[rows, at(ib + 1)] = 0.0
+    w[rows, at(ia)] = 0.5
+    w[rows, at(ib)] = 0.5
+    same = ib == ia
+    w[rows[same], at(ia[same])] = 0.0
+    w[rows, at(ib)] += ab - 0.5 * ab * ab
+    w[rows, at(ib + 1)] += 0.5 * ab * ab
+    w[rows, at(ia)] -= aa - 0.5 * aa * aa
+    w[rows, at(ia + 1)] -= 0.5 * aa * aa
     return dt * w
+
+
+def phase_sums(ys: np.ndarray, ua: np.ndarray, ub: np.ndarray, dt: float,
+               cos_a: np.ndarray, sin_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``sum_j ys[s, b, j] w[b, j] cos_a[j]`` and the same with ``sin_a``, ``(S, B)``, for
+    the interpolant weights ``w`` of the spans ``[ua[b], ub[b]]`` (in samples) of the
+    ``n``-sample windows ``ys`` ``(S, B, n)``: what :func:`fundamentals` sums.
+
+    Inside a span every weight is ``dt``, so the sums are ``dt`` times one matrix
+    product of all rows with the phase table, corrected at the few samples at both
+    ends of the windows where the weight differs (the partial sample intervals, and
+    zero outside the span); rows whose spans end farther in fall back to the full
+    weights.
+    """
+    nsig, nb, n = ys.shape
+    edge = 4
+    ia, ib, aa, ab = _span_ends(ua, ub, n)
+    if n < 2 * edge or ia.max() + 1 >= edge or ib.min() < n - edge:
+        w = _weights_at(ia, ib, aa, ab, np.arange(n), dt)
+        return (np.einsum("sbj,bj->sb", ys, w * cos_a), np.einsum("sbj,bj->sb", ys, w * sin_a))
+    cols = np.r_[0:edge, n - edge:n]
+    corr = _weights_at(ia, ib, aa, ab, cols, dt) - dt  # (B, 2 edge)
+    flat = ys.reshape(nsig * nb, n)
+    ends = ys[..., cols]
+    zc = dt * (flat @ cos_a).reshape(nsig, nb) + np.einsum("sbe,be->sb", ends, corr * cos_a[cols])
+    zs = dt * (flat @ sin_a).reshape(nsig, nb) + np.einsum("sbe,be->sb", ends, corr * sin_a[cols])
+    return zc, zs
 
 
 #: grids longer than this get no cached phase table (memory: 16 bytes per sample)

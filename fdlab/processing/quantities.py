@@ -27,11 +27,11 @@ from fdlab.processing.blocks import (
     SampleGrid,
     _around,
     fundamentals,
-    interpolant_weights_rows,
     period_integrals,
     period_integrals_rows,
     periods_max_min,
     periods_max_min_batch,
+    phase_sums,
     phase_table,
     rotate_phasors,
 )
@@ -236,11 +236,8 @@ def blocks_quantities(items, mass: float) -> list[BlockQuantities]:
         Ed_periods = ints[4] - Fr_mean[:, None] * ints[1]
         # fundamentals of F, v and F_r over the whole periods (as blocks.fundamentals)
         t_end = np.array([bl.t_end for bl in blocks])
-        weights = interpolant_weights_rows((t_start - sub_t0) * fs, (t_end - sub_t0) * fs,
-                                           key[0], 1.0 / fs)
-        cos_a, sin_a = phase_table(members[0][2], period)
-        zc = np.einsum("sbj,bj->sb", stack[:3], weights * cos_a)
-        zs = np.einsum("sbj,bj->sb", stack[:3], weights * sin_a)
+        zc, zs = phase_sums(stack[:3], (t_start - sub_t0) * fs, (t_end - sub_t0) * fs,
+                            1.0 / fs, *phase_table(members[0][2], period))
         friction = sliding_frictions(stack[0][:, i0:i1] - Fr_mean[:, None],
                                      stack[1][:, i0:i1] - v_mean[:, None])
         for b, (k, _, sub, _, _) in enumerate(members):

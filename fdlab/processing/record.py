@@ -21,7 +21,7 @@ from fdlab.processing.blocks import (
 )
 from fdlab.processing.quantities import blocks_quantities, displacement_drift
 from fdlab.processing.stats import mean, std1
-from fdlab.processing.stickslip import REGIMES, classify_regimes
+from fdlab.processing.stickslip import REGIMES, classify_regimes_stacked
 
 #: status of a record that was processed
 OK = "ok"
@@ -156,15 +156,15 @@ def process_batch(records: list[RecordArrays], mass: float,
         for k, (block, _, _) in enumerate(res.kept):
             s = block.sample_slice(res.grid)
             groups.setdefault((s.stop - s.start, P), []).append((res, k))
-    for (_, P), members in groups.items():
-        acc, vel = [], []
-        for res, k in members:
+    for (length, P), members in groups.items():
+        # velocity rows, then acceleration rows, offsets removed, in one array
+        va = np.empty((2 * len(members), length))
+        for i, (res, k) in enumerate(members):
             block, q, _ = res.kept[k]
             s = block.sample_slice(res.grid)
-            acc.append(res.rec.acceleration[s] - q.accel_mean)
-            vel.append(res.rec.velocity[s] - q.velocity_mean)
-        for (res, k), r in zip(members, classify_regimes(np.stack(acc), np.stack(vel), P),
-                               strict=True):
+            np.subtract(res.rec.velocity[s], q.velocity_mean, out=va[i])
+            np.subtract(res.rec.acceleration[s], q.accel_mean, out=va[len(members) + i])
+        for (res, k), r in zip(members, classify_regimes_stacked(va, P), strict=True):
             res.kept[k][2] = r
     return [res if isinstance(res, RecordResult) else _finish(res, mass, params)
             for res in results]

@@ -31,18 +31,23 @@ def median(x: np.ndarray) -> float:
     return float((part[:k].max() + part[k]) / 2.0)
 
 
-def row_medians(x: np.ndarray, finite: bool = False) -> np.ndarray:
+def row_medians(x: np.ndarray, finite: bool = False, overwrite: bool = False) -> np.ndarray:
     """:func:`median` of each row of a 2-D array (one partition for all rows).
 
     ``finite=True`` says that the caller has checked ``x`` holds no NaN (the NaN check
-    is then skipped; the values are the same)."""
+    is then skipped; the values are the same); ``overwrite=True`` partitions ``x`` (a
+    float64 array) in place instead of a copy (each row keeps its values, reordered)."""
     x = np.asarray(x, dtype=float)
     rows, n = x.shape
     if n == 0:
         return np.full(rows, np.nan)
     k = n // 2
-    part = np.partition(x, k, axis=1)
-    out = part[:, k] if n % 2 else (part[:, :k].max(axis=1) + part[:, k]) / 2.0
+    if overwrite:
+        x.partition(k, axis=1)
+        part = x
+    else:
+        part = np.partition(x, k, axis=1)
+    out = part[:, k].copy() if n % 2 else (part[:, :k].max(axis=1) + part[:, k]) / 2.0
     if not finite:
         out[np.isnan(part[:, k:]).any(axis=1)] = np.nan
     return out

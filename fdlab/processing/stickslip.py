@@ -145,9 +145,10 @@ def noise_sigmas(x: np.ndarray) -> np.ndarray:
     # finite rows: no NaN checks in the medians (the same values), one bincount
     finite = bool(np.isfinite(x).all())
     d4 = np.diff(x, n=4, axis=1)  # x[4:] - 4 x[3:-1] + 6 x[2:-2] - 4 x[1:-3] + x[:-4]
-    d4 -= row_medians(d4, finite)[:, None]
+    # the medians partition d4 in place: only each row's set of values matters
+    d4 -= row_medians(d4, finite, overwrite=True)[:, None]
     np.abs(d4, out=d4)
-    mad = row_medians(d4, finite)
+    mad = row_medians(d4, finite, overwrite=True)
     sigma = 1.4826 * mad / np.sqrt(70.0)
     floor = REL_FLOOR * np.maximum(x.max(axis=1), -x.min(axis=1)) if n else np.zeros(rows)
     many = _many_distinct_rows(x, finite)
@@ -234,12 +235,20 @@ def classify_regimes(
     two samples outside the band in one row), and a run of rest belongs to the last
     passage that starts at or before it in its own row.
     """
-    a = np.asarray(acceleration, dtype=float)
     v = np.asarray(velocity, dtype=float)
-    rows, n = v.shape
+    a = np.asarray(acceleration, dtype=float)
+    return classify_regimes_stacked(np.concatenate([v, a]), samples_per_period, k_sigma)
+
+
+def classify_regimes_stacked(va: np.ndarray, samples_per_period: float,
+                             k_sigma: float = K_SIGMA) -> list[RegimeResult]:
+    """:func:`classify_regimes` of ``va``, the velocity rows of the blocks followed by
+    their acceleration rows (``2 B`` rows), as the noise estimate takes them."""
+    rows, n = va.shape[0] // 2, va.shape[1]
+    v, a = va[:rows], va[rows:]
     smooth = max(1, int(round(samples_per_period / 64.0)) | 1)
     min_run = max(3, int(round(samples_per_period / 200.0)))
-    sig = noise_sigmas(np.concatenate([v, a]))
+    sig = noise_sigmas(va)
     sig_v, sig_a = sig[:rows] / np.sqrt(smooth), sig[rows:] / np.sqrt(SMOOTH_A)
     vs, as_ = _moving_average_rows(v, smooth), _moving_average_rows(a, SMOOTH_A)
     v_tol, a_tol = k_sigma * sig_v, k_sigma * sig_a
