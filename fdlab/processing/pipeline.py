@@ -20,7 +20,6 @@ import json
 import math
 import os
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -134,14 +133,12 @@ def process_run(
     if out.exists() and not out.is_dir():
         raise FdlabInputError(f"{out}: exists and is not a folder; choose another -o")
     out.mkdir(parents=True, exist_ok=True)
-    # the input's SHA-256 in a second thread while the records are processed: hashlib
-    # releases the GIL while it hashes, so on two cores it costs no wall time
-    hasher = ThreadPoolExecutor(max_workers=1)
-    sha_future = hasher.submit(file_sha256, run_path)
-    try:
-        table, summary, drop_log = _process_records(run_path, out, params, sha_future, progress)
-    finally:
-        hasher.shutdown(wait=True, cancel_futures=True)
+    # the input's SHA-256 before the records, in this thread: hashed in a second thread
+    # beside the processing it hid ~0.2 ms/record of wall time when a core was free, but
+    # cost 0.05-0.15 ms/record more CPU (the two contend for cache and memory bandwidth)
+    # and no wall time was saved while the other core was busy
+    sha = file_sha256(run_path)
+    table, summary, drop_log = _process_records(run_path, out, params, sha, progress)
     files = [out / "results.h5"]
     files.append(_write_csv(out / "records.csv", table))
     files.append(write_text_atomic(out / "threshold.json", json.dumps(summary, indent=2, default=_json_default) + "\n"))
@@ -161,7 +158,7 @@ def process_run(
 BATCH_RECORDS = 16
 
 
-def _process_records(run_path: Path, out: Path, params: ProcessParams, sha_future,
+def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
                      progress) -> tuple[pd.DataFrame, dict, list[tuple[str, str]]]:
     """Stream the records through process_batch; write results.h5; the table and summary."""
     rows: list[dict] = []
@@ -207,7 +204,7 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha_futur
             snippets.close()
             table = pd.DataFrame(rows)
             table = _finish_table(table, mass)
-            summary = _summarise(table, mass, run_path, sha_future.result(), params, drop_log)
+            summary = _summarise(table, mass, run_path, sha, params, drop_log)
             _write_h5_table(h5, table, summary)
     return table, summary, drop_log
 

@@ -213,18 +213,31 @@ class RunFile:
     @property
     def record_names(self) -> list[str]:
         """Record group names in manifest order."""
-        return [name for name, _ in self._index()]
+        return [name for name, _, _ in self._index(meta=False)]
 
-    def _index(self) -> list[tuple[str, np.void]]:
-        """(name, numeric fields of its ``record`` compound) of every record, in manifest
-        order. The compound is read once here and handed to :meth:`_read_record`:
-        opening it decodes its 13-field type, the dearest attribute access of a record
-        (~45 us), so reading it again per record would cost that twice. A few numbers
-        per record, like the one row per record that the processing keeps."""
+    def _index(self, meta: bool = True) -> list[tuple[str, np.void, tuple | None]]:
+        """(name, numeric fields of its ``record`` compound, its manifest attributes or
+        None) of every record, in manifest order, read in one pass over the groups and
+        handed to :meth:`_read_record`, which then only reads the samples: the first
+        attribute read of a group decodes its header (opening the 13-field compound
+        alone costs ~45 us), so a second pass over the attributes would cost that twice.
+        A few values per record, like the one row per record that the processing keeps.
+        """
         gid = self._f["records"].id
-        fields = [(n, self._attrs.read(h5g.open(gid, n.encode()), b"record", _RECORD_NUMERIC))
-                  for n in self._f["records"]]
-        return sorted(fields, key=lambda nf: int(nf[1]["manifest_index"]))
+        rows = []
+        for n in self._f["records"]:
+            g = h5g.open(gid, n.encode())
+            rows.append((n, self._attrs.read(g, b"record", _RECORD_NUMERIC),
+                         self._manifest_attrs(g) if meta else None))
+        return sorted(rows, key=lambda row: int(row[1]["manifest_index"]))
+
+    def _manifest_attrs(self, g) -> tuple:
+        """source_file, source_sha256, series, excitation_hz, drive_v, direction, sequence
+        of the open record group ``g``."""
+        at = self._attrs
+        return (at.text(g, b"source_file"), at.text(g, b"source_sha256"), at.text(g, b"series"),
+                float(at.read(g, b"excitation_hz")), float(at.read(g, b"drive_v")),
+                at.text(g, b"direction"), int(at.read(g, b"sequence")))
 
     def record_attrs(self, name: str) -> dict:
         """The attributes of one record group, compound ``record`` fields merged in (no
@@ -243,10 +256,12 @@ class RunFile:
         g = h5g.open(self._f["records"].id, name.encode())
         return self._read_record(name, g, self._attrs.read(g, b"record", _RECORD_NUMERIC))
 
-    def _read_record(self, name: str, g, r: np.void) -> RunRecord:
+    def _read_record(self, name: str, g, r: np.void, meta: tuple | None = None) -> RunRecord:
         """:meth:`read_record` of the open group ``g`` whose numeric ``record`` fields
-        are ``r``."""
+        are ``r`` (and manifest attributes ``meta``, read here when None)."""
         at = self._attrs
+        file, sha256, series, excitation_hz, drive_v, direction, sequence = (
+            self._manifest_attrs(g) if meta is None else meta)
         n = int(r["n_samples"])
         channels = {}
         for role in ROLES:
@@ -274,10 +289,9 @@ class RunFile:
         else:
             overload = clipped = dict.fromkeys(present, False)
         return RunRecord(
-            name=name, file=at.text(g, b"source_file"), sha256=at.text(g, b"source_sha256"),
-            series=at.text(g, b"series"), excitation_hz=float(at.read(g, b"excitation_hz")),
-            drive_v=float(at.read(g, b"drive_v")), direction=at.text(g, b"direction"),
-            sequence=int(at.read(g, b"sequence")), manifest_index=int(r["manifest_index"]),
+            name=name, file=file, sha256=sha256, series=series, excitation_hz=excitation_hz,
+            drive_v=drive_v, direction=direction, sequence=sequence,
+            manifest_index=int(r["manifest_index"]),
             sample_rate=float(r["sample_rate_hz"]), t0=float(r["t0_s"]),
             force=channels["force"], acceleration=channels["acceleration"],
             velocity=channels["velocity"], displacement=channels.get("displacement"),
@@ -298,17 +312,15 @@ class RunFile:
             False skips records with overload or clipping.
         """
         gid = self._f["records"].id
-        at = self._attrs
-        for name, r in self._index():
+        for name, r, meta in self._index():
             if not include_flagged and int(r["flagged"]):
                 continue
-            g = h5g.open(gid, name.encode())
-            if series is not None and at.text(g, b"series") != series:
+            if series is not None and meta[2] != series:
                 continue
-            if excitation_hz is not None and not math.isclose(
-                    float(at.read(g, b"excitation_hz")), excitation_hz, rel_tol=1e-9):
+            if excitation_hz is not None and not math.isclose(meta[3], excitation_hz,
+                                                              rel_tol=1e-9):
                 continue
-            yield self._read_record(name, g, r)
+            yield self._read_record(name, h5g.open(gid, name.encode()), r, meta)
 
     def __len__(self) -> int:
         return len(self._f["records"])
