@@ -227,9 +227,12 @@ def _finish_table(table: pd.DataFrame, mass: float) -> pd.DataFrame:
 
 
 def _sweeps(table: pd.DataFrame):
-    ok = table[table["status"] == OK]
-    for key, sub in ok.groupby(list(SWEEP_KEYS), sort=True):
-        yield dict(zip(SWEEP_KEYS, key, strict=True)), sub
+    """(series/frequency/direction, row positions in ``table``) of each sweep of the
+    accepted records, in sorted order (``groupby(sort=True)``), rows in table order."""
+    ok = np.flatnonzero((table["status"] == OK).to_numpy())
+    groups = table.iloc[ok].groupby(list(SWEEP_KEYS), sort=True).indices
+    for key in sorted(groups):
+        yield dict(zip(SWEEP_KEYS, key, strict=True)), ok[groups[key]]
 
 
 def _summarise(table: pd.DataFrame, mass: float, run_path: Path, sha: str,
@@ -237,29 +240,33 @@ def _summarise(table: pd.DataFrame, mass: float, run_path: Path, sha: str,
     """Thresholds and optima per sweep; fills f_r and f_r_scaling in ``table``."""
     sweeps = []
     # f_r and its scaling filled in per sweep, written to the table once (a .loc
-    # assignment per sweep costs ~0.5 ms)
+    # assignment per sweep costs ~0.5 ms); the columns as arrays (a DataFrame column
+    # lookup per sweep and column costs ~30 us)
     f_r_all = table["f_r"].to_numpy(dtype=float, copy=True)
     scaling_all = table["f_r_scaling"].to_numpy(dtype=object, copy=True)
-    for key, sub in _sweeps(table):
+    col = {c: table[c].to_numpy() for c in (
+        "F0_N", "regime", "stick_fraction", "regime_confidence", "drive_v", "file",
+        "crossing_accel", "e_d", "phase_friction_rad", "friction_N_direct")}
+    for key, rows in _sweeps(table):
+        sub = {c: v[rows] for c, v in col.items()}
         th = find_threshold(sub["F0_N"], sub["regime"], sub["stick_fraction"],
                             sub["regime_confidence"], sub["drive_v"], sub["file"],
                             sub["crossing_accel"])
         f_r = scaled_friction(sub["F0_N"], th)
-        rows = table.index.get_indexer(sub.index)
         f_r_all[rows] = f_r
         scaling_all[rows] = "threshold" if th.scaled else "unscaled"
-        entry = {**key, "n_records": int(len(sub)), **th.to_dict()}
+        entry = {**key, "n_records": int(len(rows)), **th.to_dict()}
         if th.scaled:
             opt = measured_optimum(f_r, sub["e_d"], ED_MAX, F_OPT)
-            k = int(np.nanargmax(sub["e_d"].to_numpy()))
+            k = int(np.nanargmax(sub["e_d"].astype(float)))
             entry["optimum"] = {
                 **opt.__dict__,
                 "e_d_theory": ED_MAX,
                 "f_r_theory": F_OPT,
-                "phase_friction_at_max_rad": float(sub["phase_friction_rad"].iloc[k]),
+                "phase_friction_at_max_rad": float(sub["phase_friction_rad"][k]),
                 "phase_theory_rad": PHASE_OPT,
             }
-        direct = sub["friction_N_direct"].to_numpy(float)
+        direct = sub["friction_N_direct"].astype(float)
         entry["friction_N_direct_median"] = float(np.nanmedian(direct)) if np.isfinite(direct).any() else math.nan
         sweeps.append(entry)
     table["f_r"] = f_r_all

@@ -33,7 +33,7 @@ stick-slip (low F0) to continuous sliding (high F0) at ``F0|threshold``, where
 from __future__ import annotations
 
 import functools
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -92,7 +92,11 @@ class SweepThreshold:
         return self.status == "transition"
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The fields as a dict (the evidence entries copied), as ``dataclasses.asdict``
+        gives them, without its recursive deep copy of every value."""
+        d = dict(self.__dict__)
+        d["evidence"] = [dict(e) for e in self.evidence]
+        return d
 
 
 def _split(F0: np.ndarray, sliding: np.ndarray, weight: np.ndarray) -> tuple[int, float]:
