@@ -262,15 +262,10 @@ def test_phase_sums_equal_the_dense_interpolant_weights():
             assert_allclose(zs, np.einsum("sbj,bj->sb", ys, w * sin_a), rtol=1e-12, atol=1e-15)
 
 
-def test_interpolation_at_the_period_boundaries_is_np_interp_over_the_window():
-    from fdlab.processing.quantities import _interp_at_boundaries
 
-    for P in (2.5, 3.7, 12.3, 196.9):
-        grid = SampleGrid(600, 2560.0, float(RNG.uniform(-0.05, 0.05)))
-        y = RNG.standard_normal(grid.n)
-        for _ in range(20):
-            start = grid.t0 + RNG.uniform(1, 40) / grid.sample_rate
-            b = start + P / grid.sample_rate * np.arange(int(400 // P))
-            lo, hi = int(RNG.integers(0, 2)), grid.n - int(RNG.integers(0, 2))
-            want = np.interp(b, grid.times()[lo:hi], y[lo:hi])
-            assert np.array_equal(_interp_at_boundaries(b, y, grid, lo, hi), want)
+def test_mean_and_std1_are_numpys_bit_for_bit():
+    from fdlab.processing.stats import mean, std1
+
+    for n in range(2, 80):
+        x = RNG.standard_normal(n) * RNG.uniform(1e-3, 1e3) + RNG.uniform(-5, 5)
+        assert mean(x) == float(x.mean()) and std1(x) == float(x.std(ddof=1))

@@ -276,7 +276,8 @@ def displacement_drift(displacement: np.ndarray, grid: SampleGrid, block: Block,
     b = block.boundaries()
     s = block.sample_slice(grid)
     lo, hi = max(0, s.start - 1), min(grid.n, s.stop + 1)
-    xb = _interp_at_boundaries(b, displacement, grid, lo, hi)
+    t = grid.t0 + np.arange(lo, hi) / grid.sample_rate  # = grid.times()[lo:hi]
+    xb = np.interp(b, t, displacement[lo:hi])
     b_mean = mean(b)
     tc = b - b_mean
     intercept = mean(xb)
@@ -284,22 +285,4 @@ def displacement_drift(displacement: np.ndarray, grid: SampleGrid, block: Block,
     t_mean = grid.t0 + (s.start + s.stop - 1) / (2.0 * grid.sample_rate)  # of the samples
     offset = mean(displacement[s]) - (intercept + slope * (t_mean - b_mean))
     k = s.start + first
-    t = grid.t0 + np.arange(k, s.stop) / grid.sample_rate  # = grid.times()[k:s.stop]
-    return slope, displacement[k:s.stop] - (intercept + slope * (t - b_mean)) - offset
-
-
-def _interp_at_boundaries(b: np.ndarray, y: np.ndarray, grid: SampleGrid, lo: int,
-                          hi: int) -> np.ndarray:
-    """``np.interp(b, grid.times()[lo:hi], y[lo:hi])`` from the samples next to each of
-    the sorted times ``b`` only (and the window's ends, where np.interp clamps): each
-    time is bracketed by the same two samples at the same times, so the values are the
-    same; the whole window when the neighbourhoods overlap (< 4 samples apart)."""
-    near = np.floor((b - grid.t0) * grid.sample_rate).astype(np.intp)
-    idx = np.concatenate(([lo], (near[:, None] + np.arange(-1, 3)).ravel(), [hi - 1]))
-    np.clip(idx, lo, hi - 1, out=idx)
-    step = idx[1:] - idx[:-1]
-    if (step < 0).any():
-        idx = np.arange(lo, hi)
-    else:
-        idx = idx[np.concatenate(([True], step > 0))]
-    return np.interp(b, grid.t0 + idx / grid.sample_rate, y[idx])
+    return slope, displacement[k:s.stop] - (intercept + slope * (t[k - lo:s.stop - lo] - b_mean)) - offset

@@ -78,11 +78,15 @@ def grouped_medians(values: np.ndarray, groups: np.ndarray, n_groups: int) -> np
 def mean(x: np.ndarray) -> float:
     """``x.mean()`` of a 1-D float array without numpy's Python-level wrapper (the same
     sum and division, so the same value)."""
-    return float(x.sum() / len(x))
+    return float(_add(x) / len(x))
 
 
 def std1(x: np.ndarray) -> float:
     """``x.std(ddof=1)`` of a 1-D float array of at least two values, the same operations
     as numpy's (mean, squared deviations, their sum over n - 1, square root)."""
-    d = x - x.sum() / len(x)
-    return math.sqrt((d * d).sum() / (len(x) - 1))
+    d = x - _add(x) / len(x)
+    return math.sqrt(_add(d * d) / (len(x) - 1))
+
+
+#: ``x.sum()`` of a 1-D array is ``np.add.reduce(x)`` behind a Python wrapper
+_add = np.add.reduce

@@ -263,11 +263,19 @@ def classify_regimes_stacked(va: np.ndarray, samples_per_period: float,
     a_peak = abs_a.max(axis=1) if n else np.zeros(rows)
     all_stick = band.all(axis=1) | (stick_fraction >= STICK_ALL)
 
-    # events: passages of v through its band between two samples outside it (one row)
-    side = ((vs > v_tol[:, None]).astype(np.int8) - (vs < -v_tol[:, None])).ravel()
-    out = np.flatnonzero(side)
-    p, q = out[:-1], out[1:]
-    is_event = (q - p > 1) | (side[p] != side[q])
+    # events: passages of v through its band between two samples outside it (one row);
+    # side: +1 above the band, -1 below, 0 inside. Where vs and the band are finite,
+    # outside the band is where ``band`` is False and the side is the sign of vs
+    if np.isfinite(v_tol).all() and np.isfinite(vs).all():
+        out = np.flatnonzero(~band)
+        side = np.where(vs.ravel()[out] > 0, 1, -1).astype(np.int8)
+        p, q = out[:-1], out[1:]
+        is_event = (q - p > 1) | (side[:-1] != side[1:])
+    else:
+        full = ((vs > v_tol[:, None]).astype(np.int8) - (vs < -v_tol[:, None])).ravel()
+        out = np.flatnonzero(full)
+        p, q = out[:-1], out[1:]
+        is_event = (q - p > 1) | (full[p] != full[q])
     # no passage from one row's last sample outside the band to the next row's first
     cut = np.searchsorted(out, np.arange(1, rows) * n)  # first sample out of row >= r
     cut = cut[(cut >= 1) & (cut < len(out))]
