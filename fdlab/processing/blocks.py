@@ -70,9 +70,13 @@ class Block:
 
     def sample_slice(self, grid: SampleGrid) -> slice:
         """The samples with ``t_start <= t <= t_end`` (the interior of the block)."""
-        lo = max(0, math.ceil((self.t_start - grid.t0) * grid.sample_rate - 1e-9))
-        hi = min(grid.n, math.floor((self.t_end - grid.t0) * grid.sample_rate + 1e-9) + 1)
-        return slice(lo, hi)
+        return slice(*self.sample_bounds(grid.n, grid.sample_rate, grid.t0))
+
+    def sample_bounds(self, n: int, sample_rate: float, t0: float) -> tuple[int, int]:
+        """:meth:`sample_slice` (start, stop) on ``n`` samples at ``t0 + i / sample_rate``."""
+        lo = max(0, math.ceil((self.t_start - t0) * sample_rate - 1e-9))
+        hi = min(n, math.floor((self.t_end - t0) * sample_rate + 1e-9) + 1)
+        return lo, hi
 
 
 @dataclass
@@ -93,9 +97,15 @@ class DropLog:
 
 def _around(grid: SampleGrid, block: Block) -> tuple[slice, SampleGrid]:
     """The samples covering the block plus one on each side, and their grid."""
-    inner = block.sample_slice(grid)
-    lo, hi = max(0, inner.start - 1), min(grid.n, inner.stop + 1)
-    return slice(lo, hi), SampleGrid(hi - lo, grid.sample_rate, grid.t0 + lo / grid.sample_rate)
+    lo, hi, t0 = around_bounds(block, grid.n, grid.sample_rate, grid.t0)
+    return slice(lo, hi), SampleGrid(hi - lo, grid.sample_rate, t0)
+
+
+def around_bounds(block: Block, n: int, sample_rate: float, t0: float) -> tuple[int, int, float]:
+    """:func:`_around` as (start, stop, time of the start sample), without objects."""
+    lo, hi = block.sample_bounds(n, sample_rate, t0)
+    lo, hi = max(0, lo - 1), min(n, hi + 1)
+    return lo, hi, t0 + lo / sample_rate
 
 
 def period_integrals(y: np.ndarray, grid: SampleGrid, block: Block) -> np.ndarray:

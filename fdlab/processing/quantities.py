@@ -25,7 +25,7 @@ import numpy as np
 from fdlab.processing.blocks import (
     Block,
     SampleGrid,
-    _around,
+    around_bounds,
     fundamentals,
     period_integrals,
     period_integrals_rows,
@@ -208,27 +208,29 @@ def blocks_quantities(items, mass: float) -> list[BlockQuantities]:
     """
     out: list[BlockQuantities | None] = [None] * len(items)
     F0_periods = force_amplitudes_periods(items)
-    groups: dict[tuple, list[tuple[int, slice, SampleGrid, slice, SampleGrid]]] = {}
+    # (item, window start and stop, time of the window's first sample and of the first
+    # sample of the period integrals' samples in it) by window layout
+    groups: dict[tuple, list[tuple[int, int, int, float, float]]] = {}
     for k, (_, _, _, grid, block, _) in enumerate(items):
-        s = block.sample_slice(grid)
-        lo, hi = max(0, s.start - 1), min(grid.n, s.stop + 1)  # what the integrals look at
-        sub = SampleGrid(hi - lo, grid.sample_rate, grid.t0 + lo / grid.sample_rate)
-        s2, sub2 = _around(sub, block)  # the samples of the period integrals in ``sub``
-        key = (hi - lo, s.start - lo, s.stop - lo, s2.start, s2.stop, grid.sample_rate,
-               block.period, block.n_periods)
-        groups.setdefault(key, []).append((k, slice(lo, hi), sub, s2, sub2))
+        fs = grid.sample_rate
+        s0, s1 = block.sample_bounds(grid.n, fs, grid.t0)
+        lo, hi = max(0, s0 - 1), min(grid.n, s1 + 1)  # what the integrals look at
+        sub_t0 = grid.t0 + lo / fs
+        j0, j1, sub2_t0 = around_bounds(block, hi - lo, fs, sub_t0)  # as _around(sub)
+        key = (hi - lo, s0 - lo, s1 - lo, j0, j1, fs, block.period, block.n_periods)
+        groups.setdefault(key, []).append((k, lo, hi, sub_t0, sub2_t0))
     for key, members in groups.items():
-        _, i0, i1, j0, j1, fs, period, n_periods = key
-        stack = np.empty((5, len(members), key[0]))  # F_r, v, F, a, F_r v per block
-        for b, (k, win, _, _, _) in enumerate(members):
+        width, i0, i1, j0, j1, fs, period, n_periods = key
+        stack = np.empty((5, len(members), width))  # F_r, v, F, a, F_r v per block
+        for b, (k, lo, hi, _, _) in enumerate(members):
             force, acceleration, velocity = items[k][:3]
-            stack[2, b], stack[3, b], stack[1, b] = force[win], acceleration[win], velocity[win]
+            stack[2, b], stack[3, b], stack[1, b] = force[lo:hi], acceleration[lo:hi], velocity[lo:hi]
         np.subtract(stack[2], mass * stack[3], out=stack[0])  # Eq. 18
         np.multiply(stack[0], stack[1], out=stack[4])
         blocks = [items[k][4] for k, *_ in members]
         t_start = np.array([bl.t_start for bl in blocks])
-        sub_t0 = np.array([m[2].t0 for m in members])
-        sub2_t0 = np.array([m[4].t0 for m in members])
+        sub_t0 = np.array([m[3] for m in members])
+        sub2_t0 = np.array([m[4] for m in members])
         u = ((t_start[:, None] + period * np.arange(n_periods + 1)) - sub2_t0[:, None]) * fs
         ints = period_integrals_rows(stack[..., j0:j1], u, 1.0 / fs)
         means = ints[:4].sum(axis=-1) / (n_periods * period)
@@ -237,12 +239,12 @@ def blocks_quantities(items, mass: float) -> list[BlockQuantities]:
         # fundamentals of F, v and F_r over the whole periods (as blocks.fundamentals)
         t_end = np.array([bl.t_end for bl in blocks])
         zc, zs = phase_sums(stack[:3], (t_start - sub_t0) * fs, (t_end - sub_t0) * fs,
-                            1.0 / fs, *phase_table(members[0][2], period))
+                            1.0 / fs, *phase_table(SampleGrid(width, fs), period))
         friction = sliding_frictions(stack[0][:, i0:i1] - Fr_mean[:, None],
                                      stack[1][:, i0:i1] - v_mean[:, None])
-        for b, (k, _, sub, _, _) in enumerate(members):
+        for b, (k, _, _, t0_window, _) in enumerate(members):
             block = items[k][4]
-            Frh, Vh, Fh = rotate_phasors(zc[:, b], zs[:, b], block, block.t_start - sub.t0)
+            Frh, Vh, Fh = rotate_phasors(zc[:, b], zs[:, b], block, block.t_start - t0_window)
             out[k] = BlockQuantities(
                 F0=mean(F0_periods[k]),
                 F0_periods=F0_periods[k],
