@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 #: default number of whole excitation periods per block (the paper records 25)
 PERIODS_PER_BLOCK = 25
@@ -445,16 +446,28 @@ def periods_max_min_batch(items, halfwidth: int = 0) -> list[tuple[np.ndarray, n
     counts = np.array([items[k][2].n_periods for k in order])
     owner = np.repeat(np.arange(len(order)), counts)  # the block of each period
     shift = (w0 - (np.cumsum(w1 - w0) - (w1 - w0)))[owner]  # sample = averages index + shift
-    lo, hi = lo - shift, hi - shift
-    width = int((hi - lo).max())
-    idx = np.minimum(lo[:, None] + np.arange(width), (last[owner] - 1 - shift)[:, None])
-    vals = np.concatenate(locals_)[idx] if len(locals_) > 1 else locals_[0][idx]
-    invalid = np.arange(width) >= (hi - lo)[:, None]
-    rows = np.arange(len(lo))
-    vals[invalid] = -np.inf
-    jmax = idx[rows, vals.argmax(axis=1)]
-    vals[invalid] = np.inf
-    jmin = idx[rows, vals.argmin(axis=1)]
+    lo = lo - shift  # index of each period's first sample in the averages laid end to end
+    widths = hi - shift - lo
+    width = int(widths.max())
+    # each period's averages as a row of ``width`` (a copy of contiguous windows; the
+    # samples past a shorter period's end are masked, the padding covers the last one)
+    flat_avg = np.concatenate(locals_ + [np.full(width, -np.inf)])
+    vals = sliding_window_view(flat_avg, width)[lo]
+    tail = range(int(widths.min()), width)
+    masks = [widths <= c for c in tail] if len(tail) <= 4 else None
+    invalid = None if masks is not None else np.arange(width) >= widths[:, None]
+
+    def mask(value: float) -> None:
+        if masks is None:
+            vals[invalid] = value
+        else:
+            for c, m in zip(tail, masks, strict=True):
+                vals[m, c] = value
+
+    mask(-np.inf)
+    jmax = lo + vals.argmax(axis=1)  # the first of equal maxima, as np.argmax
+    mask(np.inf)
+    jmin = lo + vals.argmin(axis=1)
     # the signals laid end to end: extreme k is sample j[k] of signal ``sig[k]``
     signals: dict[int, int] = {}  # id of a signal -> its index in ``ys``
     ys = []
