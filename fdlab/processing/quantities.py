@@ -246,9 +246,9 @@ def blocks_quantities(items, mass: float) -> list[BlockQuantities]:
             block = items[k][4]
             Frh, Vh, Fh = rotate_phasors(zc[:, b], zs[:, b], block, block.t_start - t0_window)
             out[k] = BlockQuantities(
-                F0=mean(F0_periods[k]),
+                F0=float(mean(F0_periods[k])),
                 F0_periods=F0_periods[k],
-                Ed=mean(Ed_periods[b]),
+                Ed=float(mean(Ed_periods[b])),
                 Ed_periods=Ed_periods[b],
                 phase=_lag(Fh, Vh),
                 phase_friction=_lag(Fh, Frh),

@@ -201,9 +201,9 @@ def _finish(pending: _Pending, mass: float, params: ProcessParams) -> RecordResu
     regime = max(REGIMES, key=regimes.count)
     last_block, last_q, _ = kept[-1]
     row.update(
-        F0_N=mean(F0_periods),
+        F0_N=float(mean(F0_periods)),
         F0_std_N=std1(F0_periods) if len(F0_periods) > 1 else 0.0,
-        Ed_J=mean(Ed_periods),
+        Ed_J=float(mean(Ed_periods)),
         Ed_std_J=std1(Ed_periods) if len(Ed_periods) > 1 else 0.0,
         regime=regime,
         stick_fraction=_mean([r.stick_fraction for _, _, r in kept]),

@@ -75,10 +75,10 @@ def grouped_medians(values: np.ndarray, groups: np.ndarray, n_groups: int) -> np
     return out
 
 
-def mean(x: np.ndarray) -> float:
+def mean(x: np.ndarray) -> np.floating:
     """``x.mean()`` of a 1-D float array without numpy's Python-level wrapper (the same
-    sum and division, so the same value)."""
-    return float(_add(x) / len(x))
+    sum and division, so the same value, a numpy scalar as numpy's)."""
+    return _add(x) / len(x)
 
 
 def std1(x: np.ndarray) -> float:
