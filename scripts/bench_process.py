@@ -16,10 +16,10 @@ Each is run ``--repeat`` times, interleaved, and the best wall and CPU
 <= 3; on a shared machine the CPU ratio is the steadier one). A breakdown of (b) follows,
 timed the same way: the raw data read through h5py's low-level API (what any reader must
 pay), fdlab's run-file reader, the SHA-256 of the input, and the per-record processing
-(:func:`fdlab.processing.record.process_batch`, timed around each call on the batches of
-16 records that the pipeline makes). Peak memory of
-(b) is measured in a fresh subprocess (VmHWM and tracemalloc's peak; target < 500 MB),
-next to the peak RSS of a subprocess that only imports the pipeline.
+(:func:`fdlab.processing.record.process_batch`, timed around each call on batches of
+``BATCH_RECORDS`` records as the pipeline makes them). Peak memory of (b) is measured in
+a fresh subprocess (VmHWM and tracemalloc's peak; target < 500 MB), next to the peak RSS
+of a subprocess that only imports the pipeline.
 
     python scripts/bench_process.py [--records 1000] [--samples 8192] [--repeat 3] [--plots]
 """
