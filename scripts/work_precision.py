@@ -360,7 +360,7 @@ def methods_for(label: str, mode: str) -> list[Method]:
         for mth in FDLAB_SMOOTH:
             out.append(Method(f"fdlab {mth}", "fdlab", tols["smooth"],
                               lambda sc, r, mth=mth: run_fdlab(sc, r, mth),
-                              default_tol=(smooth.DEFAULT_RTOL[mth]
+                              default_tol=(smooth.default_rtol(law, mth)
                                            if mth == smooth.default_method(law, scene_of(label, 0.5)) else None)))
         for mth in SCIPY_METHODS:
             out.append(Method(f"scipy {mth}", "baseline", tols["baseline"],

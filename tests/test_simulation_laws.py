@@ -148,3 +148,14 @@ def test_unknown_law_and_parameters_are_clear_errors():
         Scene(m=0.0, law=Coulomb(Fs=1.0), excitation=Excitation.sine(1, 1))
     with pytest.raises(FdlabInputError, match="resonance"):
         find_periodic_solution(Scene(m=1.0, law=Coulomb(Fs=0.1), excitation=Excitation.sine(1, 1), k=1.0))
+
+
+@pytest.mark.parametrize("fr", [0.85, 0.95, 0.98])
+def test_switch_model_does_not_step_over_the_break_away(fr):
+    """Near f_r = 1 the slip lasts a short window around the force peak, after a stick in
+    which the switch model's state is frozen (v' = 0): without a step cap the solver's
+    step grew over that window and returned e_d = 0 or half of it. With eta = 1e-6 v0 the
+    regularisation bias is ~2 eta/v0 (work-precision report), so 1e-5 against Coulomb."""
+    sol = find_periodic_solution(paper_scene("switch", fr, eta=1e-6, alpha=10.0))
+    assert sol.converged and sol.regime == "stick-slip"
+    assert sol.e_d == pytest.approx(float(theory.coulomb_ed(fr)), abs=1e-5)

@@ -30,6 +30,7 @@ CASES = [
     ("stribeck", {"Fs": 0.6, "gamma": 0.7, "vs": 0.01}, {}, 1e-8),
     ("stribeck", {"Fs": 0.4, "gamma": 0.7, "vs": 0.1}, {"k": 0.3, "c": 0.05}, 1e-8),
     ("arctan", {"Fd": 0.4, "eps": 1e3}, {}, 1e-7),
+    ("switch", {"Fd": 0.85, "eta": 1e-3, "alpha": 10.0}, {}, 1e-7),  # short slips near the peak
     ("lugre", {"Fs": 0.5, "gamma": 0.7, "vs": 0.1, "sigma0": 1e4, "sigma1": 100.0}, {}, 1e-7),
 ]
 
@@ -46,7 +47,7 @@ def test_half_period_shooting_equals_full_period(law, params, extra, tol):
     assert sym.W_in == pytest.approx(full.W_in, rel=tol, abs=tol)
     assert sym.E_damper == pytest.approx(full.E_damper, rel=tol, abs=tol)
     assert sym.regime == full.regime
-    assert sym.stick_fraction == pytest.approx(full.stick_fraction, abs=max(tol, 1e-6 if law in ("arctan", "lugre") else tol))
+    assert sym.stick_fraction == pytest.approx(full.stick_fraction, abs=max(tol, 1e-6 if law in ("arctan", "lugre", "switch") else tol))
     # the shooting state: velocity (and position where there is a spring)
     k = 0 if "k" in extra else 1
     assert np.allclose(sym.state0[k:], full.state0[k:], atol=10 * tol)
@@ -54,7 +55,7 @@ def test_half_period_shooting_equals_full_period(law, params, extra, tol):
     # (by finite differences where there is a spring, step 1e-7 of the scale: 1e-5; for
     # smooth laws step sqrt(rtol) ~ 3e-6 on a stiff right-hand side, whose curvature makes
     # the O(step) error of the difference quotient 5e-5 for LuGre: 1e-3)
-    fd = 1e-3 if law in ("arctan", "lugre") else 1e-5 if "k" in extra else 1e-9
+    fd = 1e-3 if law in ("arctan", "lugre", "switch") else 1e-5 if "k" in extra else 1e-9
     assert np.allclose(np.sort(np.abs(sym.floquet)), np.sort(np.abs(full.floquet)), atol=fd)
     # the reconstructed second half of the period (samples across the whole period)
     t = np.linspace(0.0, 2 * scene.period, 1001)

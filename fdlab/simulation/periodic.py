@@ -479,7 +479,8 @@ def find_periodic_solution(
         Shooting tolerance on ``|P(z) - z|`` relative to ``v0`` (and ``v0/w0``).
     rtol : float, optional
         Integrator tolerance: numerical slip phases (default 1e-12) or smooth laws
-        (default per method, :data:`fdlab.simulation.smooth.DEFAULT_RTOL`).
+        (default per method, :data:`fdlab.simulation.smooth.DEFAULT_RTOL`, or per law and
+        method, :data:`~fdlab.simulation.smooth.DEFAULT_LAW_RTOL`).
     method : str, optional
         Smooth laws only: a ``solve_ivp`` method (default per law,
         :data:`fdlab.simulation.smooth.DEFAULT_METHODS`).
@@ -519,10 +520,10 @@ def find_periodic_solution(
     if method == "LSODA" and scene.law.name == "switch":
         raise FdlabInputError(
             "method 'LSODA' cannot integrate the switch model: its force jumps inside the "
-            "zero-velocity band and LSODA chatters there without end; use Radau (the default) or BDF"
+            "zero-velocity band and LSODA chatters there without end; use BDF (the default) or Radau"
         )
     if rtol is None:
-        rtol = 1e-12 if set_valued else smooth.DEFAULT_RTOL.get(method, 1e-9)
+        rtol = 1e-12 if set_valued else smooth.default_rtol(scene.law, method)
     # the period map is only as exact as its integrator: closed-form slip phases are exact
     # to rounding; numerical slip phases (DOP853) and smooth laws (Radau) carry an error
     # of order rtol per step, which sets the floor of the shooting residual

@@ -2,8 +2,9 @@
 
 Viscous stick (Eq. 11), arctan (Eq. 12), the switch model (Eq. 13) and LuGre are stiff
 when their parameter is tight (arctan eps up to 1e6, eta down to 1e-6 v0, a large
-bristle stiffness). They are integrated by Radau IIA (order 5, L-stable) with the
-analytic Jacobian; the energies of Eq. 7 are integrated as extra states.
+bristle stiffness). They are integrated by a stiff solver of ``solve_ivp`` (LSODA, BDF or
+Radau IIA, defaults below) with the analytic Jacobian; the energies of Eq. 7 are
+integrated as extra states.
 
 State vector: ``[x, v]`` plus ``z`` for LuGre, and in energy runs
 ``[E_friction, W_input, E_damper]`` after them.
@@ -17,20 +18,25 @@ from scipy.integrate import solve_ivp
 from fdlab.errors import FdlabConvergenceError
 from fdlab.friction import LuGre, Switch
 
-#: Default solver per smooth law, from measured error against time (issue 6 note):
-#: LSODA at rtol 1e-11 reaches the error of Radau at 1e-9 (1e-11 .. 1e-9 in e_d) in a
-#: third to a tenth of the time for the viscous, arctan and LuGre laws; on the switch
-#: model (discontinuous inside the band) LSODA chatters and Radau is kept.
-DEFAULT_METHODS = {"viscous": "LSODA", "arctan": "LSODA", "lugre": "LSODA", "switch": "Radau"}
+#: Default solver per smooth law, from measured error against time (issue 6 note,
+#: ``scripts/work_precision.py``): LSODA at rtol 1e-11 reaches the error of Radau at 1e-9
+#: (1e-11 .. 1e-9 in e_d) in a third to a tenth of the time for the viscous, arctan and
+#: LuGre laws; on the switch model (discontinuous inside the band) LSODA chatters, and
+#: BDF at 1e-10 has Radau's error at 1e-9 or less in 0.5-0.7 of its time.
+DEFAULT_METHODS = {"viscous": "LSODA", "arctan": "LSODA", "lugre": "LSODA", "switch": "BDF"}
 #: Default relative tolerance per method.
 DEFAULT_RTOL = {"LSODA": 1e-11, "Radau": 1e-9, "BDF": 1e-9}
+#: ... and where a law's default method needs another one: BDF at 1e-9 on the switch
+#: model has twice the error of 1e-10 (5e-8 against 2e-8 in e_d) for 0.75 of the time.
+DEFAULT_LAW_RTOL = {("switch", "BDF"): 1e-10}
 DEFAULT_METHOD = "Radau"
 
 
 #: LuGre: above this bristle stiffness ratio sigma0 / (m w0^2) the lightly damped bristle
 #: oscillation makes LSODA crawl (measured on the paper scene: sigma0 = 1e5 -> LSODA 5x
-#: faster than Radau; sigma0 = 1e7 -> Radau 10 s, LSODA > 100 s), so Radau is used.
-LUGRE_LSODA_MAX_STIFFNESS = 1e6
+#: faster than Radau; sigma0 = 1e6 at f_r = 0.2 -> LSODA 924 s, Radau 1.6 s; 2e5 and 5e5
+#: are fine with LSODA), so Radau is used above it.
+LUGRE_LSODA_MAX_STIFFNESS = 5e5
 
 
 def default_method(law, scene=None) -> str:
@@ -39,6 +45,11 @@ def default_method(law, scene=None) -> str:
         ratio = law.sigma0 / (scene.m * scene.w0**2)
         return "LSODA" if ratio <= LUGRE_LSODA_MAX_STIFFNESS else "Radau"
     return DEFAULT_METHODS.get(law.name, DEFAULT_METHOD)
+
+
+def default_rtol(law, method: str) -> float:
+    """The default relative tolerance of a smooth law integrated by ``method``."""
+    return DEFAULT_LAW_RTOL.get((law.name, method), DEFAULT_RTOL.get(method, 1e-9))
 
 
 def n_states(law) -> int:
@@ -151,6 +162,12 @@ def integrate_smooth(scene, t0: float, y0: np.ndarray, t1: float, rtol: float = 
     if energies:
         y0 = np.concatenate([y0, np.zeros(3)])
     kw = {"jac": jac} if method in ("Radau", "BDF", "LSODA") else {}
+    if isinstance(scene.law, Switch):
+        # at rest inside the band the switch model's state is frozen (v' = 0 exactly), so
+        # the error estimate is zero and the step grows until it jumps over the short
+        # break-away window near the force peak (e_d = 0 or half of it at f_r >= 0.85):
+        # steps are capped at the event grid of the set-valued laws, T / 64 per harmonic
+        kw["max_step"] = scene.period / (64.0 * scene.excitation.n_harmonics)
     sol = solve_ivp(rhs, (t0, t1), y0, method=method, rtol=rtol,
                     atol=atol_vector(scene, rtol, energies), dense_output=dense, **kw)
     if sol.status != 0:
