@@ -269,3 +269,26 @@ def test_mean_and_std1_are_numpys_bit_for_bit():
     for n in range(2, 80):
         x = RNG.standard_normal(n) * RNG.uniform(1e-3, 1e3) + RNG.uniform(-5, 5)
         assert mean(x) == float(x.mean()) and std1(x) == float(x.std(ddof=1))
+
+
+def test_snippet_table_with_and_without_displacement(tmp_path):
+    """Snippets buffered across flushes, some records without a displacement channel,
+    read back as written (the displacement column NaN where there is none)."""
+    from fdlab.processing.pipeline import SNIPPET_KEYS, _SnippetWriter, read_snippet
+
+    written = {}
+    with h5py.File(tmp_path / "r.h5", "w") as h5:
+        writer = _SnippetWriter(h5.create_group("snippets"), flush_rows=25)
+        for i in range(7):
+            n = int(RNG.integers(5, 15))
+            snip = {k: RNG.standard_normal(n) for k in SNIPPET_KEYS if k != "displacement"}
+            if i % 3:
+                snip["displacement"] = RNG.standard_normal(n)
+            writer.add(f"r{i}", snip)
+            written[f"r{i}"] = snip
+        writer.close()
+    for name, snip in written.items():
+        got = read_snippet(tmp_path / "r.h5", name)
+        assert set(got) == set(snip)
+        for k, v in snip.items():
+            assert np.array_equal(got[k], v.astype(np.float32).astype(float))
