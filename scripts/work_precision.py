@@ -1,4 +1,4 @@
-"""Work-precision report (issue 6, part 1): error against wall time, per law and method.
+"""Work-precision report (issue 6, part 1): error against run time, per law and method.
 
 For each friction law of section 3 and each method, the tolerance is swept and, at a
 set of friction levels across continuous sliding and stick-slip, the report measures
@@ -8,7 +8,8 @@ set of friction levels across continuous sliding and stick-slip, the report meas
   also the bristle state in units of Fs/sigma0; the position of the free mass is
   neutral and not part of the periodic state),
 * the error of the stick fraction,
-* the wall time of one periodic solution (median of repeats).
+* the wall and CPU time of one periodic solution (median of repeats; ``--clock``
+  chooses which one the summary, the Pareto test and the plots use).
 
 Scene: the paper's free mass (m = 1 kg, w0 = 1 rad/s, F0 = 1 N, v0 = 1 m/s) under a sine.
 
@@ -46,21 +47,28 @@ References
   1.2e-4, so stick-fraction errors below that are not resolved.
 
 Errors below the reference's error estimate are not resolved; the Pareto test treats
-them as equal (floored at the estimate).
+them as equal (floored at the estimate). A summary row measured on fewer levels than its
+law's set (runs failed or skipped) takes no part in the Pareto test and is reported as
+"incomplete (k of n levels)".
+
+Skipping: once a run of a method takes longer than ``--max-seconds``, its tighter
+tolerances are skipped; once a baseline run hits its ``MAX_RUN_S`` timeout at a level,
+its tighter tolerances are skipped at that level.
 
 Also the regularisation bias: for each smooth law, e_d against the set-valued Coulomb
 closed form as its parameter tightens (viscous eta/v0 1 .. 1e-6, arctan eps v0 1 .. 1e6,
 switch eta 1e-1 .. 1e-6 m/s and alpha 1e-3 .. 1e4 N s/m, LuGre sigma0 1e3 .. 1e7 N/m
-with gamma = 1), at fdlab's default method and tolerance, with its wall time.
+with gamma = 1), at fdlab's default method and tolerance, with its run time.
 
-Outputs (in ``--out``, default ``reports/work_precision``, written atomically):
+Outputs (in ``--out``, default ``reports/work_precision``, written atomically;
+``points.csv`` and ``references.csv`` also after each law, so a crash loses one law at most):
 ``points.csv`` (every run), ``summary.csv`` (per law/method/tolerance: worst error over
 the levels, mean time, Pareto flag), ``references.csv``, ``reg_bias.csv``,
 ``work_precision.png`` (e_d), ``work_precision_state.png``, ``work_precision_stick.png``,
 ``reg_bias.png`` and ``summary.md`` (the default-method verdicts).
 
     python scripts/work_precision.py --quick          # a few minutes
-    python scripts/work_precision.py                  # the full sweep (~30 min)
+    python scripts/work_precision.py                  # the full sweep (~50 min)
     python scripts/work_precision.py --laws coulomb,arctan --out /tmp/wp
 """
 
@@ -127,6 +135,7 @@ class Outcome:
     stick: float
     converged: bool
     count: int  # Newton iterations (fdlab) or periods marched (baselines)
+    timed_out: bool = False  # a baseline march stopped at MAX_RUN_S
 
 
 def _scales(scene) -> np.ndarray:
@@ -190,8 +199,10 @@ def march_events(scene, method: str, rtol: float, max_periods: int = MAX_PERIODS
     prev_e = prev_v = math.nan
     e_d = stick_frac = math.nan
     deadline = time.perf_counter() + MAX_RUN_S
+    marched, timed_out = max_periods, False
     for k in range(max_periods):
         if time.perf_counter() > deadline:
+            marched, timed_out = k, True
             break
         t_end = (k + 1) * T
         v_start = v
@@ -225,7 +236,7 @@ def march_events(scene, method: str, rtol: float, max_periods: int = MAX_PERIODS
         prev_e, prev_v = e_d, v_start
         if k >= 1 and steady:
             return Outcome(e_d, np.array([v_start / v0]), stick_frac, True, k + 1)
-    return Outcome(e_d, np.array([prev_v / v0]), stick_frac, False, max_periods)
+    return Outcome(e_d, np.array([prev_v / v0]), stick_frac, False, marched, timed_out)
 
 
 def march_smooth(scene, method: str, rtol: float, max_periods: int = MAX_PERIODS) -> Outcome:
@@ -252,7 +263,7 @@ def march_smooth(scene, method: str, rtol: float, max_periods: int = MAX_PERIODS
     prev_e = math.nan
     prev_s = np.full(n - 1, np.nan)
     sol = None
-    steady = False
+    steady = timed_out = False
     deadline = time.perf_counter() + MAX_RUN_S
     for k in range(max_periods):
         y[-1] = 0.0
@@ -265,7 +276,10 @@ def march_smooth(scene, method: str, rtol: float, max_periods: int = MAX_PERIODS
         e_d = m * w0**2 * y[-1] / F0**2
         steady = abs(e_d - prev_e) <= rtol and np.all(np.abs(s_start - prev_s) <= rtol)
         prev_e, prev_s = e_d, s_start
-        if (k >= 1 and steady) or time.perf_counter() > deadline:
+        if k >= 1 and steady:
+            break
+        if time.perf_counter() > deadline:
+            timed_out = True
             break
     t0 = k * T
     dense = sol.sol
@@ -274,7 +288,7 @@ def march_smooth(scene, method: str, rtol: float, max_periods: int = MAX_PERIODS
         return dense(np.asarray(t) + t0)[:n]
 
     frac = _smooth_stick_fraction(scene, shifted)
-    return Outcome(e_d, s_start, frac, bool(steady), k + 1)
+    return Outcome(e_d, s_start, frac, bool(steady), k + 1, timed_out)
 
 
 class BaselineTimeout(RuntimeError):
@@ -385,7 +399,11 @@ def timed(fn: Callable[[], Outcome], repeats: int,
     return out, statistics.median(wall), statistics.median(cpu), len(wall)
 
 
-def sweep(labels, mode: str, repeats: int, max_seconds: float, log) -> tuple[pd.DataFrame, pd.DataFrame]:
+def sweep(labels, mode: str, repeats: int, max_seconds: float, log,
+          on_law: Callable[[pd.DataFrame, pd.DataFrame], None] | None = None
+          ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """All runs; ``on_law(points, refs)`` is called after each law with the rows so far
+    (so a crash later in the sweep loses at most the law in progress)."""
     rows, refs = [], []
     levels = LEVELS[mode]
     for label in labels:
@@ -401,6 +419,7 @@ def sweep(labels, mode: str, repeats: int, max_seconds: float, log) -> tuple[pd.
             log(f"{label} f_r={fr}: reference e_d={r['e_d']:.15g} (+-{r['err_est']:.1e}), {r['source']}")
         for meth in methods_for(label, mode):
             too_slow = False
+            timed_out: set[float] = set()  # levels where a baseline run hit MAX_RUN_S
             for tol in meth.tols:
                 for fr in levels:
                     base = {"law": label, "method": meth.name, "family": meth.family, "tol": tol,
@@ -409,6 +428,9 @@ def sweep(labels, mode: str, repeats: int, max_seconds: float, log) -> tuple[pd.
                     if too_slow:
                         rows.append({**base, "note": f"skipped: a looser tolerance took > {max_seconds:g} s"})
                         continue
+                    if fr in timed_out:
+                        rows.append({**base, "note": f"skipped: a looser tolerance hit the {MAX_RUN_S:g} s timeout"})
+                        continue
                     scene = scene_of(label, fr)
                     try:
                         out, dt, cpu, n = timed(lambda meth=meth, scene=scene, tol=tol: meth.run(scene, tol),
@@ -416,6 +438,8 @@ def sweep(labels, mode: str, repeats: int, max_seconds: float, log) -> tuple[pd.
                     except Exception as exc:  # a failing method is a data point, not a crash
                         rows.append({**base, "note": f"failed: {type(exc).__name__}: {exc}"[:200]})
                         log(f"  {meth.name} tol={tol:g} f_r={fr}: FAILED {exc}")
+                        if isinstance(exc, BaselineTimeout):
+                            timed_out.add(fr)
                         continue
                     r = ref[fr]
                     rows.append({
@@ -428,6 +452,10 @@ def sweep(labels, mode: str, repeats: int, max_seconds: float, log) -> tuple[pd.
                     log(f"  {meth.name} tol={tol:g} f_r={fr}: err {rows[-1]['err_e_d']:.2e} "
                         f"in {dt:.3f} s")
                     too_slow = too_slow or dt > max_seconds
+                    if out.timed_out:
+                        timed_out.add(fr)
+        if on_law is not None:
+            on_law(pd.DataFrame(rows), pd.DataFrame(refs))
     return pd.DataFrame(rows), pd.DataFrame(refs)
 
 
@@ -441,7 +469,13 @@ def _pareto(times: np.ndarray, errs: np.ndarray, margin: float = 0.9) -> np.ndar
 
 
 def summarise(points: pd.DataFrame) -> pd.DataFrame:
+    """Per law/method/tolerance: worst errors over the levels, mean times, Pareto flag.
+
+    A row measured on fewer levels than its law's full set (``complete`` False: runs
+    failed or were skipped) has its worst error over fewer levels; it takes no part in
+    the Pareto test (it can neither dominate nor be on the front)."""
     ok = points[points["err_e_d"].notna()] if "err_e_d" in points else points.iloc[:0]
+    n_law = points.groupby("law")["f_r"].nunique() if len(points) else {}
     rows = []
     for (law, meth, tol), g in ok.groupby(["law", "method", "tol"], sort=False):
         floor = max(float(g["ref_err_est"].max()), ERR_FLOOR)
@@ -452,12 +486,13 @@ def summarise(points: pd.DataFrame) -> pd.DataFrame:
             "cpu_s": float(g["cpu_s"].mean()),
             "err_floor": floor, "is_default": bool(g["is_default"].any()),
             "all_converged": bool(g["converged"].all()), "n_levels": len(g),
+            "n_levels_law": int(n_law[law]), "complete": len(g) == int(n_law[law]),
         })
     summ = pd.DataFrame(rows)
     if summ.empty:
         return summ
     summ["pareto"] = False
-    for _law, g in summ.groupby("law"):
+    for _law, g in summ[summ["complete"]].groupby("law"):
         errs = np.maximum(g["err_e_d"].to_numpy(), g["err_floor"].to_numpy())
         summ.loc[g.index, "pareto"] = _pareto(g[TIME_COL].to_numpy(), errs)
     return summ
@@ -472,10 +507,13 @@ def verdicts(summ: pd.DataFrame) -> list[str]:
             lines.append(f"| {law} | (default not run) | | |")
             continue
         d = d.iloc[0]
+        g = g[g["complete"]]
         errs = np.maximum(g["err_e_d"], g["err_floor"])
         d_err = max(d["err_e_d"], d["err_floor"])
         beat = g[(g[TIME_COL] <= 0.9 * d[TIME_COL]) & (errs <= d_err)]
-        if beat.empty:
+        if not d["complete"]:
+            note = f"incomplete ({d['n_levels']} of {d['n_levels_law']} levels)"
+        elif beat.empty:
             note = "on the front"
         else:
             b = beat.sort_values(TIME_COL).iloc[0]
@@ -537,6 +575,11 @@ def regularisation_bias(mode: str, labels, log) -> pd.DataFrame:
 # --------------------------------------------------------------------------- plots
 
 
+def clock_name() -> str:
+    """The clock of the summary, Pareto test and plots (``--clock``)."""
+    return "CPU" if TIME_COL == "cpu_s" else "wall"
+
+
 def _save_fig(fig, path: Path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
@@ -558,8 +601,11 @@ def plot_work_precision(summ: pd.DataFrame, column: str, ylabel: str, path: Path
         for meth, gm in g.groupby("method", sort=False):
             gm = gm.sort_values("tol", ascending=False)
             y = np.maximum(gm[column].to_numpy(dtype=float), ERR_FLOOR)
-            ax.loglog(gm[TIME_COL], y, styles[gm["family"].iloc[0]], marker="o", ms=3,
-                      label=meth, lw=1.8 if gm["family"].iloc[0] == "fdlab" else 1.0)
+            line, = ax.loglog(gm[TIME_COL], y, styles[gm["family"].iloc[0]], marker="o", ms=3,
+                              label=meth, lw=1.8 if gm["family"].iloc[0] == "fdlab" else 1.0)
+            inc = ~gm["complete"].to_numpy(dtype=bool)
+            if inc.any():
+                ax.loglog(gm[TIME_COL].to_numpy()[inc], y[inc], "x", ms=7, color=line.get_color())
         d = g[g["is_default"]]
         if not d.empty:
             ax.loglog(d[TIME_COL], np.maximum(d[column].to_numpy(dtype=float), ERR_FLOOR), "k*",
@@ -567,14 +613,14 @@ def plot_work_precision(summ: pd.DataFrame, column: str, ylabel: str, path: Path
         if column == "err_e_d":
             ax.axhline(max(float(g["err_floor"].max()), ERR_FLOOR), color="grey", lw=0.8, ls=":")
         ax.set_title(law)
-        ax.set_xlabel(f"{'CPU' if TIME_COL == 'cpu_s' else 'wall'} time per periodic solution [s]")
+        ax.set_xlabel(f"{clock_name()} time per periodic solution [s]")
         ax.set_ylabel(ylabel)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=6, loc="best")
     for ax in axes.ravel()[len(laws):]:
         ax.set_visible(False)
-    fig.suptitle("Work-precision: worst error over the friction levels against wall time "
-                 "(dotted: reference error estimate)", fontsize=10)
+    fig.suptitle(f"Work-precision: worst error over the friction levels against {clock_name()} time "
+                 "(dotted: reference error estimate; x: measured on fewer levels)", fontsize=10)
     fig.tight_layout()
     _save_fig(fig, path)
     plt.close(fig)
@@ -600,13 +646,13 @@ def plot_bias(bias: pd.DataFrame, path: Path) -> None:
                               label=f"f_r = {fr:g}")
         axes[0, j].set_title(f"{g['law'].iloc[0]}: {param}", fontsize=9)
         axes[0, j].set_xlabel(param)
-        axes[1, j].set_xlabel(f"{'CPU' if TIME_COL == 'cpu_s' else 'wall'} time [s]")
+        axes[1, j].set_xlabel(f"{clock_name()} time [s]")
         for ax in axes[:, j]:
             ax.set_ylabel("|e_d - e_d Coulomb|")
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=7)
-    fig.suptitle("Regularisation bias against the set-valued Coulomb law (fdlab defaults)",
-                 fontsize=10)
+    fig.suptitle("Regularisation bias against the set-valued Coulomb law (fdlab defaults; "
+                 f"{clock_name()} time)", fontsize=10)
     fig.tight_layout()
     _save_fig(fig, path)
     plt.close(fig)
@@ -623,15 +669,17 @@ def _write_csv(df: pd.DataFrame, path: Path) -> None:
 def markdown(summ: pd.DataFrame, refs: pd.DataFrame, bias: pd.DataFrame, mode: str) -> str:
     out = [f"# Work-precision report ({mode})", "",
            "Default method of each law against the Pareto front (error = worst |e_d| error "
-           "over the friction levels; time = mean wall time per periodic solution).", "",
-           "| law | fdlab default | e_d error | time [s] | verdict |", "|---|---|---|---|---|"]
+           f"over the friction levels; time = mean {clock_name()} time per periodic solution; "
+           "rows measured on fewer levels than the law's set take no part in the Pareto test).", "",
+           f"| law | fdlab default | e_d error | {clock_name()} time [s] | verdict |", "|---|---|---|---|---|"]
     out += verdicts(summ)
-    out += ["", "## Quickest method meeting e_d error <= 1e-6 (and <= 1e-9)", "",
+    out += ["", "## Quickest method meeting e_d error <= 1e-6 (and <= 1e-9), all levels converged", "",
             "| law | <= 1e-6 | time [s] | <= 1e-9 | time [s] |", "|---|---|---|---|---|"]
     for law, g in summ.groupby("law", sort=False):
         cells = [law]
         for lim in (1e-6, 1e-9):
-            h = g[(np.maximum(g["err_e_d"], 0) <= lim) & g["all_converged"]].sort_values(TIME_COL)
+            h = g[(np.maximum(g["err_e_d"], 0) <= lim) & g["all_converged"]
+                  & g["complete"]].sort_values(TIME_COL)
             cells += ([f"{h.iloc[0]['method']} tol {h.iloc[0]['tol']:g}", f"{h.iloc[0][TIME_COL]:.3f}"]
                       if len(h) else ["none", ""])
         out.append("| " + " | ".join(cells) + " |")
@@ -640,7 +688,7 @@ def markdown(summ: pd.DataFrame, refs: pd.DataFrame, bias: pd.DataFrame, mode: s
         out.append(f"| {r['law']} | {r['f_r']:g} | {r['e_d']:.12g} | {r['err_est_e_d']:.1e} | {r['source']} |")
     if len(bias) and "err_e_d" in bias:
         out += ["", "## Regularisation bias (worst over the levels)", "",
-                "| law | parameter | value | e_d error | time [s] |", "|---|---|---|---|---|"]
+                f"| law | parameter | value | e_d error | {clock_name()} time [s] |", "|---|---|---|---|---|"]
         for (law, param, value), g in bias.groupby(["law", "parameter", "value"], sort=False):
             out.append(f"| {law} | {param} | {value:g} | {g['err_e_d'].max():.2e} | {g[TIME_COL].mean():.2f} |")
     return "\n".join(out) + "\n"
@@ -676,7 +724,11 @@ def main(argv=None) -> int:
             print(msg, file=sys.stderr, flush=True)
 
     t0 = time.perf_counter()
-    points, refs = sweep(labels, mode, repeats, max_seconds, log)
+    def flush(points_so_far, refs_so_far):  # progressive, so a crash loses one law at most
+        _write_csv(points_so_far, out / "points.csv")
+        _write_csv(refs_so_far, out / "references.csv")
+
+    points, refs = sweep(labels, mode, repeats, max_seconds, log, on_law=flush)
     summ = summarise(points)
     bias = pd.DataFrame() if a.no_bias else regularisation_bias(
         mode, [lb for lb in labels if lb in ("viscous", "arctan", "switch", "lugre")], log)
