@@ -149,3 +149,40 @@ def test_bad_input_is_a_clear_error(tmp_path):
     with pytest.raises(FdlabInputError, match="junk.h5"):
         process_run(junk, tmp_path / "out")
     assert junk.read_text() == "not hdf5"  # inputs are never modified
+
+
+def test_rows_kept_in_chunks_give_the_same_tables(processed, tmp_path, monkeypatch):
+    """Result rows are turned into a table every TABLE_CHUNK_ROWS rows (memory: ~0.4 KB
+    per record instead of a ~3 KB dict); chunks of 5 rows must give the same records.csv
+    and threshold report as one chunk."""
+    import fdlab.processing.pipeline as pipeline
+
+    monkeypatch.setattr(pipeline, "TABLE_CHUNK_ROWS", 5)
+    again = process_run(processed.run, tmp_path / "out", plots=False)
+    before = (processed.result.out_dir / "records.csv").read_bytes()
+    assert (tmp_path / "out" / "records.csv").read_bytes() == before
+    pd.testing.assert_frame_equal(again.records, processed.result.records)
+    a, b = again.summary["sweeps"], processed.result.summary["sweeps"]
+    assert json.dumps(a, sort_keys=True, default=str) == json.dumps(b, sort_keys=True, default=str)
+
+
+def test_nan_samples_in_a_run_file_reject_the_record(processed, tmp_path):
+    """ingest refuses NaN/Inf, but a run file edited or written elsewhere may carry them:
+    the record is rejected with its reason (not processed into NaN energies or a wrong
+    regime), the others are processed, and the input file is not modified."""
+    import shutil
+
+    run = tmp_path / "run.h5"
+    shutil.copy(processed.run, run)
+    with h5py.File(run, "r+") as f:
+        group = f["records"] if "records" in f else f
+        name = sorted(group.keys())[0]
+        data = group[name]["acceleration"][...]
+        data[4000] = np.nan
+        group[name]["acceleration"][...] = data
+    digest = hashlib.sha256(run.read_bytes()).hexdigest()
+    result = process_run(run, tmp_path / "out", plots=False)
+    row = result.records.set_index("file").loc[name]
+    assert row["status"].startswith("rejected: acceleration has 1 NaN/Inf sample(s); the first at index 4000")
+    assert (result.records["status"] == "ok").sum() == len(result.records) - 1
+    assert hashlib.sha256(run.read_bytes()).hexdigest() == digest

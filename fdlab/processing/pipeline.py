@@ -92,6 +92,21 @@ def _flag_reason(rec) -> str | None:
             + " (process with keep_flagged to use it anyway)")
 
 
+def _nonfinite_reason(rec) -> str | None:
+    """Why a record with NaN or Inf samples is rejected (ingest refuses such files, so a
+    run file that has them was written or edited by something else). One sum per channel
+    proves the common case clean; only then are the bad samples counted."""
+    for role in ("force", "acceleration", "velocity", "displacement"):
+        x = getattr(rec, role)
+        if x is None or math.isfinite(float(np.add.reduce(x))):
+            continue
+        bad = np.flatnonzero(~np.isfinite(x))
+        if bad.size:
+            return (f"rejected: {role} has {bad.size} NaN/Inf sample(s); the first at index "
+                    f"{int(bad[0])} (fdlab ingest refuses these; check how the run file was made)")
+    return None
+
+
 def _meta(rec) -> dict:
     return {"file": rec.file, "series": rec.series, "excitation_hz": rec.excitation_hz,
             "direction": rec.direction, "drive_v": rec.drive_v, "sequence": rec.sequence}
@@ -156,12 +171,17 @@ def process_run(
 #: share the per-call cost of the regime detection, few enough to bound the memory
 #: (16 records of 8192 x 4 float64 samples: 4 MB)
 BATCH_RECORDS = 16
+#: result rows are kept as dicts only this many at a time, then as a table: the memory
+#: of a long campaign then grows by ~0.4 KB per record (a dict row costs ~3 KB)
+TABLE_CHUNK_ROWS = 4096
 
 
 def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
                      progress) -> tuple[pd.DataFrame, dict, list[tuple[str, str]]]:
     """Stream the records through process_batch; write results.h5; the table and summary."""
-    rows: list[dict] = []
+    rows: list[dict] = []  # the newest rows, as dicts (up to TABLE_CHUNK_ROWS)
+    chunks: list[pd.DataFrame] = []  # the older rows, as tables (~0.4 KB per row, not ~3)
+    n_rows = 0
     drop_log: list[tuple[str, str]] = []
     with open_run(run_path) as run, atomic_path(out / "results.h5") as tmp_h5:
         mass = run.campaign.sledge_mass_kg
@@ -171,6 +191,7 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
             batch: list[tuple[str, str, RecordArrays | dict]] = []  # (name, file, work)
 
             def flush() -> None:
+                nonlocal n_rows
                 todo = [w for _, _, w in batch if isinstance(w, RecordArrays)]
                 done = iter(process_batch(todo, mass, params))
                 for name, file, work in batch:
@@ -183,12 +204,18 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
                     else:
                         rows.append(work)
                         drop_log.append((file, work["status"]))
+                    n_rows += 1
                     if progress is not None:
-                        progress(len(rows), total)
+                        progress(n_rows, total)
                 batch.clear()
+                if len(rows) >= TABLE_CHUNK_ROWS:
+                    chunks.append(pd.DataFrame(rows))
+                    rows.clear()
 
             for rec in run.iter_records():
-                reason = None if params.keep_flagged else _flag_reason(rec)
+                reason = _nonfinite_reason(rec)
+                if reason is None and not params.keep_flagged:
+                    reason = _flag_reason(rec)
                 if reason is None and not (rec.excitation_hz > 0 and rec.sample_rate > 0):
                     reason = (f"rejected: excitation_hz {rec.excitation_hz} / sample rate "
                               f"{rec.sample_rate}: both must be > 0")
@@ -203,6 +230,8 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
             flush()
             snippets.close()
             table = pd.DataFrame(rows)
+            if chunks:
+                table = pd.concat([*chunks, table], ignore_index=True)
             table = _finish_table(table, mass)
             summary = _summarise(table, mass, run_path, sha, params, drop_log)
             _write_h5_table(h5, table, summary)
