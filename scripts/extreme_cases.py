@@ -108,6 +108,14 @@ def cases():
             kind, ref, tol = "creep", creep_ed(fr, a), 1e-2 * creep_ed(fr, a)
         out.append(("alpha", f"switch alpha={a:g} eta=1e-3 f_r={fr}",
                     lambda a=a, fr=fr: paper_scene("switch", fr, eta=1e-3, alpha=a), kind, ref, tol))
+    # short slips near full stick after a frozen stick state (a solver whose step grows
+    # there jumps over the slip: e_d = 0); bias ~2 eta/v0, so 5e-3 at eta = 1e-3 as above
+    # and 1e-5 at eta = 1e-6
+    for eta, tol in ((1e-3, 5e-3), (1e-6, 1e-5)):
+        for fr in (0.85, 0.95, 0.98, 0.99):
+            out.append(("alpha", f"switch alpha=10 eta={eta:g} f_r={fr}",
+                        lambda fr=fr, eta=eta: paper_scene("switch", fr, eta=eta, alpha=10.0),
+                        "Coulomb limit", float(theory.coulomb_ed(fr)), tol))
     for m in (1e-3, 1.0, 1e3):
         for w0 in (1e-1, 1.0, 1e4):
             for F0 in (1.0, 1e-2):
