@@ -12,6 +12,7 @@ drift of the position over one period is reported as ``drift``.
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import math
 import statistics
 from dataclasses import dataclass, field
@@ -387,7 +388,7 @@ def _half_result(half):
                           "converged (half-period symmetric shooting)", half.payload, half_period=True)
 
 
-def _finish(scene, res, y0, rtol, method) -> PeriodicSolution:
+def _finish(scene, res, y0, rtol, method, tol) -> PeriodicSolution:
     T = scene.period
     mirror = None
     if scene.law.set_valued:
@@ -417,6 +418,17 @@ def _finish(scene, res, y0, rtol, method) -> PeriodicSolution:
         phases = None
         drift = yend[0] - y0[0]
         used = method
+        if res.half_period:
+            # the full period integrated here checks the half-period fixed point: its own
+            # closure is the residual reported, and it must meet the shooting tolerance
+            idx = _shoot_indices(scene)
+            full_res = float(np.max(np.abs(yend[: len(y0)][idx] - y0[idx]) / _scales(scene)[idx]))
+            if not full_res <= tol:
+                res = dataclasses.replace(res, converged=False, residual=full_res, message=(
+                    f"the half-period solution does not close over the full period "
+                    f"(residual {full_res:.2g} > {tol:.2g}); try use_symmetry=False or a tighter rtol"))
+            else:
+                res = dataclasses.replace(res, residual=max(res.residual, full_res))
     if frac >= 1 - 1e-12:
         regime = "stick"
     elif frac > 0:
@@ -534,12 +546,12 @@ def find_periodic_solution(
     else:
         tol_eff = max(tol, 10 * rtol)
     res, y0 = _solve_from(scene, start, tol_eff, rtol, method, max_iter, use_symmetry, guess)
-    sol = _finish(scene, res, y0, rtol, method)
+    sol = _finish(scene, res, y0, rtol, method, tol_eff)
     if check_alternatives:
         res2, y2 = _solve_from(scene, _frictionless_start(scene), tol_eff, rtol, method, max_iter,
                               use_symmetry)
         if res2.converged:
-            alt = _finish(scene, res2, y2, rtol, method)
+            alt = _finish(scene, res2, y2, rtol, method, tol_eff)
             scale = max(abs(sol.E_d), 1e-12 * scene.F0 * scene.v0 * scene.period)
             if abs(alt.E_d - sol.E_d) > 1e-6 * scale or alt.regime != sol.regime:
                 sol.alternatives.append({
