@@ -93,3 +93,27 @@ def test_asymmetric_excitation_shoots_on_the_full_period():
     exc = Excitation.fourier(1.0, sin=[1.0, 0.3])
     sol = find_periodic_solution(Scene(m=1.0, law=make_law("coulomb", Fs=0.3), excitation=exc))
     assert sol.converged and "half-period" not in sol.message
+
+
+def test_a_half_period_solution_that_does_not_close_is_not_converged(monkeypatch):
+    """Fault injection: the switch model integrated without its step cap (the old bug:
+    the step grew over the break-away in one half period only). The half-period map then
+    has a fixed point that one full period does not reproduce; the full period that
+    _finish integrates must catch it instead of returning half the e_d as converged."""
+    from scipy.integrate import solve_ivp
+
+    from fdlab.simulation import smooth
+
+    def uncapped(scene, t0, y0, t1, rtol=1e-9, method="Radau", energies=False, dense=False):
+        rhs, jac = smooth.make_rhs(scene, energies)
+        y0 = np.asarray(y0, dtype=float)
+        if energies:
+            y0 = np.concatenate([y0, np.zeros(3)])
+        return solve_ivp(rhs, (t0, t1), y0, method=method, rtol=rtol, jac=jac,
+                         atol=smooth.atol_vector(scene, rtol, energies), dense_output=dense)
+
+    monkeypatch.setattr(smooth, "integrate_smooth", uncapped)
+    sol = find_periodic_solution(Scene(m=1.0, law=make_law("switch", Fd=0.85, eta=1e-3, alpha=10.0),
+                                       excitation=SINE), method="Radau")
+    assert not sol.converged
+    assert "does not close over the full period" in sol.message

@@ -419,16 +419,17 @@ def _finish(scene, res, y0, rtol, method, tol) -> PeriodicSolution:
         drift = yend[0] - y0[0]
         used = method
         if res.half_period:
-            # the full period integrated here checks the half-period fixed point: its own
-            # closure is the residual reported, and it must meet the shooting tolerance
+            # the full period integrated here checks the half-period fixed point: a new
+            # integration carries its own error (measured: closures of 1e-10 .. 1.5e-5 at
+            # rtol 1e-11 .. 1e-6), so it must close to 1e3 rtol; a broken symmetry (a slip
+            # stepped over in one half) misses by far more
             idx = _shoot_indices(scene)
-            full_res = float(np.max(np.abs(yend[: len(y0)][idx] - y0[idx]) / _scales(scene)[idx]))
-            if not full_res <= tol:
-                res = dataclasses.replace(res, converged=False, residual=full_res, message=(
+            closure = float(np.max(np.abs(yend[: len(y0)][idx] - y0[idx]) / _scales(scene)[idx]))
+            limit = max(tol, 1e3 * rtol)
+            if not closure <= limit:
+                res = dataclasses.replace(res, converged=False, residual=closure, message=(
                     f"the half-period solution does not close over the full period "
-                    f"(residual {full_res:.2g} > {tol:.2g}); try use_symmetry=False or a tighter rtol"))
-            else:
-                res = dataclasses.replace(res, residual=max(res.residual, full_res))
+                    f"({closure:.2g} > {limit:.2g}); try use_symmetry=False or a tighter rtol"))
     if frac >= 1 - 1e-12:
         regime = "stick"
     elif frac > 0:
