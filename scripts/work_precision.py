@@ -631,6 +631,7 @@ def plot_bias(bias: pd.DataFrame, path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     ok = bias[bias["err_e_d"].notna()] if "err_e_d" in bias else bias.iloc[:0]
     params = list(dict.fromkeys(ok["parameter"]))
@@ -647,6 +648,7 @@ def plot_bias(bias: pd.DataFrame, path: Path) -> None:
         axes[0, j].set_title(f"{g['law'].iloc[0]}: {param}", fontsize=9)
         axes[0, j].set_xlabel(param)
         axes[1, j].set_xlabel(f"{clock_name()} time [s]")
+        axes[1, j].xaxis.set_minor_formatter(NullFormatter())  # narrow time ranges: no overlapping labels
         for ax in axes[:, j]:
             ax.set_ylabel("|e_d - e_d Coulomb|")
             ax.grid(True, which="both", alpha=0.3)
@@ -674,7 +676,8 @@ def markdown(summ: pd.DataFrame, refs: pd.DataFrame, bias: pd.DataFrame, mode: s
            f"| law | fdlab default | e_d error | {clock_name()} time [s] | verdict |", "|---|---|---|---|---|"]
     out += verdicts(summ)
     out += ["", "## Quickest method meeting e_d error <= 1e-6 (and <= 1e-9), all levels converged", "",
-            "| law | <= 1e-6 | time [s] | <= 1e-9 | time [s] |", "|---|---|---|---|---|"]
+            f"| law | <= 1e-6 | {clock_name()} time [s] | <= 1e-9 | {clock_name()} time [s] |",
+            "|---|---|---|---|---|"]
     for law, g in summ.groupby("law", sort=False):
         cells = [law]
         for lim in (1e-6, 1e-9):
