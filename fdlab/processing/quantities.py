@@ -27,9 +27,7 @@ from fdlab.processing.blocks import (
     SampleGrid,
     around_bounds,
     fundamentals,
-    period_integrals,
     period_integrals_rows,
-    periods_max_min,
     periods_max_min_batch,
     phase_sums,
     phase_table,
@@ -99,17 +97,10 @@ class BlockQuantities:
         return float(np.std(self.F0_periods, ddof=1)) if len(self.F0_periods) > 1 else 0.0
 
 
-def force_amplitude_periods(
-    force: np.ndarray, grid: SampleGrid, block: Block, peak_halfwidth: int = 0
-) -> np.ndarray:
-    """Half of max minus min of the force in each period of the block (Eq. 20)."""
-    fmax, fmin = periods_max_min(force, grid, block, halfwidth=peak_halfwidth)
-    return 0.5 * (fmax - fmin)
-
-
 def force_amplitudes_periods(items) -> list[np.ndarray]:
-    """:func:`force_amplitude_periods` of the blocks of :func:`blocks_quantities`'s
-    ``items``, those with one peak halfwidth in one :func:`periods_max_min_batch`."""
+    """Half of max minus min of the force in each period (Eq. 20) of the blocks of
+    :func:`blocks_quantities`'s ``items``, those with one peak halfwidth in one
+    :func:`~fdlab.processing.blocks.periods_max_min_batch`."""
     out: list[np.ndarray | None] = [None] * len(items)
     by_width: dict[int, list[int]] = {}
     for k, item in enumerate(items):
@@ -120,11 +111,6 @@ def force_amplitudes_periods(items) -> list[np.ndarray]:
         for k, (fmax, fmin) in zip(ks, extremes, strict=True):
             out[k] = 0.5 * (fmax - fmin)
     return out
-
-
-def energy_periods(Fr: np.ndarray, velocity: np.ndarray, grid: SampleGrid, block: Block) -> np.ndarray:
-    """Integral of F_r v over each whole period (Eq. 19 / Eq. 7 with exact boundaries), J."""
-    return period_integrals(Fr * velocity, grid, block)
 
 
 def block_phase_lag(force: np.ndarray, other: np.ndarray, grid: SampleGrid, block: Block) -> float:
@@ -204,7 +190,7 @@ def blocks_quantities(items, mass: float) -> list[BlockQuantities]:
     Blocks with the same window (samples, position of the block in it, sample rate,
     period, periods) are stacked as rows, so that F_r, the period integrals, the
     fundamentals and the sliding samples take a few numpy calls per group of blocks
-    instead of per block. F0 (:func:`force_amplitude_periods`) stays per block.
+    instead of per block; F0 by :func:`force_amplitudes_periods`.
     """
     out: list[BlockQuantities | None] = [None] * len(items)
     F0_periods = force_amplitudes_periods(items)

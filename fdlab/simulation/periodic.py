@@ -332,19 +332,26 @@ def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True, gu
                                  max_iter, fd_step, z_guess, direct)
         if res is not None:
             return res, full_from(res.state)
-    pmap = period_map(T, 1.0, keep=True)
-    if direct:
-        res = shoot(pmap, z_guess, scale, tol=tol, max_iter=max_iter, fd_step=fd_step)
-        return res, full_from(res.state)
-    # one forward period first: with a stick phase it often lands on the solution at once
-    # (the free mass at rest at t = 0 is on its stick-slip solution), else it is a better start
-    first = pmap(full0[idx])
-    if np.all(np.isfinite(first[0])) and np.max(np.abs(first[0] - full0[idx]) / scale) <= tol:
-        res = shoot(pmap, full0[idx], scale, tol=tol, max_iter=max_iter, fd_step=fd_step, first=first)
-    else:
-        z1 = first[0] if z_guess is None else z_guess
-        res = shoot(pmap, z1, scale, tol=tol, max_iter=max_iter, fd_step=fd_step)
+    res = _shoot_from_start(period_map(T, 1.0, keep=True), full0[idx], scale, tol, max_iter,
+                            fd_step, z_guess, direct)
     return res, full_from(res.state)
+
+
+def _shoot_from_start(pmap, z0, scale, tol, max_iter, fd_step, z_guess=None, direct=False):
+    """Shooting on ``pmap`` for the motion that starts at ``z0``.
+
+    One forward map first: with a stick phase it often lands on the solution at once
+    (the free mass at rest at t = 0 is on its stick-slip solution), else its end state
+    (or ``z_guess`` where given) starts Newton. With ``direct`` (one periodic solution
+    exists) Newton starts at ``z_guess`` without that map.
+    """
+    if direct:
+        return shoot(pmap, z_guess, scale, tol=tol, max_iter=max_iter, fd_step=fd_step)
+    first = pmap(z0)
+    if np.all(np.isfinite(first[0])) and np.max(np.abs(first[0] - z0) / scale) <= tol:
+        return shoot(pmap, z0, scale, tol=tol, max_iter=max_iter, fd_step=fd_step, first=first)
+    z1 = first[0] if z_guess is None else z_guess
+    return shoot(pmap, z1, scale, tol=tol, max_iter=max_iter, fd_step=fd_step)
 
 
 def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step, z_guess=None, direct=False):
@@ -358,26 +365,12 @@ def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step, z_guess=None, di
     the full-period residual reported. ``G`` is solved to ``tol / 2`` so that it stays
     below ``tol``. Returns None (the caller shoots on the full period) when ``G`` does
     not converge or its fixed point is unstable (a stable solution may then be
-    asymmetric). Newton starts from ``z_guess`` where given, else from ``G(z0)``; with
-    ``direct`` (one periodic solution exists) ``G(z0)`` is not evaluated first.
+    asymmetric). Started as on the full period (:func:`_shoot_from_start`).
     """
     try:
-        if z_guess is not None and direct:
-            return _half_result(shoot(gmap, z_guess, scale, tol=0.5 * tol, max_iter=max_iter, fd_step=fd_step))
-        # one forward half period first, as on the full period (a stick resets the state)
-        first = gmap(z0)
-        if np.all(np.isfinite(first[0])) and np.max(np.abs(first[0] - z0) / scale) <= 0.5 * tol:
-            half = shoot(gmap, z0, scale, tol=0.5 * tol, max_iter=max_iter, fd_step=fd_step, first=first)
-        else:
-            z1 = first[0] if z_guess is None else z_guess
-            half = shoot(gmap, z1, scale, tol=0.5 * tol, max_iter=max_iter, fd_step=fd_step)
+        half = _shoot_from_start(gmap, z0, scale, 0.5 * tol, max_iter, fd_step, z_guess, direct)
     except FdlabConvergenceError:
         return None  # Newton strayed where the integrator fails: the full period decides
-    return _half_result(half)
-
-
-def _half_result(half):
-    """The full-period result of a converged stable fixed point of ``G``, else None."""
     if not half.converged:
         return None
     rho = float(np.max(np.abs(half.floquet))) if half.floquet.size else 0.0

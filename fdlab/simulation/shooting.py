@@ -95,8 +95,8 @@ def shoot(
             z_new = Pz  # the map resets the state: forward iteration is exact
         P_new, M_new, pay_new = period_map(z_new)
         # safeguard: where the full Newton step increases the residual (the stick/slip
-        # pattern changed on the way, or I - M is nearly singular), halve it up to six times, then fall back to the
-        # forward iteration
+        # pattern changed on the way, or I - M is nearly singular), halve it up to six
+        # times, then fall back to the forward iteration
         r_new = float(np.max(np.abs(P_new - z_new) / scale))
         lam = 1.0
         while newton and (not np.isfinite(r_new) or r_new > 2 * res) and lam > 1 / 64:

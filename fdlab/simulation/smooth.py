@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 
 from fdlab.errors import FdlabConvergenceError
 from fdlab.friction import LuGre, Switch
+from fdlab.simulation.event_driven import grid_step
 
 #: Default solver per smooth law, from measured error against time (issue 6 note,
 #: ``scripts/work_precision.py``): LSODA at rtol 1e-11 reaches the error of Radau at 1e-9
@@ -167,7 +168,7 @@ def integrate_smooth(scene, t0: float, y0: np.ndarray, t1: float, rtol: float = 
         # the error estimate is zero and the step grows until it jumps over the short
         # break-away window near the force peak (e_d = 0 or half of it at f_r >= 0.85):
         # steps are capped at the event grid of the set-valued laws, T / 64 per harmonic
-        kw["max_step"] = scene.period / (64.0 * scene.excitation.n_harmonics)
+        kw["max_step"] = grid_step(scene)
     sol = solve_ivp(rhs, (t0, t1), y0, method=method, rtol=rtol,
                     atol=atol_vector(scene, rtol, energies), dense_output=dense, **kw)
     if sol.status != 0:
