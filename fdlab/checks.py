@@ -1,0 +1,119 @@
+"""Validation in one place: the checks every input of fdlab goes through.
+
+Each function raises :class:`fdlab.errors.FdlabInputError` with a one-line message that
+names where the value came from (``where``: a file, a file and a field, a CLI flag),
+what is wrong, and what is allowed, in the form "allowed ... but got ... instead".
+Readers, the campaign, the run-file validator, the scene loader and the processing all
+call these, so a quantity is checked the same way wherever it enters.
+
+:data:`PHYSICAL_RANGES` is the table of sane ranges for the physical quantities of a
+record and a campaign: wide enough for any real rig, narrow enough that a value outside
+cannot be a measurement (and could make a loop run forever, as an excitation of 1e20 Hz
+or a sample rate of 1e-300 Hz would).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Any
+
+from fdlab.errors import FdlabInputError
+
+#: name -> (low, high, unit, why the bounds). Inclusive bounds; every value must also be
+#: a finite real number.
+PHYSICAL_RANGES: dict[str, tuple[float, float, str, str]] = {
+    # SigLab's slowest decimated rate is 51.2 Hz (51200 / 1000); other DAQs go lower, but
+    # below 1e-3 Hz a record of 8192 samples would last over three months
+    "sample_rate_hz": (1e-3, 1e7, "Hz", "a DAQ sample rate"),
+    # a shaker drive frequency; above 1 MHz is no mechanical excitation
+    "excitation_hz": (1e-6, 1e6, "Hz", "a mechanical excitation frequency"),
+    "sledge_mass_kg": (1e-9, 1e6, "kg", "a moving mass"),
+    # 2**31 samples per channel is 16 GiB of float64: far beyond any record
+    "n_samples": (1, 2**31, "samples", "a record length"),
+    "drive_v": (-1e4, 1e4, "V", "an amplifier drive voltage"),
+}
+
+
+def _fmt(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def require_real(value: Any, where: str, what: str) -> float:
+    """``value`` as a finite float; refuse booleans, strings, arrays, NaN and Inf."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise FdlabInputError(f"{where}: {what} must be a number, but got {_fmt(value)} "
+                              f"({type(value).__name__}) instead")
+    out = float(value)
+    if not math.isfinite(out):
+        raise FdlabInputError(f"{where}: {what} must be a finite number, but got {out!r} instead")
+    return out
+
+
+def require_range(value: Any, where: str, what: str, low: float | None = None,
+                  high: float | None = None, unit: str = "", *, low_open: bool = False) -> float:
+    """A finite real within [low, high] (``low_open``: (low, high]); None = no bound."""
+    out = require_real(value, where, what)
+    below = low is not None and (out <= low if low_open else out < low)
+    above = high is not None and out > high
+    if below or above:
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        bracket = f"{'(' if low_open else '['}{lo}, {hi}]"
+        u = f" {unit}" if unit else ""
+        raise FdlabInputError(f"{where}: {what} must lie in {bracket}{u}, but got {out:g}{u} "
+                              "instead")
+    return out
+
+
+def require_int(value: Any, where: str, what: str, low: int | None = None,
+                high: int | None = None) -> int:
+    """A whole number within [low, high]; floats with an integral value are accepted."""
+    if isinstance(value, bool):
+        raise FdlabInputError(f"{where}: {what} must be a whole number, but got {value!r} instead")
+    if isinstance(value, numbers.Integral):
+        out = int(value)
+    elif isinstance(value, numbers.Real) and math.isfinite(float(value)) \
+            and float(value).is_integer():
+        out = int(value)
+    else:
+        raise FdlabInputError(f"{where}: {what} must be a whole number, but got {_fmt(value)} "
+                              "instead")
+    if (low is not None and out < low) or (high is not None and out > high):
+        lo = "-inf" if low is None else str(low)
+        hi = "inf" if high is None else str(high)
+        raise FdlabInputError(f"{where}: {what} must lie in [{lo}, {hi}], but got {out} instead")
+    return out
+
+
+def require_physical(name: str, value: Any, where: str) -> float:
+    """Check ``value`` against :data:`PHYSICAL_RANGES` ``[name]``."""
+    low, high, unit, why = PHYSICAL_RANGES[name]
+    try:
+        return require_range(value, where, name, low, high, unit)
+    except FdlabInputError as exc:
+        raise FdlabInputError(f"{exc} (not {why})") from None
+
+
+def require_choice(value: Any, where: str, what: str, allowed: tuple[str, ...] | list[str]) -> str:
+    """One of ``allowed`` (strings)."""
+    if value not in allowed:
+        raise FdlabInputError(f"{where}: {what} allowed values are "
+                              f"{', '.join(map(repr, allowed))}, but got {_fmt(value)} instead")
+    return value
+
+
+def require_keys(table: dict, where: str, allowed: tuple[str, ...] | list[str] | set[str]) -> None:
+    """Refuse keys of ``table`` outside ``allowed`` (a misspelled key is never ignored)."""
+    unknown = sorted(str(k) for k in table if k not in allowed)
+    if unknown:
+        raise FdlabInputError(f"{where}: unknown key{'s' if len(unknown) > 1 else ''} "
+                              f"{', '.join(map(repr, unknown))}; allowed keys are "
+                              f"{', '.join(map(repr, sorted(allowed)))}")
+
+
+__all__ = [
+    "PHYSICAL_RANGES", "require_choice", "require_int", "require_keys", "require_physical",
+    "require_range", "require_real",
+]
