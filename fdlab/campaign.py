@@ -26,8 +26,9 @@ REQUIRED_ROLES = ("force", "acceleration", "velocity")
 MANIFEST_COLUMNS = ("file", "series", "excitation_hz", "drive_v", "direction", "sequence")
 DIRECTIONS = ("up", "down")
 
-#: A record must hold at least this many excitation periods (section 4.1 of the paper:
-#: every drive level is measured for 25 periods).
+#: The paper measures every drive level for 25 periods (section 4.1); synthetic scenes
+#: are held to it. Ingest stores shorter records: ``process`` rejects a record shorter
+#: than one block of ``--periods-per-block`` periods, with that reason.
 MIN_PERIODS = 25
 
 #: OutF1 and the manifest frequency agree when within 1e-4 relative: the operator types
@@ -331,17 +332,14 @@ def assign_roles(record: Record, rig: Rig) -> dict[str, Channel]:
 
 
 def check_against_manifest(record: Record, row: ManifestRow) -> None:
-    """OutF1 agrees with the manifest frequency; the record holds >= 25 periods."""
+    """OutF1 agrees with the manifest frequency.
+
+    The record's length is not checked here: ``process`` decides by its
+    ``--periods-per-block`` and rejects a record shorter than one block.
+    """
     f = row.excitation_hz
     if math.isfinite(record.out_f1) and not math.isclose(record.out_f1, f, rel_tol=OUTF1_RTOL):
         raise FdlabInputError(
             f"{record.source}: OutF1: generator frequency {record.out_f1:g} Hz disagrees with "
             f"excitation_hz {f:g} Hz in {MANIFEST_FILE} line {row.line}; correct the manifest"
-        )
-    periods = record.duration * f
-    if periods < MIN_PERIODS:
-        raise FdlabInputError(
-            f"{record.source}: TimeDat: {record.n_samples} samples at {record.sample_rate:g} Hz "
-            f"hold {periods:.2f} periods of {f:g} Hz, fewer than {MIN_PERIODS}; record a "
-            "longer frame or a lower sample rate"
         )

@@ -1,7 +1,9 @@
 """Engineering-unit labels met in SigLab records and their factors to SI.
 
-The table follows ``shared/siglab-export.md`` section 1: fdlab stores force in N,
-acceleration in m/s^2, velocity in m/s and displacement in m (g = 9.80665 m/s^2).
+fdlab stores force in N, acceleration in m/s^2, velocity in m/s and displacement in m
+(g = 9.80665 m/s^2). The table holds every unit label met in SigLab records, with the
+micro sign written either as ``u``, as U+00B5 (MICRO SIGN, what Windows keyboards type)
+or as U+03BC (GREEK SMALL LETTER MU), and the square as ``^2``, ``2`` or U+00B2.
 ``Volts``/``V`` is the label of a channel recorded with EU off.
 """
 
@@ -10,6 +12,7 @@ from __future__ import annotations
 G_STANDARD = 9.80665  # m/s^2, standard gravity (CGPM 1901, exact)
 INCH = 0.0254  # m, international inch (exact)
 POUND_FORCE = 0.45359237 * G_STANDARD  # N, avoirdupois pound times standard gravity (exact)
+KIP = 1000.0 * POUND_FORCE  # N, kilopound-force (exact)
 
 #: SI unit stored by fdlab for each physical quantity.
 SI_UNIT: dict[str, str] = {
@@ -25,17 +28,23 @@ UNITS: dict[str, tuple[str, float]] = {
     "N": ("force", 1.0),
     "kN": ("force", 1e3),
     "lbf": ("force", POUND_FORCE),
+    "kip": ("force", KIP),
     "m/s^2": ("acceleration", 1.0),
     "m/s2": ("acceleration", 1.0),
+    "m/s\u00b2": ("acceleration", 1.0),
     "g": ("acceleration", G_STANDARD),
     "Gs": ("acceleration", G_STANDARD),
     "m/s": ("velocity", 1.0),
     "mm/s": ("velocity", 1e-3),
     "um/s": ("velocity", 1e-6),
+    "\u00b5m/s": ("velocity", 1e-6),
+    "\u03bcm/s": ("velocity", 1e-6),
     "in/s": ("velocity", INCH),
     "m": ("displacement", 1.0),
     "mm": ("displacement", 1e-3),
     "um": ("displacement", 1e-6),
+    "\u00b5m": ("displacement", 1e-6),
+    "\u03bcm": ("displacement", 1e-6),
     "in": ("displacement", INCH),
     "Volts": ("voltage", 1.0),
     "V": ("voltage", 1.0),

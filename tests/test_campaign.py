@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -164,16 +162,10 @@ def test_outf1_must_agree_with_manifest(tmp_path, rawdata):
     _one_line(info, "r.vos", "OutF1", "13 Hz", "14 Hz", "line 2")
 
 
-def test_record_shorter_than_25_periods(tmp_path, rawdata):
-    # 25 periods of 13 Hz at 2560 Hz = 4923.08 samples: 4924 is enough, 4923 is not
-    need = 25 * rawdata.fs / 13.0
-    assert math.floor(need) == 4923
-    for n, ok in ((4924, True), (4923, False)):
-        v = [x[:n] for x in rawdata.volts()]
-        rec = read_record(write_vos(tmp_path / f"r{n}.vos", rawdata.channels(v), rawdata.fs))
-        if ok:
-            check_against_manifest(rec, _row(tmp_path, 13))
-        else:
-            with pytest.raises(FdlabInputError) as info:
-                check_against_manifest(rec, _row(tmp_path, 13))
-            _one_line(info, f"r{n}.vos", "fewer than 25")
+def test_record_shorter_than_25_periods_is_not_refused_at_ingest(tmp_path, rawdata):
+    # 25 periods of 13 Hz at 2560 Hz = 4923.08 samples: 4923 is fewer, but such a record
+    # is stored; process rejects it when it is shorter than one block (tests/test_io_short.py)
+    v = [x[:4923] for x in rawdata.volts()]
+    rec = read_record(write_vos(tmp_path / "r.vos", rawdata.channels(v), rawdata.fs))
+    assert rec.duration * 13 < 25
+    check_against_manifest(rec, _row(tmp_path, 13))  # no error

@@ -18,7 +18,8 @@ def test_round_trip_si_samples_and_metadata(tmp_path, rawdata, level):
     path = write_vos(tmp_path / "r.vos", rawdata.channels(volts), rawdata.fs, rawdata.trig,
                      level=level, out_f1=13.0)
     rec = read_vos(path)
-    assert rec.format_detail == f"MAT level {level}"
+    key = "DSPt vos_2 file" if level == 5 else "DSPt vos_1 file"  # v2 needs Level 5
+    assert rec.format_detail == f"MAT level {level}, {key}"
     assert [c.label for c in rec.channels] == ["Force", "Accel", "LDV vel", "LDV disp"]
     assert [c.unit for c in rec.channels] == ["N", "m/s^2", "m/s", "m"]
     assert [c.source_unit for c in rec.channels] == ["N", "g", "mm/s", "um"]
@@ -97,7 +98,7 @@ def test_registry_selects_by_extension_and_names_supported(tmp_path, rawdata):
     assert set(FORMATS) == {"vos", "siglab-txt"}
     p = write_vos(tmp_path / "r.MAT", rawdata.channels(), rawdata.fs)
     assert format_for(p).name == "vos" and read_record(p).n_samples == rawdata.n
-    with pytest.raises(FdlabInputError, match=r"r\.csv.*\.vos, \.mat, \.txt"):
+    with pytest.raises(FdlabInputError, match=r"r\.csv.*\.vos, \.vna, \.vsa, \.mat, \.txt"):
         format_for(tmp_path / "r.csv")
     with pytest.raises(FdlabInputError, match="allowed values are vos, siglab-txt"):
         read_record(p, format="uff")

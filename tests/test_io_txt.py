@@ -37,8 +37,9 @@ def test_overload_line_and_eu_off_column(tmp_path, rawdata):
                              **{"LDV disp": ChannelSpec("LDV disp", "um", eu_value=1000.0,
                                                         overload=True, volts=v[3])})
     path = write_txt(tmp_path / "o.txt", specs, rawdata.fs)
-    lines = path.read_text().splitlines()
-    assert lines[7] == "Channels overloaded: 2,4" and "Accel (Volts)" in lines[11]
+    lines = path.read_bytes().decode("ascii").split("\r\n")
+    # SigLab writes the count as a character code: chr(2) for two channels
+    assert lines[7] == "Had Overloads on \x02 channels: (2 4)" and "Accel (Volts)" in lines[11]
     rec = read_siglab_txt(path)
     assert [c.overload for c in rec.channels] == [False, True, False, True]
     assert rec.channel("Accel").quantity == "voltage"
@@ -137,7 +138,7 @@ def test_unknown_unit(tmp_path, rawdata):
 
 def test_time_column_off_the_sample_rate(tmp_path, rawdata):
     _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(5, "Sampled at 5120 Hz")),
-             "Time(sec)", "5120 Hz")
+             "line 6", "5120 Hz", "time column is sampled at 2560 Hz")
 
 
 def test_zoom_refused(tmp_path, rawdata):

@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 from fdlab.errors import FdlabInputError
 from fdlab.io import mat_vos, siglab_txt
+from fdlab.io.guard import guarded
 from fdlab.record import Record
 
 
@@ -49,12 +50,17 @@ def read_record(path: str | os.PathLike, format: str | None = None) -> Record:
     """Read one record with the named format, or the one its extension selects.
 
     A file whose content is not of the format selected by its extension is refused
-    with the file name (it is not guessed from the content).
+    with the file name (it is not guessed from the content). A parsing error that a
+    reader did not name more precisely is still refused naming the file
+    (:func:`fdlab.io.guard.guarded`), never a traceback.
     """
     if format is not None:
         if format not in FORMATS:
             raise FdlabInputError(
                 f"{path}: unknown format {format!r}; allowed values are {', '.join(FORMATS)}"
             )
-        return FORMATS[format].read(path)
-    return format_for(path).read(path)
+        reader = FORMATS[format]
+    else:
+        reader = format_for(path)
+    with guarded(path, f"{reader.name} record"):
+        return reader.read(path)

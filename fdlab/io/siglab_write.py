@@ -1,8 +1,22 @@
-"""Write SigLab-style records: ``.vos`` (MAT-file Level 5 or 4) and the ASCII ``.txt`` export.
+"""Write SigLab-style records: ``.vos`` MAT-files (version 2 or 1) and the ASCII ``.txt`` export.
 
-A public API used by the tests and by the synthetic campaign generator. The files
-follow ``shared/siglab-export.md``; what is written is exactly what
-:mod:`fdlab.io.mat_vos` and :mod:`fdlab.io.siglab_txt` read.
+A public API used by the tests and by the synthetic campaign generator. The layouts are
+those SigLab's own code writes (``docs/campaign-format.md``):
+
+* version 2 (:func:`vos2_variables`, the default of :func:`write_vos`): key
+  ``DSPt vos_2 file``, the measurement struct ``SLm`` (``clist``, ``tdxvec``,
+  ``scmeas(i)`` indexed by channel number with empty entries for the channels outside
+  ``clist``, ``ovld``, ...) beside the flat ``ChanStat`` / ``ChanLabel`` / ``EULabel``;
+  MAT Level 5 only.
+* version 1 (:func:`vos_variables`): key ``DSPt vos_1 file``, flat arrays (``TimeDat``,
+  ``TimeMap``, ``Tvec``, ``TrigDelay``); MAT Level 5 or 4.
+* the text export (:func:`txt_text`): SigLab's exact header (``Sampled at    2560 Hz``,
+  ``No overloads on any channel``, ...), one column per channel number up to the largest
+  (all-zero columns for the gaps), every value followed by a tab, CRLF line ends;
+  ``layout="old"`` writes the header variant of files re-saved by other tools.
+
+The readers :mod:`fdlab.io.mat_vos` and :mod:`fdlab.io.siglab_txt` are tested against
+files built independently of this module (``tests/data``).
 
 Example
 -------
@@ -15,20 +29,21 @@ Example
 from __future__ import annotations
 
 import datetime as _dt
+import io
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-import scipy.io
 
 from fdlab.atomic import atomic_path
 from fdlab.io.mat_vos import system_clock_for
 
 LABEL_WIDTH = 20  # ChanLabel / EULabel are NCH x 20 char matrices
-KEY_LEVEL5 = "DSPt vos_2 file"
-KEY_LEVEL4 = "DSPt vos_1 file"
+KEY_V2 = "DSPt vos_2 file"
+KEY_V1 = "DSPt vos_1 file"
 
 
 @dataclass(frozen=True)
@@ -118,7 +133,7 @@ def vos_variables(
     out_f1: float | None = None,
     level: int = 5,
 ) -> dict[str, np.ndarray]:
-    """The variables of a ``.vos`` record as a dict ready for :func:`save_mat`.
+    """The variables of a version-1 ``.vos`` record as a dict ready for :func:`save_mat`.
 
     Tests build bad files by changing or deleting entries of this dict.
 
@@ -140,7 +155,7 @@ def vos_variables(
     out_function, out_f1 : str or None, float or None
         Generator settings; None leaves the variable out.
     level : {5, 4}
-        Selects the ``key`` text (``vos_2`` for Level 5, ``vos_1`` for Level 4).
+        Unused (kept for callers): version 1 has the same variables in both levels.
     """
     volts = np.column_stack([c.as_volts() for c in channels])
     tdl = volts.shape[0]
@@ -153,7 +168,7 @@ def vos_variables(
     )
     when = acquired or _dt.datetime(2007, 3, 14, 15, 41, 7)
     out: dict[str, np.ndarray] = {
-        "key": np.array([KEY_LEVEL5 if level == 5 else KEY_LEVEL4]),
+        "key": np.array([KEY_V1]),
         "SystemClk": np.array([[float(system_clk)]]),
         "SampleRate": np.array([[float(sample_rate)]]),
         "CenterFreq": np.array([[float(center_freq)]]),
@@ -174,8 +189,62 @@ def vos_variables(
     return out
 
 
-def save_mat(path: str | os.PathLike, variables: Mapping[str, np.ndarray], level: int = 5) -> Path:
+def vos2_variables(
+    channels: Sequence[ChannelSpec],
+    sample_rate: float,
+    trig_delay: int = 0,
+    *,
+    center_freq: float = 0.0,
+    instrument: str = "vos",
+    ovld_reported: bool = True,
+    **kwargs,
+) -> dict[str, Any]:
+    """The variables of a version-2 record (key ``DSPt <instrument>_2 file``, struct
+    ``SLm``) as a dict ready for :func:`save_mat` (Level 5).
+
+    ``SLm.scmeas`` has one entry per channel number from 1 to the largest one in use;
+    the entries of numbers not in use are empty. ``SLm.ovld`` is 0 (no overload) or the
+    overloaded channel numbers, or empty when ``ovld_reported`` is False (the flat
+    ``ChanStat`` column 4 then carries the flags). Keywords as :func:`vos_variables`.
+    """
+    flat = vos_variables(channels, sample_rate, trig_delay, center_freq=center_freq, **kwargs)
+    numbers = _numbers(channels)
+    tdl = flat["TimeDat"].shape[0]
+    fields = ("tdmeas", "label", "eu_on_off", "eu_val", "eu_string", "fs_val",
+              "euscale_fac", "db_ref")
+    scmeas = np.zeros((1, max(numbers)), dtype=[(f, object) for f in fields])
+    for entry in scmeas.flat:  # the channels not in use: every field empty
+        for f in fields:
+            entry[f] = np.zeros((0, 0))
+    for col, (n, c) in enumerate(zip(numbers, channels, strict=True)):
+        eu_val = float(c.eu_value)
+        scmeas[0, n - 1] = (
+            flat["TimeDat"][:, col].reshape(1, -1), c.label, float(c.eu_on), eu_val,
+            c.eu_label, float(c.vrng), eu_val if c.eu_on else 1.0, 1.0)
+    over = [n for n, c in zip(numbers, channels, strict=True) if c.overload]
+    slm = {
+        "clist": np.array([numbers], dtype=float),
+        "tdxvec": (trig_delay + np.arange(tdl, dtype=float)).reshape(1, -1) / sample_rate,
+        "scmeas": scmeas,
+        "navg": 0.0,
+        "ovld": (np.array([over], dtype=float) if over else 0.0) if ovld_reported
+        else np.zeros((0, 0)),
+        "zoomcf": float(center_freq),
+        "numin": float(len(numbers)),
+    }
+    out = {k: v for k, v in flat.items()
+           if k not in ("TimeDat", "Tvec", "TimeMap", "TrigDelay", "Navg")}
+    out["key"] = np.array([f"DSPt {instrument}_2 file"])
+    out["ChanStat"] = np.column_stack([flat["ChanStat"], np.ones(len(numbers))])  # + 0 dB ref
+    out["UniformFlg"] = np.array([[1.0]])
+    out["SLm"] = slm
+    return out
+
+
+def save_mat(path: str | os.PathLike, variables: Mapping[str, Any], level: int = 5) -> Path:
     """Write ``variables`` as a MAT-file of the given level (5 or 4), atomically."""
+    import scipy.io
+
     if level not in (4, 5):
         raise ValueError(f"MAT level must be 4 or 5, got {level}")
     path = Path(path)
@@ -191,11 +260,32 @@ def write_vos(
     trig_delay: int = 0,
     *,
     level: int = 5,
+    version: int | None = None,
     **kwargs,
 ) -> Path:
-    """Write a SigLab ``.vos`` record (MAT Level 5 or 4); keywords as :func:`vos_variables`."""
-    return save_mat(path, vos_variables(channels, sample_rate, trig_delay, level=level, **kwargs),
-                    level)
+    """Write a SigLab ``.vos`` record; keywords as :func:`vos_variables`.
+
+    ``version`` 2 (the default for MAT Level 5) writes the ``SLm`` struct, version 1
+    (the only one MAT Level 4 can hold) the flat arrays.
+    """
+    version = (2 if level == 5 else 1) if version is None else version
+    if version == 2:
+        if level != 5:
+            raise ValueError("a version-2 record (struct SLm) needs MAT Level 5")
+        return save_mat(path, vos2_variables(channels, sample_rate, trig_delay, **kwargs), 5)
+    if version != 1:
+        raise ValueError(f"record version must be 1 or 2, got {version}")
+    return save_mat(path, vos_variables(channels, sample_rate, trig_delay, **kwargs), level)
+
+
+def _siglab_time(when: _dt.datetime) -> str:
+    """``h:mm:s`` + AM/PM as SigLab's exporter writes it: the hour not padded, the
+    seconds as MATLAB ``num2str`` gives them (4 decimals at most), and SigLab's
+    12-hour rule (hours 0-12 ``AM`` unchanged, 13-23 as 1-11 ``PM``)."""
+    sec = when.second + when.microsecond * 1e-6
+    sec_text = f"{sec:.4f}".rstrip("0").rstrip(".")
+    hour, suffix = (when.hour, "AM") if when.hour <= 12 else (when.hour - 12, "PM")
+    return f"{hour}:{when.minute:02d}:{sec_text}{suffix}"
 
 
 def txt_text(
@@ -204,18 +294,41 @@ def txt_text(
     trig_delay: int = 0,
     *,
     created: _dt.datetime | None = None,
-    source_name: str = r"C:\data\record.vos",
+    source_name: str = r"C:\data\record.txt",
     center_freq: float = 0.0,
+    layout: str = "exact",
 ) -> str:
-    """The SigLab ASCII export of a record as one string (see :func:`write_txt`)."""
+    """The SigLab ASCII export of a record as one string (see :func:`write_txt`).
+
+    ``layout="exact"`` is what SigLab's exporter writes (line ends are added by
+    :func:`write_txt`: CRLF); ``layout="old"`` the variant of a header re-written by
+    another tool (``Sampled at 2560 Hz``, ``No channels were overloaded``, one column per
+    channel, no gap columns).
+    """
+    if layout not in ("exact", "old"):
+        raise ValueError(f"layout must be 'exact' or 'old', got {layout!r}")
     values = np.column_stack([c.as_values() for c in channels])
     tdl = values.shape[0]
     numbers = _numbers(channels)
     when = created or _dt.datetime(2007, 3, 14, 15, 41, 7)
-    hour12 = when.hour % 12 or 12
-    stamp = f"{when:%d-%b-%Y} at {hour12}:{when:%M:%S}{'AM' if when.hour < 12 else 'PM'}"
-    over = [str(n) for n, c in zip(numbers, channels, strict=True) if c.overload]
-    overload_line = f"Channels overloaded: {','.join(over)}" if over else "No channels were overloaded"
+    over = [n for n, c in zip(numbers, channels, strict=True) if c.overload]
+    if layout == "exact":
+        stamp = f"{when:%d-%b-%Y} at {_siglab_time(when)}"
+        rate = f"Sampled at {sample_rate:7.0f} Hz"
+        overload_line = (f"Had Overloads on {chr(len(over))} channels: "
+                         f"({' '.join(map(str, over))})" if over
+                         else "No overloads on any channel")
+        table = np.zeros((tdl, 1 + max(numbers)))
+        for col, n in enumerate(numbers):
+            table[:, n] = values[:, col]
+    else:
+        hour12 = when.hour % 12 or 12
+        stamp = f"{when:%d-%b-%Y} at {hour12}:{when:%M:%S}{'AM' if when.hour < 12 else 'PM'}"
+        rate = f"Sampled at {sample_rate:g} Hz"
+        overload_line = (f"Channels overloaded: {','.join(map(str, over))}" if over
+                         else "No channels were overloaded")
+        table = np.column_stack([np.zeros(tdl), values])
+    table[:, 0] = (trig_delay + np.arange(tdl)) / sample_rate
     cols = "".join(
         f"{c.label} ({c.eu_label if c.eu_on else 'Volts'})\t" for c in channels
     )
@@ -225,7 +338,7 @@ def txt_text(
         "\tGeneral Setup Parameters",
         f"Acquired data on {len(channels)} channels ( {','.join(map(str, numbers))} )",
         f"Acquired {tdl} points per channel",
-        f"Sampled at {sample_rate:g} Hz",
+        rate,
         "All channels have Engineering Units applied if relevant",
         overload_line,
         "Performed 0 averages",
@@ -233,10 +346,10 @@ def txt_text(
         "",
         f"Time(sec)\t{cols}",
     ]
-    table = np.column_stack([(trig_delay + np.arange(tdl)) / sample_rate, values])
     fmt = "\t".join(["%6.8f"] * table.shape[1]) + "\t"
-    body = "\n".join(fmt % tuple(row) for row in table)
-    return "\n".join(header) + "\n" + body + "\n"
+    buf = io.StringIO()
+    np.savetxt(buf, table, fmt=fmt, delimiter="", newline="\n")
+    return "\n".join(header) + "\n" + buf.getvalue()
 
 
 def write_txt(
@@ -249,12 +362,18 @@ def write_txt(
     """Write a SigLab tab-delimited ASCII export (``.txt``), atomically.
 
     Header lines 1-11, the column header on line 12, then one row per sample with
-    every value written ``%6.8f`` and a tab (``shared/siglab-export.md`` section 2).
-    Values are in engineering units (volts for an EU-off channel). Keywords as
-    :func:`txt_text`.
+    every value written ``%6.8f`` and a tab. Values are in engineering units (volts for
+    an EU-off channel). SigLab ran on Windows: the exact layout has CRLF line ends and
+    the Windows code page (cp1252: ``µm`` is one byte). Keywords as :func:`txt_text`.
     """
     path = Path(path)
     text = txt_text(channels, sample_rate, trig_delay, **kwargs)
-    with atomic_path(path) as tmp, open(tmp, "w", newline="\n", encoding="ascii") as fh:
-        fh.write(text)
+    if kwargs.get("layout", "exact") != "old":
+        text = text.replace("\n", "\r\n")
+    try:
+        data = text.encode("cp1252")
+    except UnicodeEncodeError:  # a label outside the Windows code page: UTF-8, as a copy
+        data = text.encode("utf-8")  # through another system would have it
+    with atomic_path(path) as tmp:
+        Path(tmp).write_bytes(data)
     return path
