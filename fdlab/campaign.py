@@ -1,8 +1,13 @@
 """A campaign folder: ``rig.toml``, ``manifest.csv`` and the record files they describe.
 
-Parsing and cross-checks of ``shared/siglab-export.md`` sections 3 and 4, and the
-mapping of a record's channels to the roles force, acceleration, velocity and
-displacement (the quantities of Eqs. 18 and 19 of the paper).
+Parsing and cross-checks of the campaign format (``docs/campaign-format.md``: the rig
+file and the manifest), and the mapping of a record's channels to the roles force,
+acceleration, velocity and displacement (the quantities of Eqs. 18 and 19 of the paper).
+
+A value left as ``""`` in ``rig.toml`` or as an empty cell in ``manifest.csv`` is a
+*blank* (``fdlab init`` writes them for what a record cannot tell). Blanks are gathered
+over both files and refused together, one line per kind (:class:`CampaignBlanks`), so
+that one ``fdlab ingest`` names everything still to be filled in.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fdlab.checks import require_choice, require_int, require_keys, require_physical
 from fdlab.errors import FdlabInputError
 from fdlab.io import EXTENSIONS
 from fdlab.record import Channel, Record
@@ -22,9 +28,35 @@ from fdlab.units import ROLES, known_units, lookup_unit
 
 RIG_FILE = "rig.toml"
 MANIFEST_FILE = "manifest.csv"
+FORMAT_DOC = "docs/campaign-format.md"
 REQUIRED_ROLES = ("force", "acceleration", "velocity")
 MANIFEST_COLUMNS = ("file", "series", "excitation_hz", "drive_v", "direction", "sequence")
 DIRECTIONS = ("up", "down")
+
+#: the tables and keys of rig.toml; anything else is a misspelling and refused
+RIG_TABLES = ("rig", "channels", "sensitivity")
+RIG_KEYS = ("sledge_mass_kg",)
+SENSITIVITY_KEYS = ("value", "unit")
+
+#: what each blank asks for (the hint of its line in :class:`CampaignBlanks`)
+RIG_BLANK_HINTS = {
+    "sledge_mass_kg": "the moving mass m of Eq. 18 in kg (sledge + friction head + "
+                      "force-cell half)",
+    "channels": "the label of the {role} channel as written in the records",
+    "sensitivity": "units per volt and the unit of the {role} channel, recorded with EU off",
+}
+MANIFEST_BLANK_HINTS = {
+    "file": "the record's file name",
+    "series": "the measurement series (e.g. A to D)",
+    "excitation_hz": "the generator frequency in Hz",
+    "drive_v": "the drive amplitude in V sent to the amplifier",
+    "direction": "up or down (amplitude increased or decreased)",
+    "sequence": "the acquisition order within the series, 1, 2, ...",
+}
+
+#: largest accepted ``sequence``: an acquisition order, never near a billion; bounded so
+#: that it fits every integer type of the run file
+MAX_SEQUENCE = 10**9
 
 #: The paper measures every drive level for 25 periods (section 4.1); synthetic scenes
 #: are held to it. Ingest stores shorter records: ``process`` rejects a record shorter
@@ -34,6 +66,26 @@ MIN_PERIODS = 25
 #: OutF1 and the manifest frequency agree when within 1e-4 relative: the operator types
 #: the frequency with about five significant digits (13.333 for 13.3333... Hz).
 OUTF1_RTOL = 1e-4
+
+
+class CampaignBlanks(FdlabInputError):
+    """Blanks left in ``rig.toml`` and/or ``manifest.csv``: one line per kind of blank.
+
+    Attributes
+    ----------
+    lines : tuple of str
+        One line per blank key of ``rig.toml`` and per manifest column with blank cells
+        (naming the file, the lines and the record files).
+    """
+
+    def __init__(self, folder: Path | str, lines: list[str] | tuple[str, ...]) -> None:
+        self.folder = Path(folder)
+        self.lines = tuple(lines)
+        n = len(self.lines)
+        super().__init__(
+            f"{self.folder}: {n} kind{'s' if n > 1 else ''} of blank still to fill in "
+            f"(see {FORMAT_DOC}):\n" + "\n".join(f"  {line}" for line in self.lines)
+        )
 
 
 @dataclass(frozen=True)
@@ -84,9 +136,21 @@ class ManifestRow:
 
 @dataclass(frozen=True)
 class Manifest:
+    """The rows of ``manifest.csv``.
+
+    Attributes
+    ----------
+    rows : tuple of ManifestRow
+        The rows whose every value passed its check.
+    refused : tuple of (str, str)
+        ``(file, message)`` of each row with a value out of its range or of the wrong
+        kind: that record is refused, the others go on.
+    """
+
     path: Path
     rows: tuple[ManifestRow, ...]
     text: str = ""
+    refused: tuple[tuple[str, str], ...] = ()
 
     def by_file(self) -> dict[str, ManifestRow]:
         return {r.file: r for r in self.rows}
@@ -95,8 +159,8 @@ class Manifest:
 def _read_text(path: Path, what: str) -> str:
     if not path.is_file():
         raise FdlabInputError(
-            f"{path}: {what} is missing; every campaign folder needs one "
-            "(see shared/siglab-export.md)"
+            f"{path}: {what} is missing; every campaign folder needs one (`fdlab init "
+            f"{path.parent}` writes a template; see {FORMAT_DOC})"
         )
     try:
         return path.read_text(encoding="utf-8")
@@ -104,13 +168,42 @@ def _read_text(path: Path, what: str) -> str:
         raise FdlabInputError(f"{path}: cannot read {what} ({exc})") from None
 
 
-def _positive(path: Path, field_name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise FdlabInputError(f"{path}: {field_name}: {value!r} is not a number")
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise FdlabInputError(f"{path}: {field_name}: {value:g} must be a positive number")
+def _is_blank(value: object) -> bool:
+    return isinstance(value, str) and not value.strip()
+
+
+def _table(path: Path, doc: dict, name: str, required: bool) -> dict:
+    value = doc.get(name)
+    if value is None and not required:
+        return {}
+    if value is None:
+        raise FdlabInputError(f"{path}: [{name}] is missing; see {FORMAT_DOC}")
+    if not isinstance(value, dict):
+        raise FdlabInputError(f"{path}: {name} must be a table [{name}], but got "
+                              f"{value!r} ({type(value).__name__}) instead")
     return value
+
+
+def rig_blanks(path: Path, doc: dict) -> list[str]:
+    """One line per blank (``""``) value of a parsed ``rig.toml``."""
+    out = []
+    rig, channels = doc.get("rig"), doc.get("channels")
+    sens = doc.get("sensitivity")
+    if isinstance(rig, dict) and _is_blank(rig.get("sledge_mass_kg", 0)):
+        out.append(f"{path}: [rig] sledge_mass_kg is blank: "
+                   f"{RIG_BLANK_HINTS['sledge_mass_kg']}")
+    for role, label in (channels.items() if isinstance(channels, dict) else ()):
+        if _is_blank(label):
+            out.append(f"{path}: [channels] {role} is blank: "
+                       + RIG_BLANK_HINTS["channels"].format(role=role))
+    for role, entry in (sens.items() if isinstance(sens, dict) else ()):
+        if isinstance(entry, dict):
+            keys = [k for k in SENSITIVITY_KEYS if _is_blank(entry.get(k, 0))]
+            if keys:
+                out.append(f"{path}: [sensitivity] {role} "
+                           f"{' and '.join(keys)} {'is' if len(keys) == 1 else 'are'} blank: "
+                           + RIG_BLANK_HINTS["sensitivity"].format(role=role))
+    return out
 
 
 def load_rig(path: str | os.PathLike) -> Rig:
@@ -118,32 +211,40 @@ def load_rig(path: str | os.PathLike) -> Rig:
 
     Raises
     ------
+    CampaignBlanks
+        Values still ``""`` (one line per blank key).
     FdlabInputError
-        Missing file or mass, non-positive mass, a required role (force,
-        acceleration, velocity) without a label, an unknown role, two roles with one
-        label, or a sensitivity that is not a positive number with a known unit of the
-        role's quantity.
+        Missing file or mass, an unknown table or key, a table of the wrong type, a mass
+        outside ``PHYSICAL_RANGES``, a required role (force, acceleration, velocity)
+        without a label, two roles with one label, or a sensitivity that is not a
+        positive number with a known unit of the role's quantity.
     """
     path = Path(path)
     text = _read_text(path, RIG_FILE)
     doc = parse_toml(text, path)
-    rig = doc.get("rig")
-    if not isinstance(rig, dict) or "sledge_mass_kg" not in rig:
+    require_keys(doc, f"{path}: top level", RIG_TABLES)
+    rig = _table(path, doc, "rig", required=False)
+    channels = _table(path, doc, "channels", required=False)
+    sens_table = _table(path, doc, "sensitivity", required=False)
+    blanks = rig_blanks(path, doc)
+    if blanks:
+        raise CampaignBlanks(path.parent, blanks)
+    require_keys(rig, f"{path}: [rig]", RIG_KEYS)
+    if "sledge_mass_kg" not in rig:
         raise FdlabInputError(
             f"{path}: [rig] sledge_mass_kg is missing; add the moving mass in kg "
             "(sledge + friction head + force-cell half)"
         )
-    mass = _positive(path, "[rig] sledge_mass_kg", rig["sledge_mass_kg"])
+    mass = require_physical("sledge_mass_kg", rig["sledge_mass_kg"], f"{path}: [rig]")
 
-    channels = doc.get("channels")
-    if not isinstance(channels, dict):
+    if "channels" not in doc:
         raise FdlabInputError(f"{path}: [channels] is missing; map the roles "
                               f"{', '.join(ROLES)} to channel labels")
     for role, label in channels.items():
         if role not in ROLES:
             raise FdlabInputError(f"{path}: [channels] {role}: unknown role; allowed roles "
                                   f"are {', '.join(ROLES)}")
-        if not isinstance(label, str) or not label.strip():
+        if not isinstance(label, str):
             raise FdlabInputError(f"{path}: [channels] {role}: expected a channel label "
                                   f"string, got {label!r}")
     for role in REQUIRED_ROLES:
@@ -159,33 +260,91 @@ def load_rig(path: str | os.PathLike) -> Rig:
                                   f"to {', '.join(other)}; each role needs its own channel")
 
     sens = {}
-    for role, entry in (doc.get("sensitivity") or {}).items():
+    for role, entry in sens_table.items():
         where = f"[sensitivity] {role}"
         if role not in roles:
             raise FdlabInputError(f"{path}: {where}: no such role in [channels]")
         if not isinstance(entry, dict) or "value" not in entry or "unit" not in entry:
-            raise FdlabInputError(f"{path}: {where}: expected {{ value = ..., unit = \"...\" }}")
-        unit = str(entry["unit"])
-        known = lookup_unit(unit)
+            raise FdlabInputError(f"{path}: {where}: expected {{ value = ..., unit = \"...\" }}, "
+                                  f"but got {entry!r} instead")
+        require_keys(entry, f"{path}: {where}", SENSITIVITY_KEYS)
+        unit = entry["unit"]
+        known = lookup_unit(unit) if isinstance(unit, str) else None
         if known is None or known[0] != role:
             raise FdlabInputError(f"{path}: {where}: unit {unit!r} is not a unit of {role}; "
                                   f"known units are {known_units()}")
-        sens[role] = Sensitivity(_positive(path, f"{where}.value", entry["value"]), unit)
+        value = require_physical("eu_per_volt", entry["value"], f"{path}: {where}.value")
+        sens[role] = Sensitivity(value, unit)
     return Rig(path=path, mass_kg=mass, roles=roles, sensitivity=sens, text=text)
+
+
+def _line_ranges(lines: list[int]) -> str:
+    """``[2, 3, 4, 7]`` -> ``"2-4, 7"``."""
+    parts, start, prev = [], lines[0], lines[0]
+    for n in lines[1:] + [None]:
+        if n is not None and n == prev + 1:
+            prev = n
+            continue
+        parts.append(str(start) if start == prev else f"{start}-{prev}")
+        if n is not None:
+            start = prev = n
+    return ", ".join(parts)
+
+
+def _blank_line(path: Path, column: str, where: list[tuple[int, str]]) -> str:
+    lines = [line for line, _ in where]
+    files = [f for _, f in where if f]
+    shown = ", ".join(files[:3]) + (f" and {len(files) - 3} more" if len(files) > 3 else "")
+    rows = f"{len(where)} row{'s' if len(where) > 1 else ''}"
+    return (f"{path}: {column} is blank in {rows}, line{'s' if len(where) > 1 else ''} "
+            f"{_line_ranges(lines)}{f' ({shown})' if shown else ''}: "
+            f"{MANIFEST_BLANK_HINTS[column]}")
+
+
+def _number(text: str) -> float | str:
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _whole(text: str) -> int | float | str:
+    try:
+        return int(text)
+    except ValueError:
+        return _number(text)
+
+
+def _check_row(path: Path, line: int, index: int, row: dict[str, str]) -> ManifestRow:
+    where = f"{path}: line {line} ({row['file']})"
+    freq = require_physical("excitation_hz", _number(row["excitation_hz"]), where)
+    drive = require_physical("drive_v", _number(row["drive_v"]), where)
+    direction = require_choice(row["direction"], where, "direction", DIRECTIONS)
+    sequence = require_int(_whole(row["sequence"]), where, "sequence", 0, MAX_SEQUENCE)
+    return ManifestRow(row["file"], row["series"], freq, drive, direction, sequence, index,
+                       line)
 
 
 def load_manifest(path: str | os.PathLike) -> Manifest:
     """Parse and check ``manifest.csv``.
 
+    A row with a value out of range or of the wrong kind (frequency, drive, direction,
+    sequence) is put into ``Manifest.refused``: its record is refused, the others go on.
+
     Raises
     ------
+    CampaignBlanks
+        Empty cells (one line per column, naming the lines and the record files).
     FdlabInputError
-        Missing file, missing columns, an empty or duplicate file name, a
-        non-numeric or non-positive frequency, a non-numeric or negative drive voltage,
-        a direction other than up/down, a non-integer sequence.
+        Missing or unreadable file, a NUL byte, missing columns, no rows, an empty or
+        duplicate file name.
     """
     path = Path(path)
     text = _read_text(path, MANIFEST_FILE)
+    if "\x00" in text:
+        line = text.count("\n", 0, text.index("\x00")) + 1
+        raise FdlabInputError(f"{path}: line {line}: contains a NUL byte; the file is damaged "
+                              "or not plain text: save it again as a text CSV")
     reader = csv.DictReader(io.StringIO(text))
     header = [h.strip() for h in (reader.fieldnames or [])]
     missing = [c for c in MANIFEST_COLUMNS if c not in header]
@@ -193,49 +352,35 @@ def load_manifest(path: str | os.PathLike) -> Manifest:
         raise FdlabInputError(f"{path}: line 1: columns {', '.join(missing)} are missing; the "
                               f"header must be {','.join(MANIFEST_COLUMNS)}")
     reader.fieldnames = header
-    rows: list[ManifestRow] = []
+    raw_rows: list[tuple[int, dict[str, str]]] = []
     seen: dict[str, int] = {}
-    for index, raw in enumerate(reader):
+    blanks: dict[str, list[tuple[int, str]]] = {}
+    for raw in reader:
         line = reader.line_num
         row = {k: (v or "").strip() for k, v in raw.items() if k is not None}
-
-        def fail(col: str, what: str, line: int = line, row: dict = row) -> FdlabInputError:
-            return FdlabInputError(f"{path}: line {line}: {col}: {row.get(col, '')!r} {what}")
-
         name = row["file"]
-        if not name:
-            raise fail("file", "is empty; give the record's file name")
-        if name in seen:
-            raise fail("file", f"is listed twice (lines {seen[name]} and {line}); each record "
-                       "appears once")
-        seen[name] = line
-        if not row["series"]:
-            raise fail("series", "is empty; give the measurement series (e.g. A to D)")
-        try:
-            freq = float(row["excitation_hz"])
-        except ValueError:
-            raise fail("excitation_hz", "is not a number (Hz)") from None
-        if not (math.isfinite(freq) and freq > 0):
-            raise fail("excitation_hz", "must be a positive frequency in Hz")
-        try:
-            drive = float(row["drive_v"])
-        except ValueError:
-            raise fail("drive_v", "is not a number (V)") from None
-        if not (math.isfinite(drive) and drive >= 0):
-            raise fail("drive_v", "must be a non-negative voltage amplitude")
-        direction = row["direction"]
-        if direction not in DIRECTIONS:
-            raise fail("direction", f"is not a direction; allowed values are "
-                       f"{', '.join(DIRECTIONS)}")
-        try:
-            sequence = int(row["sequence"])
-        except ValueError:
-            raise fail("sequence", "is not an integer") from None
-        rows.append(ManifestRow(name, row["series"], freq, drive, direction, sequence,
-                                index, line))
-    if not rows:
+        if name and name in seen:
+            raise FdlabInputError(f"{path}: line {line}: file: {name!r} is listed twice (lines "
+                                  f"{seen[name]} and {line}); each record appears once")
+        if name:
+            seen[name] = line
+        for col in MANIFEST_COLUMNS:
+            if not row.get(col, ""):
+                blanks.setdefault(col, []).append((line, name))
+        raw_rows.append((line, row))
+    if blanks:
+        raise CampaignBlanks(path.parent, [_blank_line(path, col, blanks[col])
+                                           for col in MANIFEST_COLUMNS if col in blanks])
+    if not raw_rows:
         raise FdlabInputError(f"{path}: no rows; list one record file per row")
-    return Manifest(path=path, rows=tuple(rows), text=text)
+    rows: list[ManifestRow] = []
+    refused: list[tuple[str, str]] = []
+    for index, (line, row) in enumerate(raw_rows):
+        try:
+            rows.append(_check_row(path, line, index, row))
+        except FdlabInputError as exc:
+            refused.append((row["file"], str(exc)))
+    return Manifest(path=path, rows=tuple(rows), text=text, refused=tuple(refused))
 
 
 @dataclass(frozen=True)
@@ -248,10 +393,10 @@ class Campaign:
     rig : Rig
     manifest : Manifest
     present : tuple of ManifestRow
-        Listed records whose file exists.
+        Listed records whose file exists and whose manifest row passed its checks.
     problems : tuple of str
-        One line per listed-but-missing file and per unlisted record file on disk
-        (each a refusal).
+        One line per refused manifest row, per listed-but-missing file and per unlisted
+        record file on disk (each a refusal).
     notes : tuple of str
         Other files in the folder that are not records (ignored, but named).
     """
@@ -265,15 +410,33 @@ class Campaign:
 
 
 def open_campaign(folder: str | os.PathLike) -> Campaign:
-    """Load ``rig.toml`` and ``manifest.csv`` and compare the manifest with the folder."""
+    """Load ``rig.toml`` and ``manifest.csv`` and compare the manifest with the folder.
+
+    Raises
+    ------
+    CampaignBlanks
+        Blanks left in either file, gathered over both (one line per kind).
+    FdlabInputError
+        A campaign-level fault of either file (see :func:`load_rig`, :func:`load_manifest`).
+    """
     folder = Path(folder)
     if not folder.is_dir():
         raise FdlabInputError(f"{folder}: not a folder; give the campaign folder")
-    rig = load_rig(folder / RIG_FILE)
-    manifest = load_manifest(folder / MANIFEST_FILE)
+    blanks: list[str] = []
+    try:
+        rig = load_rig(folder / RIG_FILE)
+    except CampaignBlanks as exc:
+        blanks += exc.lines
+    try:
+        manifest = load_manifest(folder / MANIFEST_FILE)
+    except CampaignBlanks as exc:
+        blanks += exc.lines
+    if blanks:
+        raise CampaignBlanks(folder, blanks)
     on_disk = {p.name for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")}
     listed = manifest.by_file()
-    problems, notes = [], []
+    problems, notes = [msg for _, msg in manifest.refused], []
+    row_refused = {name for name, _ in manifest.refused}
     for row in manifest.rows:
         if row.file not in on_disk:
             problems.append(f"{folder / row.file}: listed in {MANIFEST_FILE} line {row.line} "
@@ -281,7 +444,7 @@ def open_campaign(folder: str | os.PathLike) -> Campaign:
         elif Path(row.file).suffix.lower() not in EXTENSIONS:
             problems.append(f"{folder / row.file}: listed in {MANIFEST_FILE} line {row.line} "
                             f"but not a record format ({', '.join(EXTENSIONS)})")
-    for name in sorted(on_disk - set(listed) - {RIG_FILE, MANIFEST_FILE}):
+    for name in sorted(on_disk - set(listed) - row_refused - {RIG_FILE, MANIFEST_FILE}):
         if Path(name).suffix.lower() in EXTENSIONS:
             problems.append(f"{folder / name}: record file on disk but not listed in "
                             f"{MANIFEST_FILE}; add a row for it or move it out")

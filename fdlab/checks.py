@@ -31,7 +31,12 @@ PHYSICAL_RANGES: dict[str, tuple[float, float, str, str]] = {
     "sledge_mass_kg": (1e-9, 1e6, "kg", "a moving mass"),
     # 2**31 samples per channel is 16 GiB of float64: far beyond any record
     "n_samples": (1, 2**31, "samples", "a record length"),
-    "drive_v": (-1e4, 1e4, "V", "an amplifier drive voltage"),
+    # the amplitude of the voltage sent to the amplifier (manifest.csv): never negative;
+    # signal generators give +-10 V, 10 kV is no drive signal
+    "drive_v": (0.0, 1e4, "V", "an amplifier drive amplitude"),
+    # engineering units per volt of a transducer (rig.toml [sensitivity] value), in the
+    # unit it names: real ones lie within 1e-6 (kN/V of a small cell) and 1e6 (um/V)
+    "eu_per_volt": (1e-12, 1e12, "units/V", "a transducer sensitivity"),
 }
 
 

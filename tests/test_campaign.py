@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from fdlab.campaign import (
+    CampaignBlanks,
     assign_roles,
     check_against_manifest,
     load_manifest,
@@ -38,10 +39,10 @@ def test_rig_good(tmp_path, rawdata):
 
 @pytest.mark.parametrize("text, words", [
     ("[channels]\nforce='F'\n", ["sledge_mass_kg", "missing"]),
-    ("[rig]\nsledge_mass_kg = 0\n", ["sledge_mass_kg", "positive"]),
-    ("[rig]\nsledge_mass_kg = -1.3\n", ["sledge_mass_kg", "positive"]),
-    ("[rig]\nsledge_mass_kg = 'heavy'\n", ["sledge_mass_kg", "not a number"]),
-    ("[rig]\nsledge_mass_kg = nan\n", ["sledge_mass_kg", "positive"]),
+    ("[rig]\nsledge_mass_kg = 0\n", ["sledge_mass_kg", "must lie in [1e-09, 1e+06] kg"]),
+    ("[rig]\nsledge_mass_kg = -1.3\n", ["sledge_mass_kg", "must lie in", "got -1.3 kg"]),
+    ("[rig]\nsledge_mass_kg = 'heavy'\n", ["sledge_mass_kg", "must be a number", "'heavy'"]),
+    ("[rig]\nsledge_mass_kg = nan\n", ["sledge_mass_kg", "finite"]),
     ("[rig\nsledge_mass_kg = 1\n", ["not valid TOML"]),
     ("[rig]\nsledge_mass_kg = 1\n", ["[channels]"]),
     ("[rig]\nsledge_mass_kg = 1\n[channels]\nforce='F'\nacceleration='A'\n",
@@ -53,7 +54,7 @@ def test_rig_good(tmp_path, rawdata):
     ("[rig]\nsledge_mass_kg = 1\n[channels]\nforce='F'\nacceleration='A'\nvelocity='V'\n"
      "[sensitivity]\nforce = { value = 2, unit = 'g' }\n", ["[sensitivity] force", "'g'"]),
     ("[rig]\nsledge_mass_kg = 1\n[channels]\nforce='F'\nacceleration='A'\nvelocity='V'\n"
-     "[sensitivity]\nforce = { value = -2, unit = 'N' }\n", ["force.value", "positive"]),
+     "[sensitivity]\nforce = { value = -2, unit = 'N' }\n", ["force.value", "must lie in"]),
 ])
 def test_rig_bad(tmp_path, text, words):
     p = tmp_path / "rig.toml"
@@ -79,13 +80,28 @@ def test_manifest_good(tmp_path):
 
 
 @pytest.mark.parametrize("body, words", [
-    ("a.vos,B,13,0.06,sideways,1\n", ["line 2", "direction", "'sideways'", "up, down"]),
-    ("a.vos,B,thirteen,0.06,up,1\n", ["line 2", "excitation_hz", "not a number"]),
-    ("a.vos,B,-13,0.06,up,1\n", ["excitation_hz", "positive"]),
-    ("a.vos,B,13,lots,up,1\n", ["drive_v", "not a number"]),
-    ("a.vos,B,13,0.06,up,first\n", ["sequence", "not an integer"]),
+    ("a.vos,B,13,0.06,sideways,1\n", ["line 2 (a.vos)", "direction", "'sideways'", "'up', 'down'"]),
+    ("a.vos,B,thirteen,0.06,up,1\n", ["line 2", "excitation_hz", "must be a number"]),
+    ("a.vos,B,-13,0.06,up,1\n", ["excitation_hz", "must lie in [1e-06, 1e+06] Hz"]),
+    ("a.vos,B,13,lots,up,1\n", ["drive_v", "must be a number", "'lots'"]),
+    ("a.vos,B,13,-0.06,up,1\n", ["drive_v", "must lie in [0, 10000] V"]),
+    ("a.vos,B,13,0.06,up,first\n", ["sequence", "must be a whole number", "'first'"]),
+    ("a.vos,B,13,0.06,up,1.5\n", ["sequence", "must be a whole number", "1.5"]),
+])
+def test_manifest_bad_row_is_refused_alone(tmp_path, body, words):
+    # a bad value refuses its own row only; the good row after it is kept
+    p = tmp_path / "manifest.csv"
+    p.write_text(MANIFEST_HEAD + body + "b.vos,B,13,0.06,up,2\n")
+    m = load_manifest(p)
+    assert [r.file for r in m.rows] == ["b.vos"]
+    [(name, msg)] = m.refused
+    assert name == "a.vos" and "\n" not in msg and str(p) in msg
+    for w in words:
+        assert w in msg, msg
+
+
+@pytest.mark.parametrize("body, words", [
     ("a.vos,B,13,0.06,up,1\na.vos,B,13,0.07,up,2\n", ["line 3", "'a.vos'", "listed twice"]),
-    (",B,13,0.06,up,1\n", ["file", "empty"]),
     ("", ["no rows"]),
 ])
 def test_manifest_bad(tmp_path, body, words):
@@ -169,3 +185,21 @@ def test_record_shorter_than_25_periods_is_not_refused_at_ingest(tmp_path, rawda
     rec = read_record(write_vos(tmp_path / "r.vos", rawdata.channels(v), rawdata.fs))
     assert rec.duration * 13 < 25
     check_against_manifest(rec, _row(tmp_path, 13))  # no error
+
+
+def test_blanks_of_both_files_are_named_together(rawdata_campaign):
+    rig, man = rawdata_campaign / "rig.toml", rawdata_campaign / "manifest.csv"
+    rig.write_text(rig.read_text().replace('"LDV vel"', '""'))
+    man.write_text(man.read_text().replace("B14_002.vos,B,14,0.065,up,2",
+                                           "B14_002.vos,,14,0.065,up,"))
+    with pytest.raises(CampaignBlanks) as info:
+        open_campaign(rawdata_campaign)
+    assert info.value.lines == (
+        f"{rig}: [channels] velocity is blank: the label of the velocity channel as written "
+        "in the records",
+        f"{man}: series is blank in 1 row, line 3 (B14_002.vos): the measurement series "
+        "(e.g. A to D)",
+        f"{man}: sequence is blank in 1 row, line 3 (B14_002.vos): the acquisition order "
+        "within the series, 1, 2, ...",
+    )
+    assert str(info.value).count("\n") == 3  # a heading and one line per kind

@@ -19,12 +19,13 @@ def main() -> None:
 def _register() -> None:
     from fdlab.cli import (
         ingest_cmd,  # noqa: F401
+        init_cmd,  # noqa: F401
         process_cmd,  # noqa: F401
         simulate_cmd,  # noqa: F401  (one import line per command module)
         synth_cmd,  # noqa: F401
     )
 
-    for module in (simulate_cmd, ingest_cmd, synth_cmd, process_cmd):
+    for module in (simulate_cmd, init_cmd, ingest_cmd, synth_cmd, process_cmd):
         for command in module.COMMANDS:
             main.add_command(command)
 
