@@ -1,7 +1,7 @@
 """The SigLab acquisition: sample instants, sensors, analyzer input ranges, 16-bit ADC.
 
 A record is the steady periodic state sampled at ``t_k = tau + (TrigDelay + k) / fs``,
-``k = 0 .. TDL-1``: ``fs = SystemClk / d`` (``shared/siglab-export.md`` section 1), a
+``k = 0 .. TDL-1``: ``fs = SystemClk / d`` (``docs/campaign-format.md`` section 1), a
 negative ``TrigDelay`` is the pre-trigger and ``tau``, the trigger instant, falls at a
 random phase of the excitation. Each sensor turns its physical quantity into volts at
 the analyzer input:

@@ -184,7 +184,7 @@ def render_record(scene: SynthScene, rec: PlannedRecord, sol, seed: int, folder:
 
 
 def rig_toml_text(scene: SynthScene, seed: int) -> str:
-    """The campaign's ``rig.toml`` (``shared/siglab-export.md`` section 3)."""
+    """The campaign's ``rig.toml`` (``docs/campaign-format.md`` section 4)."""
     lines = [
         f"# Synthetic campaign {scene.name!r} written by fdlab {__version__} "
         f"(fdlab synth, seed {seed}); ground truth in {TRUTH_FILE}.",
