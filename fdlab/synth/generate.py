@@ -4,7 +4,8 @@ For every planned record (series, frequency, drive level, direction) the generat
 solves the rig's steady periodic state (:mod:`fdlab.synth.shaker`), samples it at the
 analyzer's instants with a random trigger phase, passes it through the sensors and the
 16-bit converter (:mod:`fdlab.synth.acquisition`) and writes it with the writers of
-:mod:`fdlab.io.siglab_write` (``.vos`` MAT Level 5 or 4, or the ``.txt`` export). The
+:mod:`fdlab.io.siglab_write` (``.vos`` MAT Level 5 in SigLab's version-2 layout, or the
+flat version 1 with ``[campaign] mat_version = 1``; MAT Level 4; the ``.txt`` export). The
 ground truth of each record (:mod:`fdlab.synth.truth`) goes to ``truth.csv``, which
 fdlab's processing never reads, and the provenance to ``synth.json``.
 
@@ -166,8 +167,9 @@ def render_record(scene: SynthScene, rec: PlannedRecord, sol, seed: int, folder:
         write_txt(path, specs, acq.sample_rate, acq.trig_delay, created=rec.acquired,
                   source_name=f"C:\\data\\{Path(rec.file).stem}.vos")
     else:
-        write_vos(path, specs, acq.sample_rate, acq.trig_delay,
-                  level=5 if rec.format == "vos5" else 4, system_clk=acq.system_clock,
+        level = 5 if rec.format == "vos5" else 4
+        write_vos(path, specs, acq.sample_rate, acq.trig_delay, level=level,
+                  version=scene.mat_version if level == 5 else 1, system_clk=acq.system_clock,
                   acquired=rec.acquired, out_function="sine1", out_f1=rec.excitation_hz)
         if rec.format == "vos5":
             _stamp_mat5_header(path, rec.acquired)

@@ -59,6 +59,8 @@ KEYS: dict[str, dict[str, tuple[Any, str]]] = {
         "record_interval_s": (20.0, "seconds between two records (their vi_timestamp)"),
         "txt_every": (4, "every n-th record of a series is a SigLab .txt export (0: none)"),
         "mat4_every": (0, "of the .vos records, every n-th is MAT Level 4 (0: all Level 5)"),
+        "mat_version": (2, "layout of the Level 5 .vos records: 2 = struct SLm (SigLab 3.x), "
+                           "1 = flat arrays (Level 4 records are always 1)"),
     },
     "rig": {
         "sledge_mass_kg": (1.32, "m_s: sledge + friction head + force-cell half (Eq. 18)"),
@@ -141,6 +143,7 @@ class SynthScene:
     sensors: tuple[Sensor, ...]
     sweep: Sweep
     series: tuple[Series, ...]
+    mat_version: int = 2
 
     def sensor(self, role: str) -> Sensor | None:
         """The sensor of a role, None when the scene has none."""
@@ -322,6 +325,9 @@ def parse_scene(doc: dict, path: str | Path = "<scene>") -> SynthScene:
     for key in ("txt_every", "mat4_every"):
         if camp[key] < 0:
             raise _fail(path, "[campaign]", f"{key} = {camp[key]} must be >= 0")
+    if camp["mat_version"] not in (1, 2):
+        raise _fail(path, "[campaign]", f"mat_version = {camp['mat_version']}: allowed values "
+                    "are 1 and 2")
     if camp["record_interval_s"] <= 0:
         raise _fail(path, "[campaign]", "record_interval_s must be > 0")
     if camp["seed"] < 0:
@@ -366,7 +372,7 @@ def parse_scene(doc: dict, path: str | Path = "<scene>") -> SynthScene:
         path=path, name=camp["name"] or path.stem, seed=camp["seed"], start=camp["start"],
         record_interval_s=camp["record_interval_s"], txt_every=camp["txt_every"],
         mat4_every=camp["mat4_every"], rig=rig, acquisition=acq, sensors=sensors,
-        sweep=sweep, series=series)
+        sweep=sweep, series=series, mat_version=camp["mat_version"])
 
 
 def load_scene(path: str | Path) -> SynthScene:
