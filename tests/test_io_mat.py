@@ -206,3 +206,15 @@ def test_duplicate_labels(tmp_path, rawdata):
     specs = rawdata.channels()
     specs[3] = ChannelSpec("LDV vel", "um", eu_value=1000.0, volts=specs[3].volts)
     _refused(write_vos(tmp_path / "d.vos", specs, rawdata.fs), "ChanLabel", "'LDV vel'")
+
+
+@pytest.mark.parametrize("n", [1, 2, 64])
+@pytest.mark.parametrize("how", [dict(version=2), dict(version=1), dict(level=4)])
+def test_one_channel_and_tiny_records_survive_squeezing(tmp_path, n, how):
+    """loadmat(squeeze_me=True) turns a 1 x 1 struct array (scmeas of channel 1 alone)
+    into the struct and 1-element arrays into scalars; the reader reshapes by size."""
+    v = np.linspace(-0.1, 0.1, n)
+    rec = read_vos(write_vos(tmp_path / "one.vos", [ChannelSpec("Force", "N", eu_value=10.0,
+                                                                volts=v)], 2560.0, -1, **how))
+    assert rec.n_samples == n and rec.trig_delay == -1 and rec.channels[0].number == 1
+    np.testing.assert_allclose(rec.channels[0].data, 10.0 * v, rtol=1e-15)

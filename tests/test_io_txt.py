@@ -159,3 +159,76 @@ def test_rest_at_the_end_of_a_stroke_is_not_clipping():
     down = 0.5 * (1 + np.cos(np.pi * u))
     stroke = np.concatenate([down[::-1], np.ones(300), down, np.zeros(300), down[::-1]])
     assert clipping_from_plateau(np.round(stroke, 8), 1e-8).runs == 0
+
+
+# ---- the exact export: fast and slow body parsers, the overload line's stray character ----
+
+def test_exports_take_the_fast_parser(tmp_path, rawdata, monkeypatch):
+    """SigLab's export (trailing tabs, CRLF) and the re-saved variant (no trailing tab,
+    LF) are parsed in C; the line-by-line parser is only for malformed bodies."""
+    import fdlab.io.siglab_txt as st
+
+    def slow(*args):
+        raise AssertionError("line-by-line parser used")
+    monkeypatch.setattr(st, "_slow_body", slow)
+    for layout in ("exact", "old"):
+        path = write_txt(tmp_path / f"{layout}.txt", rawdata.channels(), rawdata.fs, rawdata.trig,
+                         layout=layout)
+        assert read_siglab_txt(path).n_samples == rawdata.n
+    assert b"\r\n" in (tmp_path / "exact.txt").read_bytes()
+    assert b"\r" not in (tmp_path / "old.txt").read_bytes()
+
+
+def test_lenient_body_reads_the_same_values(tmp_path, rawdata):
+    """Blanks after the tabs (a hand-edited file) take the line-by-line parser, which
+    must give the very same numbers."""
+    good = write_txt(tmp_path / "g.txt", rawdata.channels(), rawdata.fs, rawdata.trig)
+    lines = good.read_bytes().split(b"\r\n")
+    lines[12:] = [line.replace(b"\t", b"\t ") for line in lines[12:]]
+    loose = tmp_path / "loose.txt"
+    loose.write_bytes(b"\r\n".join(lines))
+    a, b = read_siglab_txt(good), read_siglab_txt(loose)
+    for ca, cb in zip(a.channels, b.channels, strict=True):
+        np.testing.assert_array_equal(ca.data, cb.data)
+
+
+def test_ten_overloaded_channels(tmp_path):
+    """SigLab writes the count as a character: chr(10) is a line feed, which splits the
+    overload line in two; the channels still come from the parentheses."""
+    n = np.arange(64)
+    specs = [ChannelSpec(f"c{i}", "V", eu_on=False, overload=True, volts=np.sin(n * 0.1 * i))
+             for i in range(1, 11)]
+    path = write_txt(tmp_path / "o.txt", specs, 2560.0)
+    assert b"Had Overloads on \r\n channels: (1 2 3 4 5 6 7 8 9 10)\r\n" in path.read_bytes()
+    rec = read_siglab_txt(path)
+    assert [c.overload for c in rec.channels] == [True] * 10 and rec.n_samples == 64
+
+
+@pytest.mark.parametrize("fs, written", [(51.2, "Sampled at      51 Hz"),
+                                         (128000.0, "Sampled at  128000 Hz"),
+                                         (6400.0, "Sampled at    6400 Hz")])
+def test_rounded_header_rate_and_rate_from_the_time_column(tmp_path, rawdata, fs, written):
+    v = [x[:64] for x in rawdata.volts()]
+    path = write_txt(tmp_path / "r.txt", rawdata.channels(v), fs, -3)
+    assert path.read_bytes().split(b"\r\n")[5].decode() == written
+    rec = read_siglab_txt(path)
+    assert rec.sample_rate == fs and rec.trig_delay == -3
+
+
+@pytest.mark.parametrize("stamp, iso", [
+    ("created 14-Mar-2007 at 3:41:7.2031PM", "2007-03-14T15:41:07.203100"),
+    ("created 14-Mar-2007 at 12:00:0AM", "2007-03-14T12:00:00"),  # SigLab's noon
+    ("created 14-Mar-2007 at 0:05:59.5AM", "2007-03-14T00:05:59.500000"),  # midnight
+    ("created 14-Mar-2007 at 11:59:59PM", "2007-03-14T23:59:59"),
+    ("created 31-Feb-2007 at 3:41:7PM", ""),  # no such day: kept as text, read anyway
+    ("created yesterday", ""),
+])
+def test_banner_time_is_informational(tmp_path, rawdata, stamp, iso):
+    good = write_txt(tmp_path / "g.txt", rawdata.channels(), rawdata.fs, rawdata.trig)
+    lines = good.read_bytes().split(b"\r\n")
+    lines[0] = f"DSPT SigLab VOS Data File {stamp} for C:\\x.txt".encode()
+    path = tmp_path / "b.txt"
+    path.write_bytes(b"\r\n".join(lines))
+    rec = read_siglab_txt(path)
+    assert rec.acquired == iso and rec.n_samples == rawdata.n
+    assert rec.format_detail == "ASCII export, " + stamp

@@ -31,13 +31,15 @@ re-saved by other tools (``Sampled at 2560 Hz``, ``No channels were overloaded``
 ``Channels overloaded: 2,4``, rows without the trailing tab, one column per listed
 channel) are read too. Values are in engineering units; the export carries neither
 the EU value nor the range, so clipping is searched as plateaus at the channel's
-extremes. The body is parsed by numpy in one pass; only a malformed body is read again
-line by line, to name the first bad line.
+extremes. The body is parsed in C (its layout checked on the bytes with numpy, the
+numbers read by pandas' CSV reader); only a malformed body is read again line by line,
+to name the first bad line.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import io
 import math
 import os
 import re
@@ -77,8 +79,6 @@ _PATTERNS = {
     10: ("zoom center frequency", re.compile(r"Zoom Center Frequency\s*=\s*(\S+)\s*Hz")),
 }
 _COLUMN = re.compile(r"^(.*?)\s*\(([^()]*)\)$")
-#: the bytes of a well-formed body; anything else goes to the line-by-line parser
-_BODY_BYTES = b"0123456789.+-eE\t\n"
 
 
 def is_siglab_txt(path: str | os.PathLike) -> bool:
@@ -305,15 +305,15 @@ def _sample_rate(path: Path, t: np.ndarray, fs_header: float, hline: int,
     within 0.5 Hz of the header.
     """
     n = t.size
-    candidates = [r for r in siglab_rates() if abs(r - fs_header) <= HEADER_RATE_ROUNDING]
-    if fs_header > 0:
-        candidates.append(fs_header)
-    if n >= 2 and t[-1] > t[0]:
-        k = np.arange(n)
-        slope = np.polyfit(k, t, 1)[0]  # least squares: the rounding averages out
-        if slope > 0:
-            candidates.append(1.0 / slope)
-    for fs in candidates:
+
+    def candidates():
+        yield from (r for r in siglab_rates() if abs(r - fs_header) <= HEADER_RATE_ROUNDING)
+        yield fs_header
+        if n >= 2 and t[-1] > t[0]:  # least squares: the rounding averages out
+            slope = np.polyfit(np.arange(n), t, 1)[0]
+            yield 1.0 / slope if slope > 0 else 0.0
+
+    for fs in candidates():
         if not fs > 0:
             continue
         trig = int(round(t[0] * fs))
@@ -346,11 +346,11 @@ def _parse_body(path: Path, body: bytes, ncols: int, npts: int, first: int) -> n
 
 
 def _fast_body(body: bytes, ncols: int, npts: int) -> np.ndarray | None:
-    """Parse in C; None when the body is not plainly well-formed (every line ``ncols``
-    non-empty numeric fields separated by single tabs, all with or all without a
-    trailing tab)."""
-    if not body or body.translate(None, _BODY_BYTES) or b"\t\t" in body \
-            or b"\n\t" in body or b"\n\n" in body or body[:1] == b"\t":
+    """Parse with pandas' C reader; None when the body is not plainly well-formed: every
+    line ``ncols`` non-empty fields separated by single tabs, all lines with or all
+    without a trailing tab (checked on the bytes, per line, before parsing)."""
+    if not body or b"\t\t" in body or b"\n\t" in body or b"\n\n" in body \
+            or body[:1] == b"\t":
         return None
     a = np.frombuffer(body, np.uint8)
     nl = np.flatnonzero(a == 10)
@@ -358,18 +358,20 @@ def _fast_body(body: bytes, ncols: int, npts: int) -> np.ndarray | None:
         return None
     tabs = np.flatnonzero(a == 9)
     per_line = np.diff(np.searchsorted(tabs, np.concatenate(([0], nl, [a.size]))))
-    trailing = a[-1] == 9
+    trailing = bool(a[-1] == 9)
     if (per_line != (ncols if trailing else ncols - 1)).any():
         return None
     if nl.size and ((a[nl - 1] == 9) != trailing).any():
         return None
+    import pandas as pd
+
     try:
-        values = np.fromstring(body, sep=" ")
-    except ValueError:
+        frame = pd.read_csv(io.BytesIO(body), sep="\t", header=None, usecols=range(ncols),
+                            dtype=float, engine="c", na_filter=False)
+    except (ValueError, pd.errors.ParserError):
         return None
-    if values.size != npts * ncols:
-        return None
-    return values.reshape(npts, ncols)
+    values = frame.to_numpy()
+    return values if values.shape == (npts, ncols) else None
 
 
 def _slow_body(path: Path, body: bytes, ncols: int, npts: int, first: int) -> np.ndarray:
@@ -381,7 +383,7 @@ def _slow_body(path: Path, body: bytes, ncols: int, npts: int, first: int) -> np
         )
     values = np.empty((len(rows), ncols))
     for i, line in enumerate(rows):
-        text = line.decode("latin-1")
+        text = line.decode("latin-1").rstrip(" ")
         fields = (text[:-1] if text.endswith("\t") else text).split("\t")
         if len(fields) != ncols:
             raise FdlabInputError(

@@ -39,7 +39,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from fdlab.campaign import MIN_PERIODS  # shortest record the ingest accepts, in periods
+from fdlab.campaign import MIN_PERIODS  # the paper's periods per drive level (synthetic records)
 from fdlab.errors import FdlabInputError
 from fdlab.friction import LAWS, FrictionLaw
 from fdlab.scene import build_law
