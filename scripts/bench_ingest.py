@@ -1,48 +1,50 @@
-"""Benchmark: ``fdlab ingest`` (library call) against ``scipy.io.loadmat`` alone.
+"""Benchmark: ``fdlab ingest`` against reading the same files and writing their arrays.
 
-Generates a campaign of N records (default 200 records of 8192 samples x 4 channels,
-MAT Level 5) in a temporary folder with fdlab's SigLab writer, then times, in this
-one process and interleaved, (a) ``scipy.io.loadmat(path)`` of every file and (b)
-``fdlab.ingest.ingest`` of the folder into run.h5. Prints both, per record, and the
-ratio (target: ingest <= 2x loadmat). Each is timed ``--repeat`` times, interleaved;
-the best is used (the machine may be shared: the best run is the least disturbed).
-The CPU-time ratio is printed too: both run single-threaded in this process, so it
-does not depend on the load of a shared machine.
+The campaign is mixed as the paper's is: 80 % ``.vos`` records of SigLab's version 2
+(the ``SLm`` struct) and 20 % SigLab text exports (the exact layout, CRLF), written by
+fdlab's SigLab writer into a temporary folder (default 200 records of 8192 samples x 4
+channels), with its rig.toml and manifest.csv.
 
-A breakdown times the parts of ingest on the same files, each alone, so that what
-cannot be removed is visible: reading and hashing the bytes, ``loadmat`` of the bytes
-(what the reader calls), the whole reader, the HDF5 floor (one group and four float64
-datasets per record with the writer's low-level calls, no attributes), the writer's
-attributes alone, and the schema check of the file's description.
+The baseline reads every file without any check (``scipy.io.loadmat`` for a ``.vos``,
+``numpy.loadtxt`` for a text export) and writes the arrays to one HDF5 file with h5py,
+one dataset per channel. Two figures, both CPU time (the machine may be shared):
 
-    python scripts/bench_ingest.py [--records 200] [--samples 8192] [--repeat 5]
+1. kernel: ``fdlab.ingest.ingest`` of the folder against the baseline, both in this
+   one process, interleaved, ``--repeat`` times; the best of each is compared;
+2. whole command: ``python -m fdlab ingest DIR -o run.h5`` as a user runs it, in a
+   subprocess from start to exit (imports, campaign checks, progress bar, summary),
+   against the baseline as a whole script (``--baseline-only``) in a subprocess too;
+   the children's CPU time from ``resource.getrusage(RUSAGE_CHILDREN)``.
+
+Target (issue 11): ingest <= 1.5x the baseline. ``--profile`` prints where ingest's
+time goes (cProfile, the 25 largest own times).
+
+    python scripts/bench_ingest.py [--records 200] [--samples 8192] [--repeat 5] [--profile]
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
-import io
+import cProfile
+import os
+import pstats
+import resource
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-import h5py
 import numpy as np
-import scipy.io
-from h5py import h5d, h5g, h5s, h5t
 
-from fdlab.campaign import assign_roles, open_campaign
-from fdlab.ingest import ingest
-from fdlab.io import read_record
-from fdlab.io.siglab_write import ChannelSpec, write_vos
-from fdlab.runfile import describe
-from fdlab.runfile.validate import fast_validator, schema_problems
-from fdlab.runfile.writer import RecordEntry, _channel_attrs, _record_attrs, _set_attrs
-from fdlab.units import ROLES
+TXT_EVERY = 5  # every 5th record is a text export: 20 %
+TXT_HEADER_LINES = 12  # banner .. column header of SigLab's text export
 
 
 def make_campaign(folder: Path, n_records: int, n_samples: int, fs: float = 2560.0) -> None:
+    """``n_records`` records of 4 channels, every ``TXT_EVERY``-th a text export."""
+    from fdlab.io.siglab_write import ChannelSpec, write_txt, write_vos
+
     rng = np.random.default_rng(1)
     t = np.arange(n_samples) / fs
     rows = ["file,series,excitation_hz,drive_v,direction,sequence"]
@@ -59,8 +61,12 @@ def make_campaign(folder: Path, n_records: int, n_samples: int, fs: float = 2560
             ChannelSpec("LDV disp", "um", eu_value=1000.0, vrng=1.0,
                         volts=0.1 * np.sin(2 * np.pi * f * t) + noise[3]),
         ]
-        name = f"B{i + 1:04d}.vos"
-        write_vos(folder / name, ch, fs, -64, out_f1=f)
+        if (i + 1) % TXT_EVERY == 0:
+            name = f"B{i + 1:04d}.txt"
+            write_txt(folder / name, ch, fs, -64)
+        else:
+            name = f"B{i + 1:04d}.vos"
+            write_vos(folder / name, ch, fs, -64, out_f1=f)
         rows.append(f"{name},B,{f:g},{0.05 + 0.001 * i:.3f},up,{i + 1}")
     (folder / "manifest.csv").write_text("\n".join(rows) + "\n")
     (folder / "rig.toml").write_text(
@@ -69,67 +75,48 @@ def make_campaign(folder: Path, n_records: int, n_samples: int, fs: float = 2560
     )
 
 
-class Bench:
-    """The timed steps, each over all files of the campaign."""
+def record_files(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.iterdir() if p.suffix in (".vos", ".txt"))
 
-    def __init__(self, camp: Path, tmp: Path) -> None:
-        self.camp, self.tmp = camp, tmp
-        self.files = sorted(camp.glob("*.vos"))
-        self.out = tmp / "run.h5"
-        c = open_campaign(camp)
-        self.entries = []
-        for row in c.present:
-            rec = read_record(camp / row.file)
-            self.entries.append(RecordEntry(rec, row, assign_roles(rec, c.rig)))
 
-    def loadmat(self) -> None:
-        for p in self.files:
-            scipy.io.loadmat(p)
+def baseline(folder: Path, out: Path) -> None:
+    """Read every record with scipy/numpy, write its arrays to one HDF5 file, no checks."""
+    import h5py
+    import scipy.io
 
-    def ingest(self) -> None:
-        report = ingest(self.camp, self.out)
-        assert report.ok and report.n_records == len(self.files), report.refused
+    with h5py.File(out, "w") as h5:
+        for p in record_files(folder):
+            group = h5.create_group(p.name)
+            if p.suffix == ".txt":
+                table = np.loadtxt(p, skiprows=TXT_HEADER_LINES)
+                for j in range(1, table.shape[1]):
+                    group.create_dataset(f"ch{j}", data=table[:, j])
+            else:
+                mat = scipy.io.loadmat(p, squeeze_me=True, struct_as_record=False)
+                for j, entry in enumerate(np.atleast_1d(mat["SLm"].scmeas), 1):
+                    data = np.asarray(entry.tdmeas, dtype=float)
+                    if data.size:
+                        group.create_dataset(f"ch{j}", data=data)
 
-    def read_and_hash(self) -> None:
-        for p in self.files:
-            hashlib.sha256(p.read_bytes()).hexdigest()
 
-    def loadmat_bytes(self) -> None:
-        for p in self.files:
-            scipy.io.loadmat(io.BytesIO(p.read_bytes()), chars_as_strings=True,
-                             squeeze_me=False)
+def fdlab_ingest(folder: Path, out: Path) -> None:
+    from fdlab.ingest import ingest, plan
 
-    def reader(self) -> None:
-        for p in self.files:
-            read_record(p)
+    report = ingest(plan(folder), out)
+    assert report.ok and report.n_records == len(record_files(folder)), report.refused[:3]
 
-    def hdf5_floor(self) -> None:
-        data = self.entries[0].roles["force"].data
-        space = h5s.create_simple(data.shape)
-        with h5py.File(self.tmp / "floor.h5", "w") as f:
-            recs = f.create_group("records", track_order=True)
-            for p in self.files:
-                g = h5g.create(recs.id, p.name.encode())
-                for role in ROLES:
-                    h5d.create(g, role.encode(), h5t.IEEE_F64LE, space).write(
-                        h5s.ALL, h5s.ALL, data)
 
-    def attributes(self) -> None:
-        space = h5s.create_simple((1,))
-        with h5py.File(self.tmp / "attrs.h5", "w") as f:
-            for e in self.entries:
-                g = h5g.create(f.id, e.row.file.encode())
-                _set_attrs(g, _record_attrs(e))
-                for role, ch in e.roles.items():
-                    _set_attrs(h5d.create(g, role.encode(), h5t.IEEE_F64LE, space),
-                               _channel_attrs(ch))
+def _child_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
-    def schema_check(self) -> None:
-        with h5py.File(self.out, "r") as f:
-            description = describe(f)
-        t = time.perf_counter()
-        assert schema_problems(description, fast=True) == []
-        self.t_schema = time.perf_counter() - t
+
+def run_child(args: list[str]) -> float:
+    """CPU time of one subprocess, start to exit."""
+    before = _child_cpu()
+    subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   env=os.environ.copy())
+    return _child_cpu() - before
 
 
 def main() -> None:
@@ -137,55 +124,57 @@ def main() -> None:
     ap.add_argument("--records", type=int, default=200)
     ap.add_argument("--samples", type=int, default=8192)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--profile", action="store_true", help="cProfile one ingest and print it")
+    ap.add_argument("--baseline-only", nargs=2, metavar=("DIR", "OUT"), type=Path,
+                    help=argparse.SUPPRESS)  # the baseline as a whole script (figure 2)
     args = ap.parse_args()
+    if args.baseline_only:
+        baseline(*args.baseline_only)
+        return
     n = args.records
     with tempfile.TemporaryDirectory() as tmp:
-        camp = Path(tmp) / "campaign"
+        tmp = Path(tmp)
+        camp = tmp / "campaign"
         camp.mkdir()
         make_campaign(camp, n, args.samples)
-        b = Bench(camp, Path(tmp))
-        steps = {"loadmat": b.loadmat, "ingest": b.ingest, "read+sha256": b.read_and_hash,
-                 "loadmat(bytes)": b.loadmat_bytes, "reader": b.reader,
-                 "hdf5 floor": b.hdf5_floor, "attributes": b.attributes}
-        b.loadmat()  # warm the page cache and imports for all
-        b.ingest()
-        best = dict.fromkeys(steps, float("inf"))
+        files = record_files(camp)
+        n_txt = sum(p.suffix == ".txt" for p in files)
+        mb = sum(p.stat().st_size for p in files) / 1e6
+        steps = {"baseline": lambda: baseline(camp, tmp / "baseline.h5"),
+                 "ingest": lambda: fdlab_ingest(camp, tmp / "run.h5")}
+        for fn in steps.values():  # warm the page cache and the imports for both
+            fn()
         cpu = dict.fromkeys(steps, float("inf"))
         for _ in range(args.repeat):
             for name, fn in steps.items():
-                t, c = time.perf_counter(), time.process_time()
+                c = time.process_time()
                 fn()
-                best[name] = min(best[name], time.perf_counter() - t)
                 cpu[name] = min(cpu[name], time.process_time() - c)
-        b.schema_check()
-        mb = sum(p.stat().st_size for p in b.files) / 1e6
-        bl, bi = best["loadmat"], best["ingest"]
-        print(f"{n} records x {args.samples} samples x 4 channels, {mb:.1f} MB; "
-              f"best of {args.repeat}")
-        print(f"scipy.io.loadmat alone : {bl:.3f} s  ({1e3 * bl / n:.3f} ms/record)")
-        print(f"fdlab ingest           : {bi:.3f} s  ({1e3 * bi / n:.3f} ms/record)")
-        print(f"ratio ingest/loadmat   : {bi / bl:.2f}  (target <= 2)")
-        # both run single-threaded in this process: their CPU-time ratio does not depend
-        # on what else the machine is doing, the wall-time ratio (the target) may
-        print(f"same, CPU time         : {cpu['ingest'] / cpu['loadmat']:.2f}  "
-              f"(loadmat {1e3 * cpu['loadmat'] / n:.3f}, ingest {1e3 * cpu['ingest'] / n:.3f} "
-              "ms/record)")
-        quick = "jsonschema_rs" if fast_validator() is not None else "jsonschema"
-        print("breakdown (each part alone, relative to loadmat):")
-        rows = [
-            ("read bytes + SHA-256", "read+sha256"),
-            ("loadmat(BytesIO), as the reader calls it", "loadmat(bytes)"),
-            ("fdlab reader (all of the above + checks)", "reader"),
-            ("HDF5 floor: group + 4 datasets, no attrs", "hdf5 floor"),
-            ("writer's attributes alone", "attributes"),
-        ]
-        cl = cpu["loadmat"]
-        for what, key in rows:
-            t, c = best[key], cpu[key]
-            print(f"  {what:<42}: {1e3 * t / n:7.3f} ms/record  ratio {t / bl:5.2f}   "
-                  f"CPU {1e3 * c / n:7.3f} ms/record  ratio {c / cl:5.2f}")
-        print(f"  {f'schema check ({quick}), once':<42}: {1e3 * b.t_schema / n:7.3f} ms/record  "
-              f"ratio {b.t_schema / bl:5.2f}")
+
+        # the whole command against the whole baseline script, each a fresh process
+        cmd = [sys.executable, "-m", "fdlab", "ingest", str(camp), "-o", str(tmp / "cli.h5"),
+               "--no-progress"]
+        base_cmd = [sys.executable, str(Path(__file__).resolve()), "--baseline-only",
+                    str(camp), str(tmp / "cli_baseline.h5")]
+        whole = {"baseline": float("inf"), "ingest": float("inf")}
+        for _ in range(max(1, args.repeat // 2)):
+            whole["baseline"] = min(whole["baseline"], run_child(base_cmd))
+            whole["ingest"] = min(whole["ingest"], run_child(cmd))
+
+        print(f"{n} records ({n - n_txt} .vos version 2, {n_txt} text) x {args.samples} "
+              f"samples x 4 channels, {mb:.1f} MB; CPU time, best of {args.repeat}")
+        b, i = cpu["baseline"], cpu["ingest"]
+        print(f"kernel: ingest {i:.3f} s ({1e3 * i / n:.2f} ms/record) against "
+              f"loadmat/loadtxt + h5py {b:.3f} s ({1e3 * b / n:.2f} ms/record): "
+              f"ratio {i / b:.2f} (target <= 1.5)")
+        b, i = whole["baseline"], whole["ingest"]
+        print(f"whole command: fdlab ingest {i:.3f} s against the baseline script {b:.3f} s "
+              f"(each a process, start to exit): ratio {i / b:.2f}")
+
+        if args.profile:
+            prof = cProfile.Profile()
+            prof.runcall(fdlab_ingest, camp, tmp / "profile.h5")
+            pstats.Stats(prof).sort_stats("tottime").print_stats(25)
 
 
 if __name__ == "__main__":

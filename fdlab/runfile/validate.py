@@ -6,11 +6,14 @@ import functools
 import math
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import h5py
-import jsonschema
 
 from fdlab.runfile.schema import describe, load_schema, merged_fields
+
+if TYPE_CHECKING:
+    import jsonschema
 
 ROLE_NAMES = ("force", "acceleration", "velocity", "displacement")
 
@@ -21,7 +24,14 @@ def _where(path) -> str:
 
 @functools.cache
 def _validator() -> jsonschema.Draft202012Validator:
-    """The run-file schema checker, built once per process (it gives the messages)."""
+    """The run-file schema checker, built once per process (it gives the messages).
+
+    ``jsonschema`` is imported here, not at module level: it costs about 0.2 s of CPU to
+    import, and ``fdlab ingest`` of a good campaign never needs it (the fast validator
+    says yes; jsonschema is only asked for the messages of a rejected description).
+    """
+    import jsonschema
+
     return jsonschema.Draft202012Validator(load_schema())
 
 
