@@ -17,7 +17,8 @@ from fdlab.synth.scene_file import parse_scene
 
 #: name -> how it is written
 LAYOUTS = {"B13_001.vos": dict(level=5, version=1), "B13_002.vos": dict(level=5, version=2),
-           "B13_003.mat": dict(level=4, version=1), "B13_004.txt": None}
+           "B13_003.mat": dict(level=4, version=1), "B13_004.txt": None,
+           "B13_005.vna": dict(level=5, version=2, instrument="vna")}
 
 
 def _run(*args):
@@ -41,7 +42,7 @@ def test_every_layout_processes_to_the_same_ed_and_f0(tmp_path, rawdata):
     assert (camp / "B13_004.txt").read_bytes().count(b"\r\n") == 12 + rawdata.n
 
     r = _run("ingest", camp, "-o", tmp_path / "run.h5", "--no-progress")
-    assert r.exit_code == 0 and "4 records" in r.output, r.output
+    assert r.exit_code == 0 and "5 records" in r.output, r.output
     r = _run("process", tmp_path / "run.h5", "-o", tmp_path / "out", "-q", "--no-plots")
     assert r.exit_code == 0, r.output
     with h5py.File(tmp_path / "out" / "results.h5") as f:  # full precision, not the CSV's
@@ -50,7 +51,7 @@ def test_every_layout_processes_to_the_same_ed_and_f0(tmp_path, rawdata):
     table = table.map(lambda v: v.decode() if isinstance(v, bytes) else v).set_index("file")
     assert (table["status"] == "ok").all(), table["status"]
     ref = table.loc["B13_001.vos"]
-    for name in ("B13_002.vos", "B13_003.mat"):
+    for name in ("B13_002.vos", "B13_003.mat", "B13_005.vna"):
         # the same doubles in another MAT layout: the same numbers, bit for bit
         assert all(table.loc[name, c] == ref[c] for c in ("Ed_J", "F0_N", "e_d")), name
     # the text export rounds every engineering value to 5e-9 (%6.8f): relative to the

@@ -9,7 +9,14 @@ import scipy.io
 from fdlab.errors import FdlabInputError
 from fdlab.io import FORMATS, format_for, read_record
 from fdlab.io.mat_vos import is_vos, read_vos
-from fdlab.io.siglab_write import ChannelSpec, save_mat, vos_variables, write_txt, write_vos
+from fdlab.io.siglab_write import (
+    ChannelSpec,
+    save_mat,
+    vos2_variables,
+    vos_variables,
+    write_txt,
+    write_vos,
+)
 
 
 @pytest.mark.parametrize("level", [5, 4])
@@ -192,7 +199,7 @@ def test_nan_inf_samples(tmp_path, rawdata, value):
 def test_unknown_eulabel(tmp_path, rawdata, unit):
     specs = rawdata.channels()
     specs[2] = ChannelSpec("LDV vel", unit, eu_value=100.0, volts=specs[2].volts)
-    path = write_vos(tmp_path / "u.vos", specs, rawdata.fs)
+    path = write_vos(tmp_path / "u.vos", specs, rawdata.fs, version=1)
     _refused(path, "EULabel", "'LDV vel'", "known units are")
 
 
@@ -218,3 +225,119 @@ def test_one_channel_and_tiny_records_survive_squeezing(tmp_path, n, how):
                                                                 volts=v)], 2560.0, -1, **how))
     assert rec.n_samples == n and rec.trig_delay == -1 and rec.channels[0].number == 1
     np.testing.assert_allclose(rec.channels[0].data, 10.0 * v, rtol=1e-15)
+
+
+# ---- the same catalogue for version 2 (key DSPt vos_2 file, struct SLm) ----------------------
+
+def _bad2(tmp_path, rawdata, change):
+    d = vos2_variables(rawdata.channels(), rawdata.fs, rawdata.trig)
+    change(d)
+    return save_mat(tmp_path / "bad2.vos", d, 5)
+
+
+def _entry(d, n):
+    return d["SLm"]["scmeas"][0, n - 1]
+
+
+def _drop_scmeas_field(name):
+    from numpy.lib import recfunctions
+
+    def change(d):
+        d["SLm"]["scmeas"] = recfunctions.drop_fields(d["SLm"]["scmeas"], name, usemask=False)
+    return change
+
+
+@pytest.mark.parametrize("version", [1, 2])
+def test_truncated_file_both_versions(tmp_path, rawdata, version):
+    good = write_vos(tmp_path / "g.vos", rawdata.channels(), rawdata.fs, version=version)
+    cut = tmp_path / "cut.vos"
+    cut.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    _refused(cut, "truncated")
+
+
+@pytest.mark.parametrize("key", ["DSPt vfs_2 file", "DSPt vos_3 file", "hello"])
+def test_wrong_key_v2(tmp_path, rawdata, key):
+    _refused(_bad2(tmp_path, rawdata, lambda d: d.update(key=np.array([key]))), "key", key)
+
+
+@pytest.mark.parametrize("name", ["key", "SampleRate", "SLm"])
+def test_missing_variable_v2(tmp_path, rawdata, name):
+    _refused(_bad2(tmp_path, rawdata, lambda d: d.pop(name)), repr(name), "missing")
+
+
+@pytest.mark.parametrize("name", ["clist", "scmeas", "tdxvec"])
+def test_missing_slm_field(tmp_path, rawdata, name):
+    _refused(_bad2(tmp_path, rawdata, lambda d: d["SLm"].pop(name)), f"SLm.{name}", "missing")
+
+
+@pytest.mark.parametrize("name", ["tdmeas", "eu_on_off", "eu_val", "fs_val"])
+def test_missing_scmeas_field(tmp_path, rawdata, name):
+    _refused(_bad2(tmp_path, rawdata, _drop_scmeas_field(name)), f"SLm.scmeas(1).{name}",
+             "missing")
+
+
+@pytest.mark.parametrize("change, field", [
+    (lambda d: d.update(CenterFreq=np.array([[200.0]])), "CenterFreq"),
+    (lambda d: d["SLm"].update(zoomcf=200.0), "SLm.zoomcf"),
+    (lambda d: _entry(d, 2).__setitem__("tdmeas", _entry(d, 2)["tdmeas"] * (1 + 1j)),
+     "SLm.scmeas(2).tdmeas"),
+])
+def test_zoom_v2(tmp_path, rawdata, change, field):
+    _refused(_bad2(tmp_path, rawdata, change), field, "zoom")
+
+
+@pytest.mark.parametrize("change", [
+    lambda d: d["SLm"].update(tdxvec=d["SLm"]["tdxvec"] + 0.5 / 2560),  # half a sample late
+    lambda d: d.update(SampleRate=np.array([[5120.0]])),  # a rate tdxvec does not follow
+])
+def test_tdxvec_mismatch(tmp_path, rawdata, change):
+    _refused(_bad2(tmp_path, rawdata, change), "SLm.tdxvec")
+
+
+def test_clist_names_a_channel_scmeas_lacks(tmp_path, rawdata):
+    _refused(_bad2(tmp_path, rawdata, lambda d: d["SLm"].update(clist=np.array([[1.0, 2, 3, 9]]))),
+             "SLm.scmeas has 4 entries", "channel 9")
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_nan_inf_samples_v2(tmp_path, rawdata, value):
+    _refused(_bad2(tmp_path, rawdata, lambda d: _entry(d, 3)["tdmeas"].__setitem__((0, 7), value)),
+             "tdmeas", "NaN/Inf", "'LDV vel'")
+
+
+@pytest.mark.parametrize("unit", ["furlong", "Volts", ""])
+def test_unknown_eu_string(tmp_path, rawdata, unit):
+    def change(d):
+        _entry(d, 3)["eu_string"] = unit
+        d["EULabel"][2] = (unit + "~").ljust(20)
+    _refused(_bad2(tmp_path, rawdata, change), "SLm.scmeas(3).eu_string", "'LDV vel'",
+             "known units are")
+
+
+def test_sample_rate_not_a_decimation_v2(tmp_path, rawdata):
+    def change(d):
+        d.update(SampleRate=np.array([[3000.0]]))
+        d["SLm"]["tdxvec"] = d["SLm"]["tdxvec"] * 2560 / 3000
+    _refused(_bad2(tmp_path, rawdata, change), "SampleRate", "SystemClk")
+
+
+def test_duplicate_labels_v2(tmp_path, rawdata):
+    specs = rawdata.channels()
+    specs[3] = ChannelSpec("LDV vel", "um", eu_value=1000.0, volts=specs[3].volts)
+    _refused(write_vos(tmp_path / "d.vos", specs, rawdata.fs), "ChanLabel", "'LDV vel'")
+
+
+def test_overload_from_ovld_or_the_flat_table(tmp_path, rawdata):
+    """SLm.ovld is the overload status; when a VI leaves it empty (not reported), the
+    flags of ChanStat column 4 are taken."""
+    specs = rawdata.channels()
+    specs[1] = ChannelSpec("Accel", "g", vrng=1.0, overload=True, volts=specs[1].volts)
+    for reported in (True, False):
+        d = vos2_variables(specs, rawdata.fs, rawdata.trig, ovld_reported=reported)
+        assert (np.size(d["SLm"]["ovld"]) > 0) == reported
+        rec = read_vos(save_mat(tmp_path / f"o{reported}.vos", d))
+        assert [c.overload for c in rec.channels] == [False, True, False, False]
+    d = vos2_variables(specs, rawdata.fs, rawdata.trig)
+    d["SLm"]["ovld"] = 0.0  # reported: none, even though ChanStat column 4 says otherwise
+    rec = read_vos(save_mat(tmp_path / "o0.vos", d))
+    assert not any(c.overload for c in rec.channels)

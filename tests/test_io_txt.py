@@ -70,12 +70,18 @@ def test_is_siglab_txt_never_raises(tmp_path, rawdata):
 
 # ---- bad input ----------------------------------------------------------------------------
 
-def _edit(tmp_path, rawdata, fn):
+@pytest.fixture(params=["\r\n", "\n"], ids=["CRLF", "LF"])
+def eol(request):
+    """The bad-input catalogue holds for SigLab's CRLF files and for LF copies."""
+    return request.param
+
+
+def _edit(tmp_path, rawdata, fn, eol="\n"):
     good = write_txt(tmp_path / "g.txt", rawdata.channels(), rawdata.fs, rawdata.trig)
-    lines = good.read_text().splitlines()
+    lines = good.read_bytes().decode("cp1252").split("\r\n")[:-1]
     fn(lines)
     bad = tmp_path / "bad.txt"
-    bad.write_text("\n".join(lines) + "\n")
+    bad.write_bytes((eol.join(lines) + eol).encode("cp1252"))
     return bad
 
 
@@ -98,51 +104,51 @@ def _refused(path, *words):
     (11, "Time(sec)\tForce N\tAccel (g)\tLDV vel (mm/s)\tLDV disp (um)\t", "line 12"),
     (11, "Time(sec)\tForce (N)\tAccel (g)\tLDV vel (mm/s)\t", "line 12"),
 ])
-def test_malformed_header(tmp_path, rawdata, line, text, where):
-    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(line, text)), where,
+def test_malformed_header(tmp_path, rawdata, line, text, where, eol):
+    _refused(_edit(tmp_path, rawdata, eol=eol, fn=lambda ls: ls.__setitem__(line, text)), where,
              "malformed header")
 
 
-def test_header_missing_a_line(tmp_path, rawdata):
-    _refused(_edit(tmp_path, rawdata, lambda ls: ls.pop(4)), "malformed header")
+def test_header_missing_a_line(tmp_path, rawdata, eol):
+    _refused(_edit(tmp_path, rawdata, eol=eol, fn=lambda ls: ls.pop(4)), "malformed header")
 
 
-def test_ragged_row(tmp_path, rawdata):
+def test_ragged_row(tmp_path, rawdata, eol):
     def cut(ls):
         ls[20] = "\t".join(ls[20].split("\t")[:3]) + "\t"
-    _refused(_edit(tmp_path, rawdata, cut), "line 21", "ragged row")
+    _refused(_edit(tmp_path, rawdata, eol=eol, fn=cut), "line 21", "ragged row")
 
 
-def test_non_numeric_value(tmp_path, rawdata):
-    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(30, ls[30].replace(".", ",", 1))),
+def test_non_numeric_value(tmp_path, rawdata, eol):
+    _refused(_edit(tmp_path, rawdata, eol=eol, fn=lambda ls: ls.__setitem__(30, ls[30].replace(".", ",", 1))),
              "line 31", "non-numeric")
 
 
-def test_truncated_rows(tmp_path, rawdata):
-    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__delitem__(slice(-100, None))),
+def test_truncated_rows(tmp_path, rawdata, eol):
+    _refused(_edit(tmp_path, rawdata, eol=eol, fn=lambda ls: ls.__delitem__(slice(-100, None))),
              "line 5", "truncated")
 
 
-def test_nan_value(tmp_path, rawdata):
+def test_nan_value(tmp_path, rawdata, eol):
     def put(ls):
         f = ls[40].split("\t")
         f[2] = "NaN"
         ls[40] = "\t".join(f)
-    _refused(_edit(tmp_path, rawdata, put), "line 41", "'Accel'", "NaN/Inf")
+    _refused(_edit(tmp_path, rawdata, eol=eol, fn=put), "line 41", "'Accel'", "NaN/Inf")
 
 
-def test_unknown_unit(tmp_path, rawdata):
-    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(11, ls[11].replace("(g)", "(G)"))),
+def test_unknown_unit(tmp_path, rawdata, eol):
+    _refused(_edit(tmp_path, rawdata, eol=eol, fn=lambda ls: ls.__setitem__(11, ls[11].replace("(g)", "(G)"))),
              "'Accel'", "unknown unit 'G'")
 
 
-def test_time_column_off_the_sample_rate(tmp_path, rawdata):
-    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(5, "Sampled at 5120 Hz")),
+def test_time_column_off_the_sample_rate(tmp_path, rawdata, eol):
+    _refused(_edit(tmp_path, rawdata, eol=eol, fn=lambda ls: ls.__setitem__(5, "Sampled at 5120 Hz")),
              "line 6", "5120 Hz", "time column is sampled at 2560 Hz")
 
 
-def test_zoom_refused(tmp_path, rawdata):
-    _refused(_edit(tmp_path, rawdata, lambda ls: ls.__setitem__(9, "Zoom Center Frequency = 50 Hz")),
+def test_zoom_refused(tmp_path, rawdata, eol):
+    _refused(_edit(tmp_path, rawdata, eol=eol, fn=lambda ls: ls.__setitem__(9, "Zoom Center Frequency = 50 Hz")),
              "line 10", "zoom")
 
 

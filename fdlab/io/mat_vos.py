@@ -271,7 +271,7 @@ class _ChanTable:
 
 def _make_channel(path: Path, number: int, label: str, volts: np.ndarray, eu_on: bool,
                   eu_value: float, unit: str, vrng: float, overload: bool, peak: float,
-                  where: str) -> Channel:
+                  where: str, unit_field: str = "EULabel") -> Channel:
     """A :class:`Channel` in SI (EU on) or volts (EU off), its range and clipping checked."""
     if not (math.isfinite(vrng) and vrng > 0):
         raise FdlabInputError(f"{path}: {where}: channel {label!r} has range {vrng} V; "
@@ -280,7 +280,7 @@ def _make_channel(path: Path, number: int, label: str, volts: np.ndarray, eu_on:
         known = lookup_unit(unit)
         if known is None or known[0] == "voltage":
             raise FdlabInputError(
-                f"{path}: EULabel: channel {label!r} has unknown unit {unit!r}; known "
+                f"{path}: {unit_field}: channel {label!r} has unknown unit {unit!r}; known "
                 f"units are {known_units()}"
             )
         if not (math.isfinite(eu_value) and eu_value != 0):
@@ -607,4 +607,4 @@ def _v2_channel(path: Path, n: int, entry: Any, table: _ChanTable | None,
         raise FdlabInputError(f"{path}: {owner}.label: channel {n} has no label; give "
                               "each channel a label in SigLab and save again")
     return dict(number=n, label=label, eu_on=eu_on, eu_value=eu_val, unit=unit, vrng=vrng,
-                overload=overload, where=f"{owner}")
+                overload=overload, where=owner, unit_field=f"{owner}.eu_string")
