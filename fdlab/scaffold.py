@@ -173,9 +173,8 @@ def manifest_rows(scan: Scan) -> tuple[list[dict[str, str]], list[str]]:
     return rows, notes
 
 
-def manifest_text(scan: Scan) -> str:
-    """``manifest.csv`` for the records of ``scan``, blanks left empty."""
-    rows, _ = manifest_rows(scan)
+def manifest_text(rows: list[dict[str, str]]) -> str:
+    """``manifest.csv`` of the rows of :func:`manifest_rows`, blanks left empty."""
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=MANIFEST_COLUMNS, lineterminator="\n")
     writer.writeheader()
@@ -329,8 +328,8 @@ def scaffold(folder: str | os.PathLike, *, write: bool = False) -> Scaffold:
                     f"{path}: already exists; fdlab init never overwrites it: move it away "
                     "first (without --write, fdlab init only prints both files)")
     scan = scan_folder(folder)
-    _, seq_notes = manifest_rows(scan)
-    out = Scaffold(folder, rig_text(scan), manifest_text(scan), scan.notes + tuple(seq_notes))
+    rows, seq_notes = manifest_rows(scan)
+    out = Scaffold(folder, rig_text(scan), manifest_text(rows), scan.notes + tuple(seq_notes))
     if not write:
         return out
     for path, text in zip(targets, (out.rig_toml, out.manifest_csv), strict=True):
