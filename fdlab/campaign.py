@@ -163,7 +163,8 @@ def _read_text(path: Path, what: str) -> str:
             f"{path.parent}` writes a template; see {FORMAT_DOC})"
         )
     try:
-        return path.read_text(encoding="utf-8")
+        # utf-8-sig: spreadsheet programs save CSV with a byte-order mark
+        return path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise FdlabInputError(f"{path}: cannot read {what} ({exc})") from None
 

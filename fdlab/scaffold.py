@@ -101,9 +101,12 @@ def scan_folder(folder: str | os.PathLike) -> Scan:
     folder = Path(folder)
     if not folder.is_dir():
         raise FdlabInputError(f"{folder}: not a folder; give the folder that holds the records")
-    files = sorted(p for p in folder.iterdir()
-                   if p.is_file() and not p.name.startswith(".")
-                   and p.suffix.lower() in EXTENSIONS)
+    try:
+        files = sorted(p for p in folder.iterdir()
+                       if p.is_file() and not p.name.startswith(".")
+                       and p.suffix.lower() in EXTENSIONS)
+    except OSError as exc:
+        raise FdlabInputError(f"{folder}: cannot list the folder ({exc.strerror})") from None
     if not files:
         raise FdlabInputError(f"{folder}: no record files ({', '.join(EXTENSIONS)}) in this "
                               "folder")
@@ -333,5 +336,9 @@ def scaffold(folder: str | os.PathLike, *, write: bool = False) -> Scaffold:
     if not write:
         return out
     for path, text in zip(targets, (out.rig_toml, out.manifest_csv), strict=True):
-        write_text_atomic(path, text)
+        try:
+            write_text_atomic(path, text)
+        except OSError as exc:
+            raise FdlabInputError(f"{path}: cannot be written ({exc.strerror}); fdlab init "
+                                  "without --write prints both files instead") from None
     return Scaffold(out.folder, out.rig_toml, out.manifest_csv, out.notes, targets)

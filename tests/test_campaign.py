@@ -203,3 +203,12 @@ def test_blanks_of_both_files_are_named_together(rawdata_campaign):
         "within the series, 1, 2, ...",
     )
     assert str(info.value).count("\n") == 3  # a heading and one line per kind
+
+
+def test_manifest_with_byte_order_mark(tmp_path):
+    # spreadsheet programs save "CSV UTF-8" with a BOM and CRLF line ends
+    p = tmp_path / "manifest.csv"
+    p.write_bytes(b"\xef\xbb\xbf" + (MANIFEST_HEAD + "a.vos,B,13,0.06,up,1\n").replace(
+        "\n", "\r\n").encode())
+    (row,) = load_manifest(p).rows
+    assert (row.file, row.sequence) == ("a.vos", 1)

@@ -246,3 +246,22 @@ def test_init_refuses_a_folder_without_records(tmp_path):
     assert r.exit_code == 1 and "no record files" in r.output and str(tmp_path) in r.output
     r = _run("init", tmp_path / "nope")
     assert r.exit_code == 1 and "not a folder" in r.output
+
+
+def test_init_write_failure_is_one_line(tmp_path, monkeypatch):
+    # a read-only folder, as the OS reports it (the tests run as root, which ignores modes)
+    import errno
+    import os
+
+    import fdlab.scaffold
+
+    def refuse(path, text):
+        raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(path))
+
+    camp = tmp_path / "recs"
+    camp.mkdir()
+    write_vos(camp / "a1.vos", _chans(), 512.0, out_f1=13.0)
+    monkeypatch.setattr(fdlab.scaffold, "write_text_atomic", refuse)
+    r = _run("init", camp, "--write")
+    assert r.exit_code == 1 and len(r.output.splitlines()) == 1, r.output
+    assert f"{camp / 'rig.toml'}: cannot be written (Read-only file system)" in r.output
