@@ -238,3 +238,12 @@ def test_banner_time_is_informational(tmp_path, rawdata, stamp, iso):
     rec = read_siglab_txt(path)
     assert rec.acquired == iso and rec.n_samples == rawdata.n
     assert rec.format_detail == "ASCII export, " + stamp
+
+
+@pytest.mark.parametrize("k", [1, 4])  # the first data column, the last
+def test_empty_field(tmp_path, rawdata, eol, k):
+    def blank(ls):
+        f = ls[25].split("\t")
+        f[k] = ""
+        ls[25] = "\t".join(f)
+    _refused(_edit(tmp_path, rawdata, eol=eol, fn=blank), "line 26", "non-numeric")

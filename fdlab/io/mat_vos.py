@@ -299,22 +299,24 @@ def _make_channel(path: Path, number: int, label: str, volts: np.ndarray, eu_on:
     )
 
 
-def _peaks(data: np.ndarray) -> list[float]:
-    """max |v| of every column in two reductions (the clipping search of a channel whose
-    peak stays inside its range ends there)."""
-    if not data.shape[0]:
-        return [0.0] * data.shape[1]
-    return np.maximum(data.max(axis=0), -data.min(axis=0)).tolist()
+def _peaks(columns: list[np.ndarray]) -> list[float]:
+    """max |v| of every channel (the clipping search of a channel whose peak stays inside
+    its range ends there). NaN when a channel holds a NaN, inf when it holds an Inf: the
+    finiteness check reads the peaks instead of scanning the samples again. Reduced per
+    contiguous column (a C-ordered TDL x N matrix reduced along axis 0 is ~25x slower)."""
+    return [max(float(c.max()), -float(c.min())) if c.size else 0.0 for c in columns]
 
 
-def _refuse_non_finite(path: Path, name: str, data: np.ndarray, labels: list[str]) -> None:
-    if not np.isfinite(data).all():
-        bad = ~np.isfinite(data)
-        row, col = np.argwhere(bad)[0]
-        raise FdlabInputError(
-            f"{path}: {name}: {int(bad.sum())} NaN/Inf samples (first in channel "
-            f"{labels[col]!r}, sample {row}); the record is damaged"
-        )
+def _refuse_non_finite(path: Path, name: str, columns: list[np.ndarray], labels: list[str],
+                       peaks: list[float]) -> None:
+    for col, (c, peak) in enumerate(zip(columns, peaks, strict=True)):
+        if not math.isfinite(peak):
+            bad = ~np.isfinite(c)
+            n_bad = int(sum(int((~np.isfinite(x)).sum()) for x in columns))
+            raise FdlabInputError(
+                f"{path}: {name}: {n_bad} NaN/Inf samples (first in channel "
+                f"{labels[col]!r}, sample {int(np.argmax(bad))}); the record is damaged"
+            )
 
 
 def _timestamp(path: Path, mat: dict) -> str:
@@ -431,13 +433,14 @@ def _read_v1(path: Path, mat: dict, sha256: str, level: int, key: str) -> Record
         with guarded(path, "Tvec"):
             tvec = _real_array(path, "Tvec", mat["Tvec"]).reshape(-1)
             _check_time_vector(path, "Tvec", tvec, fs, trig_delay, tdl)
-    _refuse_non_finite(path, "TimeDat", data, [table.labels[r] for r in rows])
-    peaks = _peaks(data)
+    columns = [data[:, col] for col in range(ntdi)]  # contiguous: MATLAB is column-major
+    peaks = _peaks(columns)
+    _refuse_non_finite(path, "TimeDat", columns, [table.labels[r] for r in rows], peaks)
     channels = []
     for col, r in enumerate(rows):
         number, eu_on, eu_value, overload, vrng = table.stat[r, :5].tolist()
         channels.append(_make_channel(
-            path, int(number), table.labels[r], data[:, col], bool(eu_on), eu_value,
+            path, int(number), table.labels[r], columns[col], bool(eu_on), eu_value,
             table.units[r], vrng, bool(overload), peaks[col], "ChanStat"))
     return Record(source=path, format=FORMAT, sample_rate=fs, trig_delay=trig_delay,
                   channels=tuple(channels), sha256=sha256,
@@ -536,18 +539,13 @@ def _read_v2(path: Path, mat: dict, sha256: str, key: str) -> Record:
                              "* SampleRate)", -2**31, 2**31)
     with guarded(path, "SLm.tdxvec"):
         _check_time_vector(path, "SLm.tdxvec", tdxvec, fs, trig_delay, tdl)
-    data = np.column_stack(volts)
-
-    channels = []
-    labels = []
-    specs = []
-    for n, entry in zip(clist, entries, strict=True):
-        specs.append(_v2_channel(path, n, entry, table, overloaded))
-        labels.append(specs[-1]["label"])
-    _refuse_non_finite(path, "SLm.scmeas(i).tdmeas", data, labels)
-    peaks = _peaks(data)
-    for col, spec in enumerate(specs):
-        channels.append(_make_channel(path, volts=data[:, col], peak=peaks[col], **spec))
+    volts = [np.ascontiguousarray(v) for v in volts]
+    specs = [_v2_channel(path, n, entry, table, overloaded)
+             for n, entry in zip(clist, entries, strict=True)]
+    peaks = _peaks(volts)
+    _refuse_non_finite(path, "SLm.scmeas(i).tdmeas", volts, [s["label"] for s in specs], peaks)
+    channels = [_make_channel(path, volts=v, peak=peak, **spec)
+                for v, peak, spec in zip(volts, peaks, specs, strict=True)]
     return Record(source=path, format=FORMAT, sample_rate=fs, trig_delay=trig_delay,
                   channels=tuple(channels), sha256=sha256,
                   format_detail=f"MAT level 5, {key}", **_common(path, mat))

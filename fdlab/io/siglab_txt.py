@@ -347,10 +347,10 @@ def _parse_body(path: Path, body: bytes, ncols: int, npts: int, first: int) -> n
 
 def _fast_body(body: bytes, ncols: int, npts: int) -> np.ndarray | None:
     """Parse with pandas' C reader; None when the body is not plainly well-formed: every
-    line ``ncols`` non-empty fields separated by single tabs, all lines with or all
-    without a trailing tab (checked on the bytes, per line, before parsing)."""
-    if not body or b"\t\t" in body or b"\n\t" in body or b"\n\n" in body \
-            or body[:1] == b"\t":
+    line ``ncols`` tab-separated fields, all lines with or all without a trailing tab
+    (checked on the bytes, per line, before parsing), every field a number (an empty
+    field is an error of the parser: ``na_filter=False``)."""
+    if not body:
         return None
     a = np.frombuffer(body, np.uint8)
     nl = np.flatnonzero(a == 10)
