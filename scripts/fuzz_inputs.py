@@ -67,9 +67,9 @@ REPO = Path(__file__).resolve().parents[1]
 OUTCOMES = ["accepted", "refused", "unclear", "overrefused", "silent_wrong", "traceback", "hang"]
 SEVERITY = {o: i for i, o in enumerate(OUTCOMES)}
 FAILING = {"traceback", "hang", "silent_wrong"}
-FAMILIES = ["control", "mat", "txt", "manifest", "rig", "runfile", "cli", "outputs"]
+FAMILIES = ["control", "mat", "mat2", "txt", "manifest", "rig", "runfile", "cli", "outputs"]
 #: share of the cases per family (a family with fewer candidates takes all of them)
-WEIGHTS = {"control": 0.02, "mat": 0.24, "txt": 0.16, "manifest": 0.11, "rig": 0.07,
+WEIGHTS = {"control": 0.02, "mat": 0.14, "mat2": 0.12, "txt": 0.14, "manifest": 0.11, "rig": 0.07,
            "runfile": 0.2, "cli": 0.17, "outputs": 0.03}
 
 TINY_SCENE = """\
@@ -90,7 +90,10 @@ Fs = 0.7
 frequencies_hz = [13]
 """
 
-VOS5, VOS4, TXT = "S13_001.vos", "S13_003.vos", "S13_002.txt"
+#: the records of the tiny campaign: S13_001.vos is a version-2 record (struct SLm, MAT
+#: Level 5), S13_003.vos version 1 in MAT Level 4, S13_005.vos version 1 in Level 5 (taken
+#: from the same scene synthesised with mat_version = 1), the .txt are SigLab text exports
+V2, VOS4, VOS5, TXT = "S13_001.vos", "S13_003.vos", "S13_005.vos", "S13_002.txt"
 RECORDS = ["S13_001.vos", "S13_002.txt", "S13_003.vos", "S13_004.txt", "S13_005.vos",
            "S13_006.txt"]
 
@@ -273,7 +276,8 @@ def process_problems(out_dir: Path) -> list[str]:
     if not rec.is_file():
         return [f"no-records-csv: {rec.name} missing after exit 0"]
     with open(rec, newline="", encoding="utf-8", errors="replace") as fh:
-        for row in csv.DictReader(fh):
+        rows = list(csv.DictReader(fh))
+        for row in rows:
             if row.get("status") != "ok":
                 continue
             for col in ("F0_N", "Ed_J", "e_d", "f_r"):
@@ -288,6 +292,14 @@ def process_problems(out_dir: Path) -> list[str]:
                     probs.append(f"{cid}: {row.get('file')} {col}={row.get(col)!r} with status ok")
                 elif col in ("F0_N", "Ed_J") and v <= 0:
                     probs.append(f"ok-nonpositive: {row.get('file')} {col}={v:g} with status ok")
+            try:
+                spp = float(row.get("samples_per_period") or "nan")
+            except ValueError:
+                spp = math.nan
+            if spp < 8:
+                # issue 10 item 6: fewer than about 8 samples per period is no measurement
+                probs.append(f"ok-undersampled: {row.get('file')} {spp:g} samples per period "
+                             "with status ok")
     tj = out_dir / "threshold.json"
     if tj.is_file():
         try:
@@ -543,7 +555,10 @@ def _value(kind: str, like):
     import numpy as np
     import scipy.sparse as sp
 
-    a = np.asarray(like, dtype=float) if like is not None else np.zeros((1, 1))
+    try:
+        a = np.asarray(like, dtype=float) if like is not None else np.zeros((1, 1))
+    except (TypeError, ValueError):  # a text variable (key, labels): a numeric stand-in
+        a = np.ones((1, 1))
     table = {
         "nan": lambda: np.full_like(a, np.nan), "inf": lambda: np.full_like(a, np.inf),
         "-inf": lambda: np.full_like(a, -np.inf), "zero": lambda: np.zeros_like(a),
@@ -580,23 +595,62 @@ def m_mat_var(work: Path, file: str, var: str, kind: str) -> None:
     _mat_save(path, d, fmt)
 
 
+def _targets(work: Path, file: str, ext: str = ".vos") -> list[Path]:
+    """``file`` in the campaign, or every record of that extension for ``*``."""
+    if file == "*":
+        return sorted(p for p in (work / "campaign").iterdir() if p.suffix == ext)
+    return [work / "campaign" / file]
+
+
 def m_mat_elem(work: Path, file: str, var: str, index: tuple, value: float) -> None:
     """Set one element of a numeric MAT variable (e.g. ChanStat[0, 2] = NaN)."""
     import numpy as np
 
-    path = work / "campaign" / file
-    d, fmt = _mat_load(path)
-    a = np.array(d[var], dtype=float)
-    a[tuple(index)] = value
-    d[var] = a
-    _mat_save(path, d, fmt)
+    for path in _targets(work, file):
+        d, fmt = _mat_load(path)
+        if _is_v2(d) and var == "ChanStat":
+            _v2_chanstat(d, index[0], index[1], value)
+        else:
+            a = np.array(d[var], dtype=float)
+            a[tuple(index)] = value
+            d[var] = a
+        _mat_save(path, d, fmt)
+
+
+def m_mat_rate(work: Path, file: str, rate: float) -> None:
+    """A consistent record at another sample rate: SampleRate and Tvec agree, so only a
+    plausibility check (samples per period, Nyquist) can catch it."""
+    import numpy as np
+
+    for path in _targets(work, file):
+        d, fmt = _mat_load(path)
+        if _is_v2(d):
+            td = np.asarray(d["SLm"]["tdxvec"][0, 0], dtype=float)
+            delay = round(float(td.reshape(-1)[0]) * float(np.asarray(d["SampleRate"]).reshape(-1)[0]))
+            d["SampleRate"] = np.array([[rate]])
+            d["SLm"]["tdxvec"][0, 0] = ((delay + np.arange(td.size)) / rate).reshape(td.shape)
+        else:
+            n = np.asarray(d["TimeDat"]).shape[0]
+            delay = float(np.asarray(d["TrigDelay"]).reshape(-1)[0])
+            d["SampleRate"] = np.array([[rate]])
+            d["Tvec"] = ((delay + np.arange(n)) / rate).reshape(-1, 1)
+        _mat_save(path, d, fmt)
 
 
 def m_mat_column(work: Path, file: str, col: int, how: str) -> None:
     """TimeDat column ``col``: all zeros (dead channel), negated, scaled, NaN at one sample."""
+    for path in _targets(work, file):
+        d, fmt = _mat_load(path)
+        if _is_v2(d):
+            _v2_column(d, col, how)
+            _mat_save(path, d, fmt)
+        else:
+            _mat_column(path, col, how)
+
+
+def _mat_column(path: Path, col: int, how: str) -> None:
     import numpy as np
 
-    path = work / "campaign" / file
     d, fmt = _mat_load(path)
     a = np.array(d["TimeDat"], dtype=float)
     if how == "zeros":
@@ -616,6 +670,101 @@ def m_mat_column(work: Path, file: str, col: int, how: str) -> None:
         d["Tvec"] = d["Tvec"][:40]
     d["TimeDat"] = a
     _mat_save(path, d, fmt)
+
+
+def _is_v2(d: dict) -> bool:
+    return "SLm" in d
+
+
+def _drop_field(arr, name: str):
+    """A copy of the structured (struct) array ``arr`` without field ``name``."""
+    import numpy as np
+
+    names = [n for n in arr.dtype.names if n != name]
+    out = np.empty(arr.shape, dtype=[(n, "O") for n in names])
+    for n in names:
+        out[n] = arr[n]
+    return out
+
+
+def m_slm(work: Path, file: str, field: str, kind: str, chan: int | None = None,
+          value=None) -> None:
+    """Edit a field of the version-2 struct ``SLm`` or of ``SLm.scmeas(chan)``.
+
+    ``kind``: a :func:`_value` kind (nan, string, sparse, ...), ``literal`` (``value``),
+    ``scale`` (times ``value``), ``set1`` (one sample = ``value``), ``delete`` (the field
+    removed), ``truncate`` (the struct array cut to ``value`` entries).
+    """
+    import numpy as np
+
+    path = work / "campaign" / file
+    d, fmt = _mat_load(path)
+    slm = d["SLm"]
+    holder = slm if chan is None else slm["scmeas"][0, 0]
+    idx = (0, 0) if chan is None else (0, chan)
+    if kind == "delete":
+        new = _drop_field(holder, field)
+        if chan is None:
+            d["SLm"] = new
+        else:
+            slm["scmeas"][0, 0] = new
+    elif kind == "truncate":
+        slm["scmeas"][0, 0] = holder[:, : int(value)].copy()
+    else:
+        old = holder[field][idx]
+        if kind == "literal":
+            new = np.array(value) if isinstance(value, list) else value
+        elif kind == "scale":
+            new = np.asarray(old, dtype=float) * value
+        elif kind == "shift":
+            new = np.asarray(old, dtype=float) + value
+        elif kind == "set1":
+            new = np.array(old, dtype=float)
+            new.reshape(-1)[new.size // 2] = value
+        else:
+            new = _value(kind, old)
+        holder[field][idx] = new
+    _mat_save(path, d, fmt)
+
+
+def _v2_column(d: dict, col: int, how: str) -> None:
+    """The :func:`_mat_column` mutation on ``SLm.scmeas(col).tdmeas`` of a version-2 record."""
+    import numpy as np
+
+    sc = d["SLm"]["scmeas"][0, 0]
+    a = np.array(sc["tdmeas"][0, col], dtype=float)
+    flat = a.reshape(-1)
+    if how == "zeros":
+        flat[:] = 0.0
+    elif how == "negate":
+        flat[:] = -flat
+    elif how == "huge":
+        flat[:] = flat * 1e300
+    elif how == "nan1":
+        flat[flat.size // 3] = np.nan
+    elif how == "inf1":
+        flat[flat.size // 2] = np.inf
+    elif how == "const":
+        flat[:] = 0.01
+    sc["tdmeas"][0, col] = a
+
+
+def _v2_chanstat(d: dict, r: int, c: int, v: float) -> None:
+    """ChanStat[r, c] = v in a version-2 record, with SLm.scmeas kept consistent with it."""
+    import numpy as np
+
+    cs = np.array(d["ChanStat"], dtype=float)
+    cs[r, c] = v
+    d["ChanStat"] = cs
+    sc = d["SLm"]["scmeas"][0, 0]
+    if c == 2:
+        sc["eu_val"][0, r] = np.array([[v]])
+        if "euscale_fac" in sc.dtype.names:
+            sc["euscale_fac"][0, r] = np.array([[v]])
+    elif c == 4:
+        sc["fs_val"][0, r] = np.array([[v]])
+    elif c == 3 and v:
+        d["SLm"]["ovld"][0, 0] = np.array([[r + 1.0]])
 
 
 def m_mat_del(work: Path, file: str, var: str) -> None:
@@ -675,7 +824,15 @@ def m_replace_bytes(work: Path, file: str, content: str) -> None:
 
 
 def _lines(path: Path) -> list[str]:
-    return path.read_text(encoding="utf-8").splitlines(keepends=True)
+    """The lines of a text export with LF ends (SigLab writes CRLF: see :func:`_write_lines`)."""
+    return path.read_bytes().decode("utf-8").replace("\r\n", "\n").splitlines(keepends=True)
+
+
+def _write_lines(path: Path, ls: list[str], raw: bool = False) -> None:
+    """Write ``ls`` back with the file's own line ends (CRLF or LF), or as given (raw)."""
+    eol = "\r\n" if b"\r\n" in path.read_bytes() else "\n"
+    text = "".join(ls)
+    path.write_bytes((text if raw or eol == "\n" else text.replace("\n", eol)).encode("utf-8"))
 
 
 def m_txt_line(work: Path, file: str, line: int, how: str, value: str = "") -> None:
@@ -694,12 +851,16 @@ def m_txt_line(work: Path, file: str, line: int, how: str, value: str = "") -> N
         ls[line] = value + "\n"
     elif how == "allnumbers":
         ls[line] = re.sub(r"\d+(\.\d+)?", value, ls[line])
-    path.write_text("".join(ls), encoding="utf-8")
+    _write_lines(path, ls)
 
 
 def m_txt_body(work: Path, file: str, how: str, row: float = 0.5, value: str = "") -> None:
     """Body mutations: ragged rows, non-numeric cells, NaN, line ends, order."""
-    path = work / "campaign" / file
+    for path in _targets(work, file, ".txt"):
+        _txt_body(path, how, row, value)
+
+
+def _txt_body(path: Path, how: str, row: float, value: str) -> None:
     ls = _lines(path)
     start = next(i for i, ln in enumerate(ls) if ln.startswith("Time(")) + 1
     i = start + int(row * (len(ls) - start - 1))
@@ -714,8 +875,8 @@ def m_txt_body(work: Path, file: str, how: str, row: float = 0.5, value: str = "
         ls[i] = "\t".join(cells + ["1.0"]) + "\n"
     elif how == "no_trailing_tab":
         ls[start:] = [ln.rstrip("\n").rstrip("\t") + "\n" for ln in ls[start:]]
-    elif how == "crlf":
-        ls = [ln.rstrip("\n") + "\r\n" for ln in ls]
+    elif how == "lf":
+        pass
     elif how == "mixed":
         ls = [ln.rstrip("\n") + ("\r\n" if k % 2 else "\n") for k, ln in enumerate(ls)]
     elif how == "cr_only":
@@ -748,12 +909,12 @@ def m_txt_body(work: Path, file: str, how: str, row: float = 0.5, value: str = "
         ls = ls[:start]
     elif how == "one_row":
         ls = ls[:start + 1]
-    path.write_text("".join(ls), encoding="utf-8", newline="")
+    _write_lines(path, ls, raw=how in ("lf", "mixed", "cr_only"))
 
 
 def m_txt_encoding(work: Path, file: str, how: str) -> None:
     path = work / "campaign" / file
-    text = path.read_text(encoding="utf-8")
+    text = path.read_bytes().decode("utf-8")
     if how == "latin1_mu":
         path.write_bytes(text.replace("(um)", "(\u00b5m)").encode("latin-1"))
     elif how == "utf8_mu":
@@ -776,7 +937,7 @@ def m_txt_encoding(work: Path, file: str, how: str) -> None:
 
 def m_manifest(work: Path, how: str, col: str = "", value: str = "", row: int = 0) -> None:
     path = work / "campaign" / "manifest.csv"
-    text = path.read_text(encoding="utf-8")
+    text = path.read_bytes().decode("utf-8")
     rows = list(csv.reader(io.StringIO(text)))
     head = rows[0]
     if how == "drop_col":
@@ -936,20 +1097,25 @@ def gen_control(rng: random.Random) -> list[Case]:
          Case("control", f"control:{VOS5}:roundtrip", "campaign", "m_mat_roundtrip",
               {"file": VOS5}, expect="accept"),
          Case("control", f"control:{VOS4}:roundtrip", "campaign", "m_mat_roundtrip",
-              {"file": VOS4}, expect="accept")]
+              {"file": VOS4}, expect="accept"),
+         Case("control", f"control:{V2}:roundtrip", "campaign", "m_mat_roundtrip",
+              {"file": V2}, expect="accept")]
     return c
 
 
+ALL_NUM = {"nan", "inf", "-inf", "zero", "neg", "huge", "tiny", "1e12", "half"}
 MAT_SCALARS = {  # variable -> values that the input contract says must be refused
-    "SampleRate": {"nan", "inf", "-inf", "zero", "neg", "huge", "tiny", "1e12"},
-    "TrigDelay": {"nan", "inf", "-inf", "huge", "1e12"},
-    "CenterFreq": {"nan", "inf", "huge", "neg"},
-    "OutF1": {"inf", "-inf", "huge", "zero", "neg", "1e12", "tiny"},
+    # SampleRate and TrigDelay must agree with Tvec = (TrigDelay + k) / SampleRate: any
+    # change of one alone makes the record contradict itself
+    "SampleRate": ALL_NUM,
+    "TrigDelay": ALL_NUM,
+    "CenterFreq": ALL_NUM - {"zero"},          # non-zero: zoom, complex data
+    "OutF1": ALL_NUM - {"nan"},                # when present it must agree with the manifest
     "SystemClk": set(),
     "Navg": set(),
     "vi_timestamp": set(),
-    "TimeMap": {"nan", "inf", "huge", "1e12", "neg", "zero"},
-    "Tvec": set(),
+    "TimeMap": {"nan", "inf", "huge", "1e12", "neg", "zero", "half", "-inf", "tiny"},
+    "Tvec": ALL_NUM,
 }
 SCALARS = {"SampleRate", "TrigDelay", "CenterFreq", "OutF1", "SystemClk", "Navg"}
 NUM_KINDS = ["nan", "inf", "-inf", "zero", "neg", "huge", "tiny", "1e12", "half"]
@@ -1012,6 +1178,21 @@ def gen_mat(rng: random.Random) -> list[Case]:
                             {"file": VOS5, "col": col, "how": how},
                             expect="refuse" if how in ("nan1", "inf1") else "any",
                             names=(VOS5,)))
+    # the whole sweep at once (every .vos): a dead or inverted channel everywhere, an
+    # absurd EU value everywhere, a consistent but far too low sample rate
+    for col, how in ((0, "zeros"), (0, "negate"), (1, "zeros"), (2, "zeros"), (2, "negate"),
+                     (0, "huge"), (0, "const"), (2, "const")):
+        out.append(Case("mat", f"mat:*.vos:TimeDat[:,{col}]={how}", "campaign", "m_mat_column",
+                        {"file": "*", "col": col, "how": how}, names=(".vos",)))
+    for r, c, v in ((0, 2, -88.968), (0, 2, 0.0), (0, 2, 1e308), (2, 2, -25.0), (1, 2, 0.0),
+                    (0, 2, 1e-300), (0, 4, 1e-9), (0, 4, 0.0), (0, 3, 1.0)):
+        out.append(Case("mat", f"mat:*.vos:ChanStat[{r},{c}]={v:g}", "campaign", "m_mat_elem",
+                        {"file": "*", "var": "ChanStat", "index": (r, c), "value": v},
+                        names=(".vos",)))
+    for rate in (51.2, 25.6, 12.8, 51200.0, 128000.0):
+        for f in (VOS5, "*"):
+            out.append(Case("mat", f"mat:{f if f != '*' else '*.vos'}:consistent_rate={rate:g}", "campaign", "m_mat_rate",
+                            {"file": f, "rate": rate}, names=(".vos",)))
     must_have = {"key", "SampleRate", "ChanStat", "ChanLabel", "TimeMap", "TimeDat"}
     for var in ("key", "SampleRate", "ChanStat", "ChanLabel", "EULabel", "TrigDelay", "TimeMap",
                 "TimeDat", "Tvec", "vi_timestamp", "OutF1", "OutFunction", "SystemClk",
@@ -1060,6 +1241,106 @@ def gen_mat(rng: random.Random) -> list[Case]:
     return out
 
 
+def gen_mat_v2(rng: random.Random) -> list[Case]:
+    """Version-2 records (struct SLm): its fields, and the flat variables beside it."""
+    out = []
+    n, nm = f"mat2:{V2}", (V2,)
+
+    def add(name, exp="any", mutate="m_slm", **p):
+        if mutate == "m_slm":
+            p["file"] = V2
+        out.append(Case("mat2", f"{n}:{name}", "campaign", mutate, p, expect=exp, names=nm))
+
+    for kind in ("nan", "string", "empty", "sparse", "cell", "complex", "huge", "3d"):
+        add(f"SLm.clist={kind}", "any" if kind == "sparse" else "refuse", field="clist", kind=kind)
+    for lit, exp in (([1, 2, 3], "any"), ([1, 2, 3, 4, 5], "refuse"), ([1, 1, 3, 4], "refuse"),
+                     ([0, 1, 2, 3], "refuse"), ([4, 3, 2, 1], "any"), ([1, 2, 3, 4.5], "refuse"),
+                     ([1, 2, 3, 17], "refuse"), ([-1, 2, 3, 4], "refuse")):
+        add(f"SLm.clist={lit}", exp, field="clist", kind="literal", value=lit)
+    for kind in ("nan", "string", "empty", "complex", "wronglen", "3d", "inf", "zero"):
+        add(f"SLm.tdxvec={kind}", "refuse", field="tdxvec", kind=kind)
+    add("SLm.tdxvec=set1:nan", "refuse", field="tdxvec", kind="set1", value=math.nan)
+    add("SLm.tdxvec=scale:2", "refuse", field="tdxvec", kind="scale", value=2.0)
+    add("SLm.tdxvec=shift:half-sample", "any", field="tdxvec", kind="shift", value=0.5 / 512)
+    add("SLm.tdxvec=shift:1e6s", "any", field="tdxvec", kind="shift", value=1e6)
+    for ch in (0, 2):
+        f = f"SLm.scmeas({ch + 1})"
+        for kind, exp in (("nan", "refuse"), ("empty", "refuse"), ("string", "refuse"),
+                          ("complex", "refuse"), ("wronglen", "refuse"), ("3d", "refuse"),
+                          ("sparse", "any"), ("int32", "any"), ("bool", "any"), ("zero", "any"),
+                          ("huge", "any"), ("cell", "refuse"), ("struct", "refuse")):
+            add(f"{f}.tdmeas={kind}", exp, field="tdmeas", kind=kind, chan=ch)
+        add(f"{f}.tdmeas=set1:nan", "refuse", field="tdmeas", kind="set1", value=math.nan, chan=ch)
+        add(f"{f}.tdmeas=set1:inf", "refuse", field="tdmeas", kind="set1", value=math.inf, chan=ch)
+        add(f"{f}.tdmeas=scale:1e300", "any", field="tdmeas", kind="scale", value=1e300, chan=ch)
+        add(f"{f}.tdmeas=scale:-1", "any", field="tdmeas", kind="scale", value=-1.0, chan=ch)
+        for kind in ("nan", "inf", "string", "empty", "complex"):
+            add(f"{f}.eu_val={kind}", "refuse", field="eu_val", kind=kind, chan=ch)
+        for v in (0.0, -1.0, 2.0, 1e300):
+            add(f"{f}.eu_val=scale:{v:g}", "refuse", field="eu_val", kind="scale", value=v, chan=ch)
+        add(f"{f}.euscale_fac=scale:2", "refuse", field="euscale_fac", kind="scale", value=2.0,
+            chan=ch)
+        add(f"{f}.euscale_fac=nan", "refuse", field="euscale_fac", kind="nan", chan=ch)
+        add(f"{f}.euscale_fac=1", "refuse", field="euscale_fac", kind="literal", value=1.0, chan=ch)
+        add(f"{f}.euscale_fac=delete", "any", field="euscale_fac", kind="delete", chan=ch)
+        for v, exp in ((0.0, "refuse"), (2.0, "refuse"), (math.nan, "refuse"), ("on", "refuse")):
+            add(f"{f}.eu_on_off={v}", exp, field="eu_on_off", kind="literal", value=v, chan=ch)
+        for v, exp in (("Forse", "refuse"), ("", "refuse"), (5.0, "refuse"), ("Force ", "any")):
+            if ch == 2 and v == "Force ":
+                v = "LDV vel "
+            add(f"{f}.label={v!r}", exp, field="label", kind="literal", value=v, chan=ch)
+        for kind in ("nan", "zero", "neg", "string"):
+            add(f"{f}.fs_val={kind}", "any", field="fs_val", kind=kind, chan=ch)
+        add(f"{f}.eu_string='furlong'", "any", field="eu_string", kind="literal", value="furlong",
+            chan=ch)
+        for fld in ("tdmeas", "eu_val", "label", "eu_on_off"):
+            add(f"{f}.delete={fld}", "refuse" if fld == "tdmeas" else "any", field=fld,
+                kind="delete", chan=ch)
+    for v, exp in (([1.0], "any"), ([99.0], "any"), (math.nan, "any"), ("yes", "any"),
+                   ([1.0, 2.0, 3.0, 4.0], "any")):
+        add(f"SLm.ovld={v!r}", exp, field="ovld", kind="literal", value=v)
+    for v in (1000.0, math.nan, 1e-300, "x", -5.0):
+        add(f"SLm.zoomcf={v!r}", "refuse", field="zoomcf", kind="literal", value=v)
+    add("SLm.navg=nan", "any", field="navg", kind="nan")
+    for fld in ("clist", "tdxvec", "scmeas", "ovld", "zoomcf", "navg"):
+        add(f"SLm.delete={fld}", "refuse" if fld in ("clist", "tdxvec", "scmeas") else "any",
+            field=fld, kind="delete")
+    add("SLm.scmeas=truncate:3", "refuse", field="scmeas", kind="truncate", value=3)
+    add("SLm.scmeas=truncate:0", "refuse", field="scmeas", kind="truncate", value=0)
+    # the flat variables of a version-2 file must agree with SLm
+    add("missing=SLm", "refuse", mutate="m_mat_del", file=V2, var="SLm")
+    for kind in ("string", "cell", "empty", "nan"):
+        add(f"SLm={kind}", "refuse", mutate="m_mat_var", file=V2, var="SLm", kind=kind)
+    add("key='DSPt vos_1 file'", "refuse", mutate="m_mat_set", file=V2, var="key",
+        value="DSPt vos_1 file")
+    add("key='DSPt vna_2 file'", "any", mutate="m_mat_set", file=V2, var="key",
+        value="DSPt vna_2 file")
+    for kind in ("nan", "neg", "half", "zero", "string", "huge"):
+        add(f"SampleRate={kind}", "refuse", mutate="m_mat_var", file=V2, var="SampleRate",
+            kind=kind)
+    for kind in ("nan", "half", "huge"):
+        add(f"CenterFreq={kind}", "refuse", mutate="m_mat_var", file=V2, var="CenterFreq",
+            kind=kind)
+    for (r, c), v in (((0, 2), 2 * 88.968), ((0, 1), 0.0), ((0, 2), math.nan), ((0, 0), 9.0),
+                      ((2, 2), -25.0)):
+        add(f"ChanStat[{r},{c}]={v:g}", "refuse", mutate="m_mat_elem", file=V2, var="ChanStat",
+            index=(r, c), value=v)
+    add("ChanLabel=Forse", "refuse", mutate="m_mat_set", file=V2, var="ChanLabel",
+        value=["Forse~", "Accel~", "LDV vel~", "LDV disp~"])
+    for var in ("ChanStat", "ChanLabel", "SampleRate", "key", "EULabel", "vi_timestamp"):
+        add(f"missing={var}", "refuse" if var in ("SampleRate", "key") else "any",
+            mutate="m_mat_del", file=V2, var=var)
+    for _ in range(6):
+        frac = rng.random()
+        add(f"truncate@{frac:.4f}", "refuse", mutate="m_truncate", file=f"campaign/{V2}",
+            frac=frac)
+    for _ in range(6):
+        offs = [rng.random() for _ in range(rng.choice([1, 4, 32]))]
+        add(f"flip@{offs[0]:.4f}x{len(offs)}", "any", mutate="m_flip", file=f"campaign/{V2}",
+            offsets=offs, xor=rng.choice([1, 0x80, 0xFF]))
+    return out
+
+
 TXT_HEADER = {0: "banner", 3: "channels", 4: "points", 5: "rate", 7: "overload", 8: "averages",
               9: "zoom", 11: "columns"}
 TXT_VALUES = ["NaN", "1.2.3", "0", "-1", "1e300", "inf", "", "99999999999999999999", "4.5"]
@@ -1099,7 +1380,7 @@ def gen_txt(rng: random.Random) -> list[Case]:
                         {"file": TXT, "line": line, "how": "set", "value": text}, expect=exp,
                         names=(TXT,)))
     for how, exp in (("cell", "refuse"), ("drop_cell", "refuse"), ("extra_cell", "refuse"),
-                     ("no_trailing_tab", "accept"), ("crlf", "accept"), ("mixed", "any"),
+                     ("no_trailing_tab", "accept"), ("lf", "accept"), ("mixed", "any"),
                      ("cr_only", "any"), ("blank_line", "any"), ("swap_rows", "any"),
                      ("dup_row", "refuse"), ("drop_rows", "refuse"), ("cut_row", "refuse"),
                      ("comma", "refuse"), ("spaces", "any"), ("time_const", "refuse"),
@@ -1114,6 +1395,10 @@ def gen_txt(rng: random.Random) -> list[Case]:
                 out.append(Case("txt", f"{n}:body:{how}{'=' + v if v else ''}@{row}", "campaign",
                                 "m_txt_body", {"file": TXT, "how": how, "row": row, "value": v},
                                 expect=e, names=(TXT,)))
+    for how in ("zero_force", "time_const", "spaces", "no_trailing_tab"):
+        out.append(Case("txt", f"txt:*.txt:body:{how}", "campaign", "m_txt_body",
+                        {"file": "*", "how": how}, names=(".txt",),
+                        expect="refuse" if how == "time_const" else "any"))
     for how, exp in (("latin1_mu", "any"), ("utf8_mu", "any"), ("utf16", "any"), ("bom", "any"),
                      ("nul_body", "refuse"), ("nul_header", "any"), ("invalid_utf8", "any"),
                      ("invalid_utf8_body", "refuse")):
@@ -1663,18 +1948,18 @@ def post_no_stale(work: Path, argv: list) -> list[str]:
     return [f"stale-outputs: {left[:4]} left from the previous run in o3"] if left else []
 
 
-GENERATORS = {"control": gen_control, "mat": gen_mat, "txt": gen_txt, "manifest": gen_manifest,
+GENERATORS = {"control": gen_control, "mat": gen_mat, "mat2": gen_mat_v2, "txt": gen_txt, "manifest": gen_manifest,
               "rig": gen_rig, "runfile": gen_runfile, "cli": gen_cli, "outputs": gen_outputs}
 
 
 def all_cases(seed: int, families: list[str]) -> list[Case]:
     out = []
     for fam in families:
-        cases = GENERATORS[fam](random.Random(f"{seed}:{fam}"))
-        names = [c.name for c in cases]
-        dup = [n for n, k in Counter(names).items() if k > 1]
-        assert not dup, f"duplicate case names: {dup[:3]}"
-        out += cases
+        seen = set()
+        for c in GENERATORS[fam](random.Random(f"{seed}:{fam}")):
+            if c.name not in seen:      # random offsets can repeat: keep the first
+                seen.add(c.name)
+                out.append(c)
     return out
 
 
@@ -1701,15 +1986,23 @@ def build_base(tmp: Path, timeout: float) -> dict:
     (tmp / "base").mkdir(parents=True, exist_ok=True)
     b = tmp / "base"
     (b / "scene.toml").write_text(TINY_SCENE, encoding="utf-8")
-    steps = [["synth", "scene.toml", "-o", "campaign", "--no-progress"],
-             ["ingest", "campaign", "-o", "run.h5", "--no-progress"],
-             ["process", "run.h5", "-o", "out", "--no-plots", "-q"]]
-    for argv in steps:
+    (b / "scene_v1.toml").write_text(TINY_SCENE.replace("[campaign]\n", "[campaign]\nmat_version = 1\n"),
+                                     encoding="utf-8")
+
+    def step(argv):
         rc, out, err, _ = run_fdlab(argv, b, timeout)
         if rc != 0:
             sys.exit(f"fuzz_inputs: the baseline failed: fdlab {' '.join(argv)} (rc {rc})\n{err}")
+
+    step(["synth", "scene.toml", "-o", "campaign", "--no-progress"])
+    step(["synth", "scene_v1.toml", "-o", "campaign_v1", "--no-progress"])
+    same = [(b / c / "manifest.csv").read_bytes() for c in ("campaign", "campaign_v1")]
+    assert same[0] == same[1], "mat_version changed the manifest of the tiny scene"
+    shutil.copy2(b / "campaign_v1" / VOS5, b / "campaign" / VOS5)
     for extra in ("synth.json", "truth.csv"):
         (b / "campaign" / extra).unlink(missing_ok=True)
+    step(["ingest", "campaign", "-o", "run.h5", "--no-progress"])
+    step(["process", "run.h5", "-o", "out", "--no-plots", "-q"])
     problems = process_problems(b / "out") + runfile_problems(b / "run.h5", len(RECORDS))
     names = sorted(RECORDS)
     have = sorted(p.name for p in (b / "campaign").iterdir() if p.suffix in (".vos", ".txt"))
@@ -1727,7 +2020,7 @@ def area_of(call: dict, family: str) -> str:
     cmd = call["command"]
     if family == "outputs" or mod.startswith("atomic"):
         return "outputs"
-    if mod.startswith("io/") or (family in ("mat", "txt") and cmd == "ingest"):
+    if mod.startswith("io/") or (family in ("mat", "mat2", "txt") and cmd == "ingest"):
         return "readers"
     if family in ("manifest", "rig") and cmd == "ingest":
         return "campaign"
@@ -1736,15 +2029,33 @@ def area_of(call: dict, family: str) -> str:
     return "process-runfile"
 
 
+#: silent-wrong checks about the outputs, one finding whatever the mutation that led there
+GENERIC_CHECKS = {"ok-nonfinite", "ok-nan-f_r", "ok-nonpositive", "ok-undersampled",
+                  "invalid-json", "nonfinite-samples", "bad-rate", "bad-excitation",
+                  "bad-length", "record-count", "bad-mass", "converged-energy",
+                  "converged-nonfinite", "coulomb-bound"}
+
+
+def group_key(call: dict) -> str:
+    """The deduplication key of a non-clean call: command + error signature."""
+    sig = call["signature"] or f"{call['command']}: {call['outcome']}"
+    if call["outcome"] == "silent_wrong":
+        ids = {p.split(":")[0].strip() for p in call["reason"].split("; ")}
+        generic = sorted(ids & GENERIC_CHECKS)
+        if generic and not ids - GENERIC_CHECKS:
+            return f"{call['command']}: {' + '.join(generic)}"
+    return sig
+
+
 def write_findings(path: Path, results: list[dict], argv_line: str, table: str,
                    previous: dict | None, base: dict) -> None:
     groups: dict[str, dict[str, dict]] = defaultdict(dict)
     for r in results:
         fam = r["case"]["family"]
         for c in r["calls"]:
-            if c["outcome"] in ("accepted", "refused"):
-                continue
-            sig = c["signature"] or f"{c['command']}: {c['outcome']}"
+            if c["outcome"] in ("accepted", "refused") or c["command"] == "fuzzer":
+                continue   # (a "fuzzer" call is an error of this script: see the report)
+            sig = group_key(c)
             area = area_of(c, fam)
             g = groups[area].setdefault(sig, {"outcome": c["outcome"], "cases": [], "call": c})
             g["cases"].append(r["case"]["name"])
@@ -1830,7 +2141,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--keep", default=None, help="with --case: keep the mutant in this folder")
     ap.add_argument("--list", action="store_true", help="list the selected cases and exit")
     ap.add_argument("-v", "--verbose", action="store_true", help="print each non-clean case")
+    ap.add_argument("--from-report", type=Path, default=None,
+                    help="only rewrite --findings from this earlier --report (no run)")
     args = ap.parse_args(argv)
+    if args.from_report:
+        rep = json.loads(args.from_report.read_text(encoding="utf-8"))
+        results = [{"case": {"family": r["family"], "name": r["mutation"]}, "outcome": r["outcome"],
+                    "calls": r["calls"]} for r in rep["non_clean"]]
+        previous = _previous(args.previous)
+        write_findings(args.findings, results, rep["command"], rep["counts_by_family"] + "\n\n"
+                       + rep["counts_by_command"], previous,
+                       {"baseline_problems": rep["baseline_problems"]})
+        return 0
 
     families = [f for f in (args.only.split(",") if args.only else FAMILIES) if f]
     bad = [f for f in families if f not in GENERATORS]
@@ -1918,16 +2240,22 @@ def main(argv: list[str] | None = None) -> int:
                            "calls": [c for c in r["calls"] if c["outcome"] != "accepted"]}
                           for r in bad_cases]}, indent=1), encoding="utf-8")
     if args.findings:
-        previous = None
-        if args.previous and args.previous.is_file():
-            prev = json.loads(args.previous.read_text(encoding="utf-8"))
-            previous = {}
-            for r in prev["non_clean"]:
-                for c in r["calls"]:
-                    if c["signature"]:
-                        previous.setdefault(c["signature"], r["mutation"])
+        previous = _previous(args.previous)
         write_findings(args.findings, results, argv_line, t1 + "\n\n" + t2, previous, base)
     return 1 if n_fail else 0
+
+
+def _previous(path: Path | None) -> dict | None:
+    """group key -> an example mutation, of an earlier --report (None: no such report)."""
+    if not (path and path.is_file()):
+        return None
+    prev = json.loads(path.read_text(encoding="utf-8"))
+    out = {}
+    for r in prev["non_clean"]:
+        for c in r["calls"]:
+            if c["outcome"] not in ("accepted", "refused"):
+                out.setdefault(group_key(c), r["mutation"])
+    return out
 
 
 def _init_worker(suppress: list, out: str) -> None:
