@@ -122,7 +122,9 @@ class Record:
     sha256 : str
         Hex SHA-256 of the source file's bytes.
     format_detail : str
-        E.g. ``MAT level 5`` / ``MAT level 4`` / ``ASCII export``.
+        The MAT level and the record's ``key`` (``MAT level 5, DSPt vos_2 file``), or
+        ``ASCII export`` and the export banner's date and time as text (``ASCII export,
+        created 14-Mar-2007 at 3:41:7.2031PM``: SigLab's 12-hour form, kept verbatim).
     acquired : str
         Acquisition time, ISO 8601 without zone, or ``""`` when the file has none.
     out_function : str

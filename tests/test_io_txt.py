@@ -247,3 +247,11 @@ def test_empty_field(tmp_path, rawdata, eol, k):
         f[k] = ""
         ls[25] = "\t".join(f)
     _refused(_edit(tmp_path, rawdata, eol=eol, fn=blank), "line 26", "non-numeric")
+
+
+def test_banner_of_another_instrument(tmp_path, rawdata):
+    """The network and spectrum analyzers' exports say VNA / VSA in the banner."""
+    good = write_txt(tmp_path / "g.txt", rawdata.channels(), rawdata.fs, rawdata.trig)
+    path = tmp_path / "vna.txt"
+    path.write_bytes(good.read_bytes().replace(b"SigLab VOS Data", b"SigLab VNA Data", 1))
+    assert is_siglab_txt(path) and read_siglab_txt(path).n_samples == rawdata.n

@@ -59,6 +59,8 @@ from fdlab.units import known_units, lookup_unit
 FORMAT = "siglab-txt"
 EXTENSIONS = (".txt",)
 MAGIC = "DSPT SigLab VOS Data File"
+#: the banner of any SigLab instrument's export (``VOS``, ``VNA``, ``VSA``)
+_BANNER = re.compile(r"DSPT SigLab [A-Z]{2,4} Data File")
 HEADER_LINES = 12
 
 #: ``%6.8f`` keeps 8 decimals: a written value is within 5e-9 of the true one.
@@ -85,7 +87,7 @@ def is_siglab_txt(path: str | os.PathLike) -> bool:
     """True when the file's first line is SigLab's export banner; never raises."""
     try:
         with open(path, "rb") as fh:
-            return fh.read(len(MAGIC)).decode("ascii", "replace") == MAGIC
+            return _BANNER.match(fh.read(40).decode("ascii", "replace")) is not None
     except Exception:  # noqa: BLE001 - a check, by contract it never raises
         return False
 
@@ -143,7 +145,7 @@ def read_siglab_txt(path: str | os.PathLike) -> Record:
 
 def _read(path: Path, raw: bytes, sha256: str) -> Record:
     lines = _split_header(raw, HEADER_LINES + 1)
-    if not lines[0].startswith(MAGIC):
+    if not _BANNER.match(lines[0]):
         raise _header_fail(path, 1, f"banner {MAGIC!r}", lines[0])
     shift = 0  # 1 when the overload line's stray character was a line feed (10 channels)
     if (len(lines) > 8 and lines[7].strip() == "Had Overloads on"
