@@ -356,9 +356,12 @@ def load_manifest(path: str | os.PathLike) -> Manifest:
     raw_rows: list[tuple[int, dict[str, str]]] = []
     seen: dict[str, int] = {}
     blanks: dict[str, list[tuple[int, str]]] = {}
+    extra: dict[int, int] = {}  # line -> values beyond the header's columns
     for raw in reader:
         line = reader.line_num
         row = {k: (v or "").strip() for k, v in raw.items() if k is not None}
+        if any(v.strip() for v in raw.get(None) or ()):
+            extra[line] = len(header) + len(raw[None])
         name = row["file"]
         if name and name in seen:
             raise FdlabInputError(f"{path}: line {line}: file: {name!r} is listed twice (lines "
@@ -378,6 +381,11 @@ def load_manifest(path: str | os.PathLike) -> Manifest:
     refused: list[tuple[str, str]] = []
     for index, (line, row) in enumerate(raw_rows):
         try:
+            if line in extra:
+                raise FdlabInputError(
+                    f"{path}: line {line} ({row['file']}): {extra[line]} values but the header "
+                    f"has {len(header)} columns; a value holds a comma (quote it) or a "
+                    "column is missing from the header")
             rows.append(_check_row(path, line, index, row))
         except FdlabInputError as exc:
             refused.append((row["file"], str(exc)))
@@ -496,12 +504,20 @@ def assign_roles(record: Record, rig: Rig) -> dict[str, Channel]:
 
 
 def check_against_manifest(record: Record, row: ManifestRow) -> None:
-    """OutF1 agrees with the manifest frequency.
+    """OutF1 agrees with the manifest frequency, which lies below the record's Nyquist
+    frequency (a record cannot hold an excitation at or above half its sample rate).
 
     The record's length is not checked here: ``process`` decides by its
     ``--periods-per-block`` and rejects a record shorter than one block.
     """
     f = row.excitation_hz
+    nyquist = record.sample_rate / 2
+    if f >= nyquist:
+        raise FdlabInputError(
+            f"{record.source}: excitation_hz {f:g} Hz in {MANIFEST_FILE} line {row.line} is at "
+            f"or above the record's Nyquist frequency {nyquist:g} Hz (sample rate "
+            f"{record.sample_rate:g} Hz); correct the manifest"
+        )
     if math.isfinite(record.out_f1) and not math.isclose(record.out_f1, f, rel_tol=OUTF1_RTOL):
         raise FdlabInputError(
             f"{record.source}: OutF1: generator frequency {record.out_f1:g} Hz disagrees with "

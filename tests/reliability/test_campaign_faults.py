@@ -142,3 +142,32 @@ def test_bad_rig_toml_is_named(tmp_path, rawdata_campaign, text, words):
     for w in [str(rig), *words]:
         assert w in line, line
     assert not out.exists()
+
+
+def test_excitation_above_nyquist_refuses_its_record(tmp_path, rawdata_campaign):
+    # the text record (2560 Hz, no OutF1): before, 1500 Hz was ingested, and process gave
+    # e_d inf with status ok (issue 10 item 6); 1280 Hz is exactly the Nyquist frequency
+    manifest = rawdata_campaign / "manifest.csv"
+    _edit(manifest, "B13_003.txt,B,13,", "B13_003.txt,B,1280,")
+    out = tmp_path / "run.h5"
+    r = _ingest(rawdata_campaign, out)
+    assert r.exit_code == 1
+    (line,) = [s for s in r.output.splitlines() if s.startswith("refused:")]
+    assert "B13_003.txt" in line and "excitation_hz 1280 Hz" in line and "line 4" in line
+    assert "Nyquist frequency 1280 Hz" in line
+    assert _stored(out) == ["B13_001.vos", "B14_002.vos"]
+
+
+def test_row_with_more_values_than_the_header(tmp_path, rawdata_campaign):
+    # before: the extra value was dropped in silence and the row ingested
+    manifest = rawdata_campaign / "manifest.csv"
+    _edit(manifest, ROW, ROW + ",B13 repeat")
+    out = tmp_path / "run.h5"
+    r = _ingest(rawdata_campaign, out)
+    assert r.exit_code == 1
+    (line,) = [s for s in r.output.splitlines() if s.startswith("refused:")]
+    assert "line 2 (B13_001.vos): 7 values but the header has 6 columns" in line
+    assert _stored(out) == ["B14_002.vos", "B13_003.txt"]
+    # an empty value after a trailing comma is harmless
+    _edit(manifest, ROW + ",B13 repeat", ROW + ",")
+    assert _ingest(rawdata_campaign, out).exit_code == 0
