@@ -258,6 +258,10 @@ class _ChanTable:
                 raise FdlabInputError(f"{path}: ChanStat: NaN or Inf in the channel table")
             self.numbers = [_channel_number(path, f"ChanStat row {r + 1} channel number", n)
                             for r, n in enumerate(stat[:, 0].tolist())]
+            for r, (eu_on, overload) in enumerate(stat[:, [1, 3]].tolist()):
+                require_int(eu_on, str(path), f"ChanStat row {r + 1} EU on (column 2)", 0, 1)
+                require_int(overload, str(path), f"ChanStat row {r + 1} overload (column 4)",
+                            0, 1)
         self.stat = stat
         with guarded(path, "ChanLabel"):
             self.labels = [_label(t) for t in _text_rows(path, "ChanLabel", mat["ChanLabel"])]

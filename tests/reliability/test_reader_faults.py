@@ -81,6 +81,15 @@ def test_infinite_channel_number(tmp_path, rawdata, level):
              "ChanStat", "NaN or Inf")
 
 
+@pytest.mark.parametrize("layout", [_v1, _v2])
+@pytest.mark.parametrize("col, value, words", [
+    (1, 2.5, ["EU on (column 2)", "whole number"]), (1, 3.0, ["EU on (column 2)", "[0, 1]"]),
+    (3, -1.0, ["overload (column 4)", "[0, 1]"])])
+def test_chanstat_flags_not_zero_or_one(tmp_path, rawdata, layout, col, value, words):
+    _refused(layout(tmp_path, rawdata, lambda d: d["ChanStat"].__setitem__((0, col), value)),
+             "ChanStat row 1", *words)
+
+
 def test_channel_number_out_of_range(tmp_path, rawdata):
     _refused(_v1(tmp_path, rawdata, lambda d: d["ChanStat"].__setitem__((1, 0), 1e300)),
              "ChanStat row 2 channel number", "[1, 16]")
