@@ -15,3 +15,8 @@ class FdlabInputError(FdlabError, ValueError):
 
 class FdlabConvergenceError(FdlabError, RuntimeError):
     """A numerical procedure did not converge; the message says what was tried."""
+
+
+class FdlabOutputError(FdlabError, OSError):
+    """An output could not be written (full disk, read-only folder, no permission); the
+    message names it and says that the previous output was kept."""

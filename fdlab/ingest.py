@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fdlab.atomic import OutputLock, check_target
 from fdlab.campaign import Campaign, assign_roles, check_against_manifest, open_campaign
 from fdlab.errors import FdlabInputError
 from fdlab.io import read_record
@@ -36,6 +37,8 @@ class IngestReport:
     refused: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    #: False when refusals kept an existing run file (see ``partial`` of :func:`ingest`)
+    written: bool = False
 
     @property
     def ok(self) -> bool:
@@ -65,6 +68,7 @@ def ingest(
     output: str | os.PathLike,
     *,
     strict: bool = False,
+    partial: bool = False,
     on_record: Callable[[str], None] | None = None,
 ) -> IngestReport:
     """Read a campaign folder and write ``output`` (a run file).
@@ -77,6 +81,10 @@ def ingest(
         Run file to write; must not be inside the campaign folder.
     strict : bool
         Refuse records with overload or clipping instead of keeping them flagged.
+    partial : bool
+        When records are refused and ``output`` exists already, replace it anyway with
+        the records that passed. Without it the existing run file is kept untouched
+        (a new one is still written where there was none).
     on_record : callable or None
         Called with each file name once it has been handled (for progress bars).
 
@@ -89,14 +97,16 @@ def ingest(
     campaign = folder if isinstance(folder, Campaign) else open_campaign(folder)
     output = Path(output)
     src = campaign.folder.resolve()
+    if output.is_dir():
+        raise FdlabInputError(f"{output}: is a folder; -o names the run file to write, e.g. {output / 'run.h5'}")
     out_dir = output.parent.resolve()
     if out_dir == src or src in out_dir.parents:
         raise FdlabInputError(f"{output}: the run file would be written inside the campaign "
                               f"folder {src}, which fdlab never writes to; choose another -o")
+    check_target(output, [campaign.folder / row.file for row in campaign.present]
+                 + [campaign.rig.path], what="run file")
     if not out_dir.is_dir():
         raise FdlabInputError(f"{output}: output folder {out_dir} does not exist")
-    if output.is_dir():
-        raise FdlabInputError(f"{output}: is a folder; -o names the run file to write, e.g. {output / 'run.h5'}")
     report = IngestReport(output=output, channels=dict(campaign.rig.roles),
                           refused=list(campaign.problems), notes=list(campaign.notes))
     rig = campaign.rig
@@ -133,8 +143,16 @@ def ingest(
         source_folder=str(src), sledge_mass_kg=rig.mass_kg, roles=dict(rig.roles),
         rig_toml=rig.text, manifest_csv=campaign.manifest.text, strict=strict,
     )
+    existed = output.exists()
+
+    def commit() -> bool:
+        # a run with refused records never replaces a good run file, unless asked to
+        return report.ok or partial or not existed
+
     try:
-        write_run(output, meta, entries(), refused=report.refused, warnings=report.warnings)
+        with OutputLock(output):
+            report.written = write_run(output, meta, entries(), refused=report.refused,
+                                       warnings=report.warnings, commit=commit).written
     except FdlabInputError:
         if report.n_records or not report.refused:
             raise

@@ -20,7 +20,7 @@ def test_demo_runs_the_whole_chain(demo):
     out, text = demo
     assert (out / "campaign" / "truth.csv").is_file()
     assert (out / "run.h5").is_file()
-    processed = out / "run"
+    processed = out / "run.results"
     for name in ("records.csv", "results.h5", "threshold.json", "threshold.md"):
         assert (processed / name).is_file()
     pngs = sorted(p.name for p in (processed / "plots").glob("*.png"))
@@ -33,12 +33,12 @@ def test_demo_runs_the_whole_chain(demo):
 
 def test_report_reprints_the_summary(demo):
     out, text = demo
-    result = CliRunner().invoke(main, ["report", str(out / "run")])
+    result = CliRunner().invoke(main, ["report", str(out / "run.results")])
     assert result.exit_code == 0, result.output
     lines = result.output.strip().splitlines()
     assert len(lines) == 5 and all(line in text for line in lines)
-    md = CliRunner().invoke(main, ["report", str(out / "run"), "--markdown"])
-    assert md.output == (out / "run" / "threshold.md").read_text()
+    md = CliRunner().invoke(main, ["report", str(out / "run.results"), "--markdown"])
+    assert md.output == (out / "run.results" / "threshold.md").read_text()
 
 
 def test_process_with_options(demo, tmp_path):
@@ -121,6 +121,6 @@ def test_report_on_a_folder_that_is_not_a_summary(tmp_path):
 
 def test_report_warns_when_eq21_and_direct_friction_disagree(demo):
     out, _ = demo
-    md = (out / "run" / "threshold.md").read_text()
+    md = (out / "run.results" / "threshold.md").read_text()
     # the synthetic rig's force is not a sine: Eq. 21 reads ~3-4 % low (see the note)
     assert "differs by" in md and "f_r_direct" in md

@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 from fdlab import theory
+from fdlab.atomic import MARKER
 from fdlab.cli.process_cmd import DEMO_SCENE as SMALL_SCENE
 from fdlab.errors import FdlabInputError
 from fdlab.ingest import ingest, plan
@@ -41,7 +42,7 @@ def processed(tmp_path_factory):
 
 def test_outputs_and_provenance(processed):
     out = processed.result.out_dir
-    assert out == default_out_dir(processed.run) == processed.root / "run"
+    assert out == default_out_dir(processed.run) == processed.root / "run.results"
     csv = pd.read_csv(out / "records.csv")
     assert list(csv.columns[: len(COLUMNS)]) == list(COLUMNS)
     assert len(csv) == 48 and (csv["status"] == "ok").all()
@@ -59,7 +60,7 @@ def test_outputs_and_provenance(processed):
     md = (out / "threshold.md").read_text()
     assert "F0\\|thr" in md and "Evidence near the threshold" in md
     # nothing left under a temporary name
-    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == [MARKER]
 
 
 def test_energy_and_force_amplitude_against_truth(processed):

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from fdlab.atomic import MARKER
 from fdlab.errors import FdlabInputError
 from fdlab.ingest import ingest
 from fdlab.synth.generate import generate_campaign, plan_campaign
@@ -47,7 +48,7 @@ def test_small_campaign_layout(small):
     with open(folder / "manifest.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     listed = {r["file"] for r in rows}
-    assert names == listed | {"rig.toml", "manifest.csv", "truth.csv", "synth.json"}
+    assert names == listed | {"rig.toml", "manifest.csv", "truth.csv", "synth.json", MARKER}
     assert {Path(n).suffix for n in listed} == {".vos", ".txt"}
     assert list(truth["file"]) == [r["file"] for r in rows]
     # manifest values are the truth's (what the operator set)
@@ -132,11 +133,19 @@ def test_existing_folder_is_refused_or_replaced_whole(tmp_path):
     (target / "keep.txt").write_text("x")
     with pytest.raises(FdlabInputError, match="not empty"):
         generate_campaign(scene, target)
+    # --overwrite replaces only a folder that synth wrote (its marker), never a user's
+    with pytest.raises(FdlabInputError, match="not written by `fdlab synth`"):
+        generate_campaign(scene, target, overwrite=True)
     assert (target / "keep.txt").read_text() == "x"
-    generate_campaign(scene, target, overwrite=True)
-    assert not (target / "keep.txt").exists()
+    target = tmp_path / "d"
+    generate_campaign(scene, target, seed=1)
+    with pytest.raises(FdlabInputError, match="--overwrite"):
+        generate_campaign(scene, target, seed=2)
+    (target / "stale.vos").write_text("x")
+    generate_campaign(scene, target, seed=2, overwrite=True)
+    assert not (target / "stale.vos").exists()  # replaced as a whole
     assert (target / "truth.csv").exists()
-    assert [p.name for p in tmp_path.iterdir()] == ["c"]  # no temporary folders left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c", "d"]  # no temporaries left
 
 
 def test_interrupted_generation_leaves_nothing(tmp_path):

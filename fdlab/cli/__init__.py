@@ -12,8 +12,12 @@ from fdlab import __version__
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="fdlab")
-def main() -> None:
+@click.pass_context
+def main(ctx: click.Context) -> None:
     """fdlab: friction-damper simulation, theory and rig-data processing."""
+    from fdlab.cli.common import install_cli_handlers
+
+    install_cli_handlers(ctx)
 
 
 def _register() -> None:

@@ -1,8 +1,10 @@
-"""Pieces shared by the command modules: error reporting and progress bars."""
+"""Pieces shared by the command modules: error reporting, signals and progress bars."""
 
 from __future__ import annotations
 
 import functools
+import logging
+import signal
 import sys
 
 import click
@@ -11,16 +13,68 @@ from fdlab.errors import FdlabError
 
 
 def user_errors(func):
-    """Turn fdlab's own errors into a one-line message and exit status 1 (no traceback)."""
+    """Turn fdlab's own errors into a one-line message and exit status 1 (no traceback).
+
+    A failure of the file system to take an output (full disk, read-only folder, no
+    permission) that escaped fdlab's writer is reported the same way, as one line.
+    """
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
+        from fdlab.atomic import write_error
+
         try:
             return func(*args, **kwargs)
         except FdlabError as exc:
-            raise click.ClickException(str(exc)) from None
+            raise click.ClickException(_one_line(str(exc))) from None
+        except OSError as exc:
+            if write_error(exc) is None:
+                raise
+            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            raise click.ClickException(_one_line(f"{where}cannot write: {exc.strerror or exc}"
+                                                 "; the previous outputs are kept")) from None
 
     return wrapper
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split("\n")) if "\n" in text else text
+
+
+class _Terminated(SystemExit):
+    """Raised by SIGTERM, so that every ``finally`` (temporary files) runs as on Ctrl-C."""
+
+
+def _on_sigterm(signum, frame):  # noqa: ARG001
+    raise _Terminated(128 + signum)
+
+
+def install_cli_handlers(ctx: click.Context) -> None:
+    """SIGTERM unwinds like Ctrl-C (temporaries removed); fdlab's notes go to stderr.
+
+    Both are undone when the command ends, so a Python session that runs the CLI (tests,
+    notebooks) keeps its own handlers.
+    """
+    logger = logging.getLogger("fdlab")
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("note: %(message)s"))
+    logger.addHandler(handler)
+    old_level = logger.level
+    if logger.level == logging.NOTSET or logger.level > logging.WARNING:
+        logger.setLevel(logging.WARNING)
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not in the main thread
+        previous = None
+
+    def restore() -> None:
+        logger.removeHandler(handler)
+        logger.setLevel(old_level)
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+    ctx.call_on_close(restore)
 
 
 def progress_bar(length: int, label: str, enabled: bool = True):

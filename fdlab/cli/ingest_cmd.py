@@ -20,13 +20,18 @@ from fdlab.runfile import open_run, validate_run
               help="run file to write (HDF5), outside the campaign folder")
 @click.option("--strict", is_flag=True,
               help="refuse records with overload or clipping instead of flagging them")
+@click.option("--partial", is_flag=True,
+              help="when records are refused, replace an existing run file anyway with the "
+                   "records that passed (without it the existing file is kept)")
 @click.option("--no-progress", is_flag=True, help="no progress bar")
 @user_errors
-def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, no_progress: bool) -> None:
+def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, partial: bool,
+               no_progress: bool) -> None:
     """Read a SigLab campaign folder into one HDF5 run file."""
     campaign = plan(campaign_dir)
     with progress_bar(len(campaign.present), "ingest", enabled=not no_progress) as bar:
-        report = ingest(campaign, output, strict=strict, on_record=lambda _: bar.update(1))
+        report = ingest(campaign, output, strict=strict, partial=partial,
+                        on_record=lambda _: bar.update(1))
     for line in report.notes:
         click.echo(f"note: {line}", err=True)
     for line in report.warnings:
@@ -35,6 +40,12 @@ def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, no_progress: bool
         click.echo(f"refused: {line}", err=True)
     roles = ", ".join(f"{r}={lab!r}" for r, lab in report.channels.items())
     freqs = ", ".join(f"{f:g}" for f in sorted(report.frequencies))
+    if not report.written:
+        click.echo(f"{output}: kept as it was: {len(report.refused)} record(s) refused, so the "
+                   f"new run ({report.n_records} records) was not written; fix the refused "
+                   "records, or pass --partial to replace the file with the records that passed",
+                   err=True)
+        sys.exit(1)
     click.echo(f"{output}: {report.n_records} records, channels {roles}")
     click.echo(f"series {', '.join(report.series)}; frequencies {freqs} Hz")
     click.echo(f"problems: {len(report.refused)} refused, {len(report.warnings)} warnings "

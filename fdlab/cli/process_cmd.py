@@ -83,16 +83,29 @@ def report_cmd(out_dir: Path, markdown: bool) -> None:
         click.echo(line)
 
 
+#: the writer named in the marker of a demo folder (fdlab.atomic.MARKER)
+DEMO_WRITER = "fdlab demo"
+
+
 @click.command("demo")
 @click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("fdlab-demo"), show_default=True, help="Folder for the demo's files.")
 @click.option("--scene", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Synthetic scene [default: synthetic/small.toml].")
 @click.option("--pdf", is_flag=True, help="Also write the plots as PDF.")
+@click.option("--overwrite", is_flag=True,
+              help="Replace the files of an earlier demo in the folder (only a folder that "
+                   "fdlab demo wrote).")
 @click.option("-q", "--quiet", "--no-progress", "quiet", is_flag=True, help="No progress bars.")
 @user_errors
-def demo_cmd(out_dir: Path, scene: Path | None, pdf: bool, quiet: bool) -> None:
-    """The main job on the bundled default: synth the small campaign, ingest it, process it."""
+def demo_cmd(out_dir: Path, scene: Path | None, pdf: bool, overwrite: bool, quiet: bool) -> None:
+    """The main job on the bundled default: synth the small campaign, ingest it, process it.
+
+    The folder gets campaign/ (the synthetic records), run.h5 and run.results/. A folder
+    that is not empty is refused unless it holds an earlier demo and --overwrite is
+    given; then only the demo's own files are replaced, each one atomically.
+    """
+    from fdlab.atomic import OutputLock, check_replaceable, check_target, output_folder
     from fdlab.ingest import ingest, plan
     from fdlab.synth.generate import generate_campaign
     from fdlab.synth.scene_file import load_scene
@@ -102,17 +115,27 @@ def demo_cmd(out_dir: Path, scene: Path | None, pdf: bool, quiet: bool) -> None:
         raise FdlabInputError(f"{scene}: scene file not found; pass --scene with one of the "
                               "repository's synthetic/*.toml")
     started = time.perf_counter()
-    out_dir.mkdir(parents=True, exist_ok=True)
+    check_target(out_dir, [scene], is_dir=True)
     campaign_dir, run_file = out_dir / "campaign", out_dir / "run.h5"
-    click.echo(f"1/3 synth {scene} -> {campaign_dir}", err=True)
-    generate_campaign(load_scene(scene), campaign_dir, overwrite=True)
-    click.echo(f"2/3 ingest -> {run_file}", err=True)
-    report = ingest(plan(campaign_dir), run_file)
-    if report.refused:
-        raise FdlabInputError(f"{campaign_dir}: ingest refused {len(report.refused)} record(s): "
-                              f"{report.refused[0]}")
-    click.echo(f"3/3 process -> {out_dir / 'run'}", err=True)
-    result = _run_process(run_file, out_dir / "run", pdf, PERIODS_PER_BLOCK, False, False, quiet)
+    with OutputLock(out_dir):
+        check_replaceable(out_dir, DEMO_WRITER, flag="--overwrite", overwrite=overwrite)
+        if not out_dir.is_dir() or not any(out_dir.iterdir()):
+            # an empty marker folder first (swapped in), so that a demo interrupted later
+            # can still be replaced with --overwrite
+            with output_folder(out_dir, DEMO_WRITER, inputs=[scene], lock=False):
+                pass
+        click.echo(f"1/3 synth {scene} -> {campaign_dir}", err=True)
+        generate_campaign(load_scene(scene), campaign_dir, overwrite=True)
+        click.echo(f"2/3 ingest -> {run_file}", err=True)
+        report = ingest(plan(campaign_dir), run_file, partial=True)
+        if report.refused:
+            raise FdlabInputError(f"{campaign_dir}: ingest refused {len(report.refused)} "
+                                  f"record(s): {report.refused[0]}")
+        from fdlab.processing.pipeline import default_out_dir
+
+        results = default_out_dir(run_file)
+        click.echo(f"3/3 process -> {results}", err=True)
+        result = _run_process(run_file, results, pdf, PERIODS_PER_BLOCK, False, False, quiet)
     _print_result(result)
     click.echo(f"ground truth: {campaign_dir / 'truth.csv'}")
     click.echo(f"done in {time.perf_counter() - started:.1f} s")

@@ -178,25 +178,28 @@ def curve(fr_range, output, no_progress, **opts):
     One periodic solution per friction level, as in Figs. 2-6 of the paper; writes the
     CSV and a PNG beside it.
     """
-    from fdlab.atomic import atomic_path
+    from fdlab.atomic import OutputLock, check_target, file_set
     from fdlab.plots.curve_plot import plot_curve
     from fdlab.simulation.curve import energy_curve, parse_range, theory_gamma
 
     levels = parse_range(fr_range)
+    out, png = curve_outputs(Path(output))
+    for target in (out, png):  # before any work: a refused output costs nothing
+        check_target(target, [opts["scene_file"]] if opts.get("scene_file") else [],
+                     what="curve output")
     at, _ = scene_builder(opts, None)
     probe = at(float(levels[0]))
     with progress_bar(len(levels), f"{probe.law.name} curve", enabled=not no_progress) as bar:
         table = energy_curve(at, levels, progress=bar.update, **_solver_opts(opts))
-    out = Path(output)
-    with atomic_path(out) as tmp:
-        table.to_csv(tmp, index=False, float_format="%.12g")
-    png = out.with_suffix(".png")
     params = ", ".join(f"{k}={v:g}" for k, v in probe.law.describe().items()
                        if k not in ("law", "Fs", "Fd"))
     title = f"{probe.law.name} friction" + (f": {params}" if params else " (Fs = Fd)")
     if not probe.free_mass:
         title += f"; k={probe.stiffness:g} N/m, c={probe.damping:g} N s/m"
-    plot_curve(table, png, title=title, gamma=theory_gamma(probe.law))
+    # the CSV and its PNG are one set: both written, then both renamed
+    with OutputLock(out), file_set([out, png]) as (tmp_csv, tmp_png):
+        table.to_csv(tmp_csv, index=False, float_format="%.12g")
+        plot_curve(table, tmp_png, title=title, gamma=theory_gamma(probe.law), fmt="png")
     ok = int(table["converged"].sum())
     err = np.nanmax(np.abs(table["e_d"] - table["e_d_theory"])) if table["e_d_theory"].notna().any() else float("nan")
     line = f"wrote {out} and {png}: {len(table)} levels, {ok} converged"
@@ -211,6 +214,14 @@ def curve(fr_range, output, no_progress, **opts):
         click.echo(f"warning: shooting did not converge at f_r = {bad}; their e_d is NaN in the CSV",
                    err=True)
         raise click.exceptions.Exit(2)
+
+
+def curve_outputs(output: Path) -> tuple[Path, Path]:
+    """The CSV and the PNG of ``curve -o OUTPUT``: ``c.csv`` -> (c.csv, c.png); a PNG name
+    ``c.png`` -> (c.csv, c.png); any other name is the CSV and the PNG goes beside it."""
+    if output.suffix.lower() == ".png":
+        return output.with_suffix(".csv"), output
+    return output, output.with_suffix(".png")
 
 
 def _jsonable(obj):

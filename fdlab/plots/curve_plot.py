@@ -17,8 +17,10 @@ from fdlab.atomic import atomic_path  # noqa: E402
 _MARKERS = {"stick-slip": ("o", "tab:red"), "continuous": ("s", "tab:blue"), "stick": ("x", "0.4")}
 
 
-def plot_curve(table: pd.DataFrame, path: str | Path, title: str = "", gamma: float = 1.0) -> Path:
-    """Write the figure of a curve table (columns f_r, e_d, regime) to ``path`` atomically."""
+def plot_curve(table: pd.DataFrame, path: str | Path, title: str = "", gamma: float = 1.0,
+               fmt: str | None = None) -> Path:
+    """Write the figure of a curve table (columns f_r, e_d, regime) to ``path`` atomically,
+    in the format ``fmt`` (default: from the suffix of ``path``, else PNG)."""
     path = Path(path)
     fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=120)
     f = np.linspace(0.0, 1.05, 600)
@@ -45,6 +47,6 @@ def plot_curve(table: pd.DataFrame, path: str | Path, title: str = "", gamma: fl
         ax.set_title(title, fontsize=10)
     fig.tight_layout()
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=path.suffix.lstrip(".") or "png")
+        fig.savefig(tmp, format=fmt or path.suffix.lstrip(".") or "png")
     plt.close(fig)
     return path

@@ -6,7 +6,8 @@ record. A short snippet of each processed record (two periods, offsets removed) 
 straight into the results file for the time plots. Then, per sweep (series, frequency,
 direction), the threshold is found and Eq. 21 scales f_r; e_d follows from Eq. 10.
 
-Outputs in ``out_dir``, each written under a temporary name and renamed when complete:
+Outputs in ``out_dir`` (default ``<run>.results/`` beside the run file), written as one
+set into a temporary folder and swapped in when complete (:mod:`fdlab.atomic`):
 ``records.csv``, ``results.h5`` (the same table, the thresholds, the snippets and the
 provenance: fdlab version, parameters, input SHA-256), ``threshold.json``,
 ``threshold.md`` and the plots.
@@ -28,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from fdlab import __version__
-from fdlab.atomic import atomic_path, write_text_atomic
+from fdlab.atomic import atomic_path, output_folder, write_text_atomic
 from fdlab.campaign import REQUIRED_ROLES
 from fdlab.errors import FdlabInputError
 from fdlab.normalise import normalised_energy, normalised_friction
@@ -61,13 +62,13 @@ class ProcessResult:
 
 
 def default_out_dir(run_path: str | os.PathLike) -> Path:
-    """The folder beside the run file, named after it: ``run.h5`` -> ``run/``.
+    """The folder beside the run file, named after it: ``run.h5`` -> ``run.results/``.
 
-    ``run_processed/`` instead when a file called ``run`` is in the way.
+    The ``.results`` suffix keeps it apart from the campaign folder, which is often
+    named like the run file (``fdlab ingest P -o P.h5``): the default can never be it.
     """
     run_path = Path(run_path)
-    out = run_path.with_suffix("")
-    return out if not out.is_file() else run_path.with_name(run_path.stem + "_processed")
+    return run_path.with_name(run_path.stem + ".results")
 
 
 def file_sha256(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
@@ -145,9 +146,23 @@ def process_run(
         raise FdlabInputError(f"--periods-per-block {params.periods_per_block}: give a "
                               "whole number >= 1")
     out = Path(out_dir) if out_dir is not None else default_out_dir(run_path)
-    if out.exists() and not out.is_dir():
-        raise FdlabInputError(f"{out}: exists and is not a folder; choose another -o")
-    out.mkdir(parents=True, exist_ok=True)
+    # the whole output set is written into a temporary folder beside ``out`` and swapped
+    # in when complete (fdlab.atomic.output_folder): ``out`` always holds one complete
+    # set, a second process writing it is refused, and the input is never replaced
+    with output_folder(out, WRITER, inputs=[run_path]) as tmp:
+        result = _write_outputs(run_path, tmp, params, plots, pdf, progress)
+    result.files = [out / p.relative_to(tmp) for p in result.files]
+    result.out_dir = out
+    return result
+
+
+#: the writer named in the marker of a process output folder (fdlab.atomic.MARKER)
+WRITER = "fdlab process"
+
+
+def _write_outputs(run_path: Path, out: Path, params: ProcessParams, plots: bool, pdf: bool,
+                   progress) -> ProcessResult:
+    """Process ``run_path`` and write every output into the (temporary) folder ``out``."""
     # the input's SHA-256 before the records, in this thread: hashed in a second thread
     # beside the processing it hid ~0.2 ms/record of wall time when a core was free, but
     # cost 0.05-0.15 ms/record more CPU (the two contend for cache and memory bandwidth)

@@ -13,7 +13,7 @@ import hashlib
 import math
 import os
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,6 +69,8 @@ class RunSummary:
     path: Path
     n_records: int = 0
     names: list[str] = field(default_factory=list)
+    #: False when ``commit`` kept the previous file
+    written: bool = False
 
 
 def _nan(x: float) -> float:
@@ -225,6 +227,7 @@ def write_run(
     *,
     refused: Sequence[str] = (),
     warnings: Sequence[str] = (),
+    commit: Callable[[], bool] | None = None,
 ) -> RunSummary:
     """Write a run file, streaming: ``records`` is consumed one entry at a time.
 
@@ -239,6 +242,9 @@ def write_run(
     refused, warnings : sequence of str
         One line each; read *after* ``records`` is exhausted, so a generator may append
         to these lists while it runs.
+    commit : callable, optional
+        Asked once the file is complete and checked; when it returns False the new file
+        is dropped and an existing ``path`` is left as it was (``summary.written`` False).
 
     Raises
     ------
@@ -256,7 +262,12 @@ def write_run(
     """
     path = Path(path)
     summary = RunSummary(path=path)
-    with atomic_path(path) as tmp:
+
+    def decide() -> bool:
+        summary.written = commit is None or bool(commit())
+        return summary.written
+
+    with atomic_path(path, commit=decide) as tmp:
         with h5py.File(tmp, "w", track_order=True) as f:
             now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0)
             root = _node(_set_attrs(f, {

@@ -24,8 +24,6 @@ import hashlib
 import io
 import json
 import os
-import shutil
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from fdlab import __version__
+from fdlab.atomic import output_folder, write_text_atomic
 from fdlab.campaign import MANIFEST_COLUMNS, MANIFEST_FILE, RIG_FILE
 from fdlab.errors import FdlabConvergenceError, FdlabInputError
 from fdlab.friction import FrictionLaw
@@ -44,6 +43,8 @@ from fdlab.synth.truth import DENSE, period_grid, record_truth
 
 TRUTH_FILE = "truth.csv"
 PROVENANCE_FILE = "synth.json"
+#: the writer named in the marker of a synth campaign folder (fdlab.atomic.MARKER)
+WRITER = "fdlab synth"
 
 #: Shooting tolerance on |P(z) - z| relative to v0: 1e-10 of v0 is far below anything a
 #: record resolves (a 16-bit step is 3e-5 of the range).
@@ -280,51 +281,25 @@ def generate_campaign(
     if seed < 0:
         raise FdlabInputError(f"seed = {seed}: give an integer >= 0")
     out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise FdlabInputError(f"{out}: exists and is not a folder; choose another -o")
-    if out.is_dir() and any(out.iterdir()) and not overwrite:
-        raise FdlabInputError(f"{out}: folder exists and is not empty; choose another -o "
-                              "or pass --overwrite to replace it")
-    out.parent.mkdir(parents=True, exist_ok=True)
     plan = plan_campaign(scene)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
-    try:
-        os.chmod(tmp, 0o755)  # mkdtemp makes it private; a campaign folder is not
+    # the campaign is written into a temporary folder and swapped in whole; an existing
+    # folder is replaced only with ``overwrite`` and only when fdlab synth wrote it
+    with output_folder(out, WRITER, inputs=[scene.path], flag="--overwrite",
+                       overwrite=overwrite) as tmp:
         rows = []
         for rec in plan:
             sol = solve_record(scene, rec)
             rows.append(render_record(scene, rec, sol, seed, tmp))
             if progress is not None:
                 progress(rec)
-        (tmp / RIG_FILE).write_text(rig_toml_text(scene, seed), encoding="utf-8")
-        (tmp / MANIFEST_FILE).write_text(_csv_text(rows, MANIFEST_COLUMNS), encoding="utf-8")
-        (tmp / TRUTH_FILE).write_text(_csv_text(rows, TRUTH_COLUMNS), encoding="utf-8")
-        (tmp / PROVENANCE_FILE).write_text(_provenance(scene, seed, len(rows)), encoding="utf-8")
-        _replace_folder(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        write_text_atomic(tmp / RIG_FILE, rig_toml_text(scene, seed))
+        write_text_atomic(tmp / MANIFEST_FILE, _csv_text(rows, MANIFEST_COLUMNS))
+        write_text_atomic(tmp / TRUTH_FILE, _csv_text(rows, TRUTH_COLUMNS))
+        write_text_atomic(tmp / PROVENANCE_FILE, _provenance(scene, seed, len(rows)))
     n_txt = sum(r["format"] == "txt" for r in rows)
     return CampaignSummary(folder=out, records=len(rows), vos=len(rows) - n_txt, txt=n_txt,
                            overloaded=sum(bool(r["overload"]) for r in rows),
                            seconds=time.perf_counter() - started)
-
-
-def _replace_folder(new: Path, target: Path) -> None:
-    """Put the folder ``new`` at ``target`` by renames (an old ``target`` is removed)."""
-    if target.is_dir() and any(target.iterdir()):
-        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
-        os.replace(target, old)
-        try:
-            os.replace(new, target)
-        except BaseException:
-            os.replace(old, target)
-            raise
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        if target.is_dir():
-            target.rmdir()
-        os.replace(new, target)
 
 
 __all__ = [
