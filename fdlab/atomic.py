@@ -91,10 +91,11 @@ _H5_ERRNO = re.compile(r"errno = (\d+)")
 
 def write_error(exc: BaseException) -> int | None:
     """The errno of ``exc`` when it is a failure to write (None otherwise). h5py's
-    OSErrors carry it only in their message (``errno = 28``)."""
-    if not isinstance(exc, OSError):
+    errors carry it only in their message (``errno = 28``), as an OSError or, when the
+    file is closed, a RuntimeError."""
+    if not isinstance(exc, (OSError, RuntimeError)):
         return None
-    code = exc.errno
+    code = getattr(exc, "errno", None)
     if code is None:
         m = _H5_ERRNO.search(str(exc))
         code = int(m.group(1)) if m else None
@@ -103,11 +104,65 @@ def write_error(exc: BaseException) -> int | None:
     return code if code in _WRITE_ERRNOS else None
 
 
+#: the errno of each HDF5 write failure seen inside :func:`atomic_path`. Once there is
+#: one, HDF5's state is unreliable (closing the identifiers still open fails again for
+#: each, and can segfault at exit), so the CLI ends the process at once after its
+#: one-line message (cli.common.user_errors), once every temporary has been removed
+_hdf5_failure: list[int] = []
+
+
+def hdf5_broken() -> bool:
+    """True once HDF5 failed to write a file in this process (see above)."""
+    return bool(_hdf5_failure)
+
+
+def _watch_hdf5(unraisable) -> bool:
+    """True (and remembered) for an h5py error that HDF5 raised while flushing on dealloc:
+    h5py can only print these, and the write would go on as if nothing happened."""
+    text = str(getattr(unraisable, "exc_value", ""))
+    if "write failed" not in text and "errno = " not in text:
+        return False
+    m = _H5_ERRNO.search(text)
+    _hdf5_failure.append(int(m.group(1)) if m else errno.EIO)
+    return True
+
+
+@contextlib.contextmanager
+def _hdf5_watch() -> Iterator[None]:
+    previous, previous_except = sys.unraisablehook, sys.excepthook
+
+    def hook(unraisable) -> None:
+        if not _watch_hdf5(unraisable):
+            previous(unraisable)
+
+    def excepthook(kind, value, tb) -> None:  # Cython prints dealloc errors through it too
+        if not _watch_hdf5(type("U", (), {"exc_value": value})):
+            previous_except(kind, value, tb)
+
+    sys.unraisablehook, sys.excepthook = hook, excepthook
+    try:
+        yield
+    finally:
+        # after a failure the hooks stay: the identifiers of the broken file are freed
+        # later, with the frames of the exception, and would each print the same error
+        if not _hdf5_failure:
+            sys.unraisablehook, sys.excepthook = previous, previous_except
+
+
+def check_write_failures(target: str | os.PathLike) -> None:
+    """Raise the one-line error when HDF5 failed to write below ``target`` (long writers
+    call this between records, so a full disk stops them at once)."""
+    if _hdf5_failure:
+        raise _output_error(Path(target), _hdf5_failure[0], Path(target).exists())
+
+
 def _output_error(target: Path, code: int, kept: bool) -> FdlabOutputError:
     what = _WRITE_ERRNOS.get(code, os.strerror(code))
     tail = ("; the previous output there is kept" if kept else "; nothing was written")
-    return FdlabOutputError(f"{target}: cannot write: {what} ({errno.errorcode.get(code, code)})"
-                            f"{tail}; free space or choose another -o")
+    err = FdlabOutputError(f"{target}: cannot write: {what} ({errno.errorcode.get(code, code)})"
+                           f"{tail}; free space or choose another -o")
+    err.code = code
+    return err
 
 
 @contextlib.contextmanager
@@ -115,10 +170,16 @@ def _as_output_errors(target: Path) -> Iterator[None]:
     """Turn a failure to write below ``target`` into one FdlabOutputError line."""
     try:
         yield
-    except OSError as exc:
+    except FdlabOutputError:
+        raise
+    except (OSError, RuntimeError) as exc:
         code = write_error(exc)
         if code is None:
-            raise
+            if not _hdf5_failure:
+                raise
+            code = _hdf5_failure[0]
+        elif getattr(exc, "errno", None) is None or isinstance(exc, RuntimeError):
+            _hdf5_failure.append(code)  # HDF5's own error: its state is now unreliable
         raise _output_error(target, code, target.exists()) from None
 
 
@@ -173,6 +234,21 @@ def clean_stale(target: str | os.PathLike) -> list[Path]:
                     m.group("pid"))
         removed.append(p)
     return removed
+
+
+def check_free_space(target: str | os.PathLike, needed: int, what: str = "output") -> None:
+    """Refuse at once, before any work, when the file system of ``target`` has less than
+    ``needed`` bytes free (an estimate: a full disk is still caught while writing)."""
+    target = Path(target)
+    try:
+        st = os.statvfs(target.parent if target.parent.exists() else Path.cwd())
+    except OSError:
+        return
+    free = st.f_bavail * st.f_frsize
+    if free < needed:
+        raise FdlabOutputError(f"{target}: not enough free space for the {what}: it needs about "
+                               f"{needed / 1e6:.1f} MB and {free / 1e6:.1f} MB are free; "
+                               "nothing was written; free space or choose another -o")
 
 
 def _mkdir_parent(target: Path) -> None:
@@ -310,11 +386,12 @@ def atomic_path(path: str | os.PathLike, *, commit=None) -> Iterator[Path]:
     clean_stale(path)
     tmp_path = path.parent / _tmp_name(path, "tmp")
     try:
-        with _as_output_errors(path):
+        with _as_output_errors(path), _hdf5_watch():
             fd = os.open(tmp_path, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o600)
             os.fchmod(fd, file_mode())
             os.close(fd)
             yield tmp_path
+            check_write_failures(path)
             if commit is None or commit():
                 os.replace(tmp_path, path)
     finally:
@@ -452,7 +529,11 @@ def output_folder(target: str | os.PathLike, writer: str, *, inputs: Iterable = 
             with _as_output_errors(target):
                 os.mkdir(tmp, 0o700)
                 os.chmod(tmp, dir_mode())
-            yield tmp
+            try:
+                yield tmp
+            except FdlabOutputError as exc:  # name the output folder, not the temporary
+                raise _output_error(target, getattr(exc, "code", errno.EIO),
+                                    target.exists()) from None
             from fdlab import __version__
 
             # no time stamp and no paths: same inputs, same bytes (synth's promise); the
@@ -496,6 +577,6 @@ def make_dirs(path: str | os.PathLike) -> Path:
 
 __all__ = [
     "CAMPAIGN_FILES", "MARKER", "OutputLock", "atomic_path", "check_replaceable",
-    "check_target", "clean_stale", "dir_mode", "file_mode", "file_set", "is_campaign_folder",
+    "check_free_space", "check_target", "check_write_failures", "clean_stale", "hdf5_broken", "dir_mode", "file_mode", "file_set", "is_campaign_folder",
     "make_dirs", "output_folder", "read_marker", "write_error", "write_text_atomic",
 ]

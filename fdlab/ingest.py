@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fdlab.atomic import OutputLock, check_target
+from fdlab.atomic import OutputLock, check_free_space, check_target
 from fdlab.campaign import Campaign, assign_roles, check_against_manifest, open_campaign
 from fdlab.errors import FdlabInputError
 from fdlab.io import read_record
@@ -144,6 +144,12 @@ def ingest(
         rig_toml=rig.text, manifest_csv=campaign.manifest.text, strict=strict,
     )
     existed = output.exists()
+    # the run file holds every sample as float64, about the size of the binary records
+    # (a text record is ~2.5x its samples' size: counted at 1/2); the previous file is
+    # kept until the rename, so the new one needs its own room
+    sizes = [(campaign.folder / row.file).stat().st_size * (0.5 if row.file.lower().endswith(
+        ".txt") else 1.0) for row in campaign.present if (campaign.folder / row.file).is_file()]
+    check_free_space(output, int(sum(sizes) * 1.05), "run file")
 
     def commit() -> bool:
         # a run with refused records never replaces a good run file, unless asked to

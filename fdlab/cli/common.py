@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 import signal
 import sys
 
@@ -26,8 +27,18 @@ def user_errors(func):
         try:
             return func(*args, **kwargs)
         except FdlabError as exc:
+            from fdlab import atomic
+
+            if atomic.hdf5_broken():
+                # HDF5 could not write (full disk): its identifiers still open would fail
+                # again, one by one, as Python exits, and may crash it; the temporaries
+                # are gone already (finally blocks), so say it once and go
+                click.echo(f"Error: {_one_line(str(exc))}", err=True)
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(1)
             raise click.ClickException(_one_line(str(exc))) from None
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:
             if write_error(exc) is None:
                 raise
             where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""

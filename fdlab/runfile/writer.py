@@ -23,7 +23,7 @@ from h5py import h5a, h5d, h5g, h5p, h5s, h5t
 from h5py._objects import ObjectID
 
 from fdlab import __version__
-from fdlab.atomic import atomic_path
+from fdlab.atomic import atomic_path, check_write_failures
 from fdlab.campaign import ManifestRow
 from fdlab.errors import FdlabError, FdlabInputError
 from fdlab.record import Channel, Record
@@ -282,6 +282,7 @@ def write_run(
             recs = f.create_group("records", track_order=True)
             recs_node = root["groups"]["records"] = _node({})
             for entry in records:
+                check_write_failures(path)  # a full disk stops the stream at once
                 name = entry.row.file
                 g = _create_group(recs.id, name)
                 node = recs_node["groups"][name] = _node(_set_attrs(g, _record_attrs(entry)))
