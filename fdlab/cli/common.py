@@ -33,23 +33,19 @@ def user_errors(func):
                 # HDF5 could not write (full disk): its identifiers still open would fail
                 # again, one by one, as Python exits, and may crash it; the temporaries
                 # are gone already (finally blocks), so say it once and go
-                click.echo(f"Error: {_one_line(str(exc))}", err=True)
+                click.echo(f"Error: {str(exc)}", err=True)
                 sys.stdout.flush()
                 sys.stderr.flush()
                 os._exit(1)
-            raise click.ClickException(_one_line(str(exc))) from None
+            raise click.ClickException(str(exc)) from None
         except (OSError, RuntimeError) as exc:
             if write_error(exc) is None:
                 raise
             where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-            raise click.ClickException(_one_line(f"{where}cannot write: {exc.strerror or exc}"
-                                                 "; the previous outputs are kept")) from None
+            raise click.ClickException(f"{where}cannot write: {exc.strerror or exc}; the "
+                                       "previous outputs are kept") from None
 
     return wrapper
-
-
-def _one_line(text: str) -> str:
-    return " ".join(text.split("\n")) if "\n" in text else text
 
 
 class _Terminated(SystemExit):
