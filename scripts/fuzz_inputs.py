@@ -112,6 +112,7 @@ class Case:
     argv: tuple = ()               # cli/outputs: the fdlab commands, '{x}' filled per case
     invalid: bool | None = None    # runfile: must validate call it invalid?
     expected_records: int | None = len(RECORDS)
+    same_data: bool = False        # if ingest accepts it, the samples must equal the base's
 
 
 @dataclass
@@ -351,6 +352,38 @@ def runfile_problems(path: Path, expected_records: int | None) -> list[str]:
     return [p for p in probs if p.split(":")[0] not in BASELINE_SUPPRESS]
 
 
+def same_data_problems(path: Path, base_run: Path) -> list[str]:
+    """The samples of every record in ``path`` equal those of the unmutated base run file.
+
+    For mutations that change nothing a reader should care about (line ends, a BOM,
+    reordered channels, a missing optional variable): accepting them is right, reading
+    other numbers from them is a silent wrong result. Tolerance 1e-12 of the channel's
+    peak: both sides parse the same digits, so only the last bit may differ.
+    """
+    import h5py
+    import numpy as np
+
+    probs = []
+    with h5py.File(path, "r") as new, h5py.File(base_run, "r") as old:
+        for name, g in old["records"].items():
+            if name not in new["records"]:
+                continue
+            for ch, ds in g.items():
+                ref = ds[()]
+                got = new["records"][name].get(ch)
+                if got is None:
+                    probs.append(f"data-differs: {name}/{ch} missing after a harmless mutation")
+                    continue
+                got = got[()]
+                tol = 1e-12 * float(np.max(np.abs(ref))) if ref.size else 0.0
+                if got.shape != ref.shape or not np.allclose(got, ref, rtol=0, atol=tol):
+                    d = (float(np.max(np.abs(got - ref))) if got.shape == ref.shape
+                         else f"shape {got.shape} vs {ref.shape}")
+                    probs.append(f"data-differs: {name}/{ch} differs from the unmutated "
+                                 f"campaign ({d}) after a harmless mutation")
+    return probs[:4]
+
+
 def simulate_problems(out: str, argv: list) -> list[str]:
     try:
         res = strict_json(out.strip().splitlines()[-1] if out.strip() else "")
@@ -469,6 +502,8 @@ def run_case(case: Case, base: dict, timeout: float, keep: str | None = None) ->
 
             def ingest_check(_out):
                 probs = runfile_problems(work / "run.h5", case.expected_records)
+                if case.same_data:
+                    probs += same_data_problems(work / "run.h5", Path(base["run"]))
                 if case.expect == "refuse":
                     probs.append(f"accepted-invalid: ingest exit 0 on {case.name}")
                 return probs
@@ -765,6 +800,22 @@ def _v2_chanstat(d: dict, r: int, c: int, v: float) -> None:
         sc["fs_val"][0, r] = np.array([[v]])
     elif c == 3 and v:
         d["SLm"]["ovld"][0, 0] = np.array([[r + 1.0]])
+
+
+def m_mat_permute(work: Path, file: str, how: str, perm: list) -> None:
+    """Reorder channels consistently: TimeDat columns with TimeMap (``cols``), or ChanStat
+    rows with ChanLabel and EULabel rows (``rows``). Either way the record is the same."""
+    import numpy as np
+
+    path = work / "campaign" / file
+    d, fmt = _mat_load(path)
+    if how == "cols":
+        d["TimeDat"] = np.asarray(d["TimeDat"])[:, perm]
+        d["TimeMap"] = np.asarray(d["TimeMap"]).reshape(-1)[perm].reshape(-1, 1)
+    else:
+        for var in ("ChanStat", "ChanLabel", "EULabel"):
+            d[var] = np.asarray(d[var])[perm]
+    _mat_save(path, d, fmt)
 
 
 def m_mat_del(work: Path, file: str, var: str) -> None:
@@ -1193,6 +1244,11 @@ def gen_mat(rng: random.Random) -> list[Case]:
         for f in (VOS5, "*"):
             out.append(Case("mat", f"mat:{f if f != '*' else '*.vos'}:consistent_rate={rate:g}", "campaign", "m_mat_rate",
                             {"file": f, "rate": rate}, names=(".vos",)))
+    for how, perm in (("cols", [1, 0, 2, 3]), ("cols", [3, 2, 1, 0]), ("rows", [3, 2, 1, 0]),
+                      ("rows", [0, 2, 1, 3])):
+        for f in (VOS5, VOS4):
+            out.append(Case("mat", f"mat:{f}:permute={how}:{perm}", "campaign", "m_mat_permute",
+                            {"file": f, "how": how, "perm": perm}, names=(f,)))
     must_have = {"key", "SampleRate", "ChanStat", "ChanLabel", "TimeMap", "TimeDat"}
     for var in ("key", "SampleRate", "ChanStat", "ChanLabel", "EULabel", "TrigDelay", "TimeMap",
                 "TimeDat", "Tvec", "vi_timestamp", "OutF1", "OutFunction", "SystemClk",
@@ -1341,9 +1397,10 @@ def gen_mat_v2(rng: random.Random) -> list[Case]:
     return out
 
 
-TXT_HEADER = {0: "banner", 3: "channels", 4: "points", 5: "rate", 7: "overload", 8: "averages",
+TXT_HEADER = {0: "banner", 2: "setup", 6: "eu", 3: "channels", 4: "points", 5: "rate", 7: "overload", 8: "averages",
               9: "zoom", 11: "columns"}
-TXT_VALUES = ["NaN", "1.2.3", "0", "-1", "1e300", "inf", "", "99999999999999999999", "4.5"]
+TXT_VALUES = ["NaN", "1.2.3", "0", "-1", "1e300", "inf", "", "99999999999999999999", "4.5",
+              "513", "1024", "2047"]
 
 
 def gen_txt(rng: random.Random) -> list[Case]:
@@ -1354,7 +1411,7 @@ def gen_txt(rng: random.Random) -> list[Case]:
             exp = "refuse" if what in ("rate", "points", "columns") and how == "garble" else "any"
             out.append(Case("txt", f"{n}:line{line}({what})={how}", "campaign", "m_txt_line",
                             {"file": TXT, "line": line, "how": how}, expect=exp, names=(TXT,)))
-        if what in ("columns",):
+        if what in ("columns", "setup", "eu", "overload"):
             continue
         for v in TXT_VALUES:
             exp = "any"
@@ -1834,6 +1891,31 @@ def gen_cli(rng: random.Random) -> list[Case]:
                         {"whole": text}, argv=(("simulate", "--scene", "scene.toml", "--json"),),
                         expect="refuse" if must else "any", names=("scene.toml",),
                         expected_records=None))
+    for v, must in (("0", True), ("-1", True), ("abc", True), ("1000000", None), ("1", None),
+                    ("1e3", True), ("99999999999999999999", True)):
+        out.append(Case("cli", f"cli:process --periods-per-block {v}", "cli", "m_none",
+                        argv=(("process", "run.h5", "-o", "out", "--no-plots", "-q",
+                               "--periods-per-block", v),), expect="refuse" if must else "any",
+                        names=("--periods-per-block", "periods"), expected_records=None))
+    for argv, nm in ((("validate", "campaign"), "campaign"), (("info", "campaign"), "campaign"),
+                     (("validate", "nothere.h5"), "nothere"), (("info", "nothere.h5"), "nothere"),
+                     (("process", "campaign/rig.toml", "-o", "out", "-q"), "rig.toml"),
+                     (("process", "nothere.h5", "-o", "out", "-q"), "nothere"),
+                     (("report", "campaign"), "campaign"), (("report", "nothere"), "nothere"),
+                     (("ingest", "nothere", "-o", "x.h5"), "nothere"),
+                     (("ingest", "run.h5", "-o", "x.h5"), "run.h5"),
+                     (("synth", "nothere.toml", "-o", "syn"), "nothere"),
+                     (("simulate", "--scene", "nothere.toml"), "nothere"),
+                     (("simulate", "--scene", "run.h5"), "run.h5")):
+        out.append(Case("cli", f"cli:{' '.join(argv)}", "cli", "m_none", argv=(argv,),
+                        expect="refuse", names=(nm,), expected_records=None))
+    for argv in (("simulate", "--law", "viscous", "--eta", "1e-15", "--json"),
+                 ("curve", "--law", "lugre", "--sigma0", "1e12", "--fr", "0.2:0.8:2", "-o",
+                  "c.csv", "--no-progress"),
+                 ("curve", "--law", "viscous", "--eta", "1e-15", "--fr", "0.2:0.8:2", "-o",
+                  "c.csv", "--no-progress")):
+        out.append(Case("cli", f"cli:{' '.join(argv[:5])}", "cli", "m_none", argv=(argv,),
+                        names=("--eta", "--sigma0", "stiff"), expected_records=None))
     # `fdlab report` on a mutated process output folder
     for what in ("nonutf8", "truncated", "missing", "nan", "empty", "array"):
         out.append(Case("cli", f"cli:report threshold.json={what}", "cli", "m_report_dir",
@@ -1960,7 +2042,31 @@ def all_cases(seed: int, families: list[str]) -> list[Case]:
             if c.name not in seen:      # random offsets can repeat: keep the first
                 seen.add(c.name)
                 out.append(c)
-    return out
+    return mark_same_data(out)
+
+
+#: mutations that change nothing a reader should care about: if ingest accepts the mutant,
+#: its samples must equal the unmutated campaign's (regular expressions on the case name)
+SAME_DATA = [
+    r"^control:", r":ChanLabel=Force\|Accel\|LDV vel\|LDV disp$", r":permute=",
+    r":(SampleRate|TrigDelay)=int32$", r":vi_timestamp", r":Navg=", r":SystemClk=",
+    r":missing=(OutFunction|vi_timestamp|EULabel|Navg|SystemClk|Tvec|OutF1|CenterFreq)$",
+    r"SLm\.clist=\[4, 3, 2, 1\]$", r"label='(Force |LDV vel )'$", r"key='DSPt vna_2 file'$",
+    r"SLm\.ovld=", r"SLm\.navg=", r"euscale_fac=delete$", r"SLm\.delete=(ovld|zoomcf|navg)$",
+    r":body:(lf|no_trailing_tab|spaces|mixed)", r":encoding=(bom|utf8_mu|latin1_mu)$",
+    r":line0\(banner\)", r":line2\(setup\)", r":line6\(eu\)", r":line8\(averages\)",
+    r":line7\(overload\)", r":line7:set=", r":line9\(zoom\)=(0|empty)$",
+    r":line5\(rate\)=(remove|dup)$",
+    r"^manifest:(crlf|bom|quoted|spaces|blank_lines|comment|extra_col|swap_cols|utf16)$",
+    r"^rig:replace=.*(Force~|ldv vel)", r"^rig:whole=bom$",
+]
+
+
+def mark_same_data(cases: list[Case]) -> list[Case]:
+    for c in cases:
+        if c.kind == "campaign" and any(re.search(p, c.name) for p in SAME_DATA):
+            c.same_data = True
+    return cases
 
 
 def select(cases: list[Case], n: int | None, seed: int, families: list[str]) -> list[Case]:
