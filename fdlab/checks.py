@@ -18,6 +18,8 @@ import math
 import numbers
 from typing import Any
 
+import numpy as np
+
 from fdlab.errors import FdlabInputError
 
 #: name -> (low, high, unit, why the bounds). Inclusive bounds; every value must also be
@@ -34,9 +36,17 @@ PHYSICAL_RANGES: dict[str, tuple[float, float, str, str]] = {
     # the amplitude of the voltage sent to the amplifier (manifest.csv): never negative;
     # signal generators give +-10 V, 10 kV is no drive signal
     "drive_v": (0.0, 1e4, "V", "an amplifier drive amplitude"),
-    # engineering units per volt of a transducer (rig.toml [sensitivity] value), in the
-    # unit it names: real ones lie within 1e-6 (kN/V of a small cell) and 1e6 (um/V)
+    # engineering units per volt of a transducer (rig.toml [sensitivity] value, a record's
+    # EU value), in the unit it names: real ones lie within 1e-6 (kN/V of a small cell)
+    # and 1e6 (um/V); a negative one inverts the channel's polarity
     "eu_per_volt": (1e-12, 1e12, "units/V", "a transducer sensitivity"),
+    # time of a record's first sample from the trigger: SigLab's pre-trigger is at most
+    # one frame, a post-trigger delay hours at the most
+    "t0_s": (-1e6, 1e6, "s", "a trigger delay"),
+    # what took the file's numbers (volts or engineering units) to SI
+    "scale_to_si": (1e-15, 1e15, "SI units per file unit", "a scale factor"),
+    # the analyzer's input range; SigLab's run from 10 mV to 10 V
+    "vrng_v": (1e-6, 1e4, "V", "an analyzer input range"),
 }
 
 
@@ -92,13 +102,49 @@ def require_int(value: Any, where: str, what: str, low: int | None = None,
     return out
 
 
-def require_physical(name: str, value: Any, where: str) -> float:
-    """Check ``value`` against :data:`PHYSICAL_RANGES` ``[name]``."""
+def require_physical(name: str, value: Any, where: str, what: str | None = None) -> float:
+    """Check ``value`` against :data:`PHYSICAL_RANGES` ``[name]``; the message calls it
+    ``what`` (default ``name``), e.g. a record's ``eu_value`` checked as ``eu_per_volt``."""
     low, high, unit, why = PHYSICAL_RANGES[name]
     try:
-        return require_range(value, where, name, low, high, unit)
+        return require_range(value, where, what or name, low, high, unit)
     except FdlabInputError as exc:
         raise FdlabInputError(f"{exc} (not {why})") from None
+
+
+def in_physical_range(name: str, value: Any) -> bool:
+    """Whether ``value`` passes :func:`require_physical` ``(name, value, ...)``, without a
+    message: one comparison for the common case (a float or int in range), for checks
+    run once per record; NaN, strings and booleans are never in range."""
+    low, high = PHYSICAL_RANGES[name][:2]
+    kind = type(value)
+    if kind is not float and kind is not int:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            return False
+    return low <= value <= high
+
+
+def nonfinite_samples(data: Any) -> tuple[int, int] | None:
+    """(how many, index of the first) NaN/Inf samples of an array, or None when all are
+    finite. One sum proves the common case clean (a sum of finite samples is finite unless
+    it overflows; only then are the samples looked at one by one)."""
+    x = np.asarray(data)
+    if x.dtype.kind not in "fc":
+        return None
+    with np.errstate(over="ignore", invalid="ignore"):
+        if math.isfinite(float(np.add.reduce(x, axis=None))):
+            return None
+    bad = np.flatnonzero(~np.isfinite(x))
+    return (int(bad.size), int(bad[0])) if bad.size else None
+
+
+def require_finite_samples(data: Any, where: str, what: str) -> None:
+    """Refuse an array with NaN or Inf samples, naming how many and the first."""
+    found = nonfinite_samples(data)
+    if found is not None:
+        raise FdlabInputError(f"{where}: {what}: {found[0]} NaN/Inf value(s), the first at "
+                              f"index {found[1]}; samples must be finite numbers (check the "
+                              "recording or the export)")
 
 
 def require_choice(value: Any, where: str, what: str, allowed: tuple[str, ...] | list[str]) -> str:
@@ -119,6 +165,7 @@ def require_keys(table: dict, where: str, allowed: tuple[str, ...] | list[str] |
 
 
 __all__ = [
-    "PHYSICAL_RANGES", "require_choice", "require_int", "require_keys", "require_physical",
+    "PHYSICAL_RANGES", "in_physical_range", "nonfinite_samples", "require_choice",
+    "require_finite_samples", "require_int", "require_keys", "require_physical",
     "require_range", "require_real",
 ]

@@ -15,6 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
+from fdlab.checks import (
+    in_physical_range,
+    nonfinite_samples,
+    require_finite_samples,
+    require_physical,
+)
 from fdlab.errors import FdlabInputError
 from fdlab.units import SI_UNIT
 
@@ -157,6 +163,7 @@ class Record:
             raise FdlabInputError(
                 f"{self.source}: channels have different lengths {sorted(lengths)}"
             )
+        check_record_values(self)
 
     @property
     def n_samples(self) -> int:
@@ -189,3 +196,30 @@ class Record:
     def replace(self, **changes) -> Record:
         """A copy with some fields changed."""
         return dataclasses.replace(self, **changes)
+
+
+def check_record_values(record: Record) -> None:
+    """Refuse a record that no measurement can give, with one line naming the file and
+    the channel: a sample rate outside its physical range, NaN or Inf samples, an EU
+    value that is zero, negative (an inverted channel: its energies would come out
+    negative) or beyond any sensor's (:data:`fdlab.checks.PHYSICAL_RANGES`).
+
+    Every reader builds a :class:`Record`, so every record passes here
+    (``Record.__post_init__``), whatever its format. NaN EU values are allowed: a
+    ``.txt`` export does not say its EU value.
+    """
+    if not in_physical_range("sample_rate_hz", record.sample_rate):
+        require_physical("sample_rate_hz", record.sample_rate, f"{record.source}")
+    for ch in record.channels:
+        where = f"{record.source}: channel {ch.label!r}"
+        if nonfinite_samples(ch.data) is not None:
+            require_finite_samples(ch.data, where, "samples")
+        eu = ch.eu_value
+        if not (isinstance(eu, float) and math.isnan(eu)) and \
+                not in_physical_range("eu_per_volt", eu):
+            try:
+                require_physical("eu_per_volt", eu, where, "EU value")
+            except FdlabInputError as exc:
+                hint = ("; a negative EU value inverts the channel (correct the sensor's "
+                        "sensitivity in SigLab)" if isinstance(eu, int | float) and eu < 0 else "")
+                raise FdlabInputError(f"{exc}{hint}") from None

@@ -83,3 +83,79 @@ def rawdata():
         si_per_volt=RAWDATA_SI_PER_VOLT, volts=rawdata_volts, channels=rawdata_channels,
         make_campaign=rawdata_make_campaign,
     )
+
+
+# ---- reliability (issue 10): a small synthetic run file to mutate -------------------------
+
+RELIABILITY_SCENE = """
+# 8 records (one series, one frequency, 4 levels up and down), 4096 samples at 1280 Hz
+[campaign]
+seed = 3
+
+[sweep]
+levels = 4
+
+[acquisition]
+decimation = 40
+frame_length = 4096
+pretrigger = 128
+
+[[series]]
+name = "S"
+Fs = 0.7
+frequencies_hz = [13]
+"""
+
+
+@pytest.fixture(scope="session")
+def reliability_run(tmp_path_factory) -> Path:
+    """``run.h5`` of a small synthetic campaign (fdlab synth + ingest), made once per
+    session; tests copy it before they change it."""
+    from fdlab.ingest import ingest, plan
+    from fdlab.synth.generate import generate_campaign
+    from fdlab.synth.scene_file import load_scene
+
+    root = tmp_path_factory.mktemp("reliability")
+    scene = root / "scene.toml"
+    scene.write_text(RELIABILITY_SCENE)
+    generate_campaign(load_scene(scene), root / "campaign")
+    report = ingest(plan(root / "campaign"), root / "run.h5")
+    assert report.ok and report.n_records == 8, report.refused
+    return root / "run.h5"
+
+
+@pytest.fixture
+def reliability_cli():
+    """Run one fdlab command in this process (click's CliRunner) with a 60 s limit.
+
+    Returns ``(exit code, output lines, exception)``: the exception is None or SystemExit
+    for a clean exit; anything else escaped the command (a traceback for the user). A
+    command still running after 60 s fails the test (a hang) instead of blocking it.
+    """
+    import signal
+
+    from click.testing import CliRunner
+
+    from fdlab.cli import main
+
+    class Hang(Exception):
+        pass
+
+    def alarm(signum, frame):
+        raise Hang("fdlab command still running after 60 s")
+
+    def run(args):
+        previous = signal.signal(signal.SIGALRM, alarm)
+        signal.alarm(60)
+        try:
+            result = CliRunner().invoke(main, [str(a) for a in args])
+        finally:
+            signal.alarm(0)
+            signal.signal(signal.SIGALRM, previous)
+        if isinstance(result.exception, Hang):
+            pytest.fail(f"fdlab {args[0]} hangs: {args}")
+        lines = [ln for ln in result.output.splitlines() if ln.strip()]
+        exc = None if isinstance(result.exception, SystemExit) else result.exception
+        return result.exit_code, lines, exc
+
+    return run

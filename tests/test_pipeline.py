@@ -138,7 +138,7 @@ def test_short_record_and_flagged_record_are_rejected_with_reason():
     rec = SimpleNamespace(overload={"force": False, "velocity": True},
                           clipped={"force": True, "velocity": False})
     reason = _flag_reason(rec)
-    assert reason.startswith("rejected: overload/clipping on force, velocity")
+    assert reason.startswith("rejected: overload/clipping: on force, velocity")
     assert _flag_reason(SimpleNamespace(overload={"force": False}, clipped={"force": False})) is None
 
 
@@ -184,6 +184,7 @@ def test_nan_samples_in_a_run_file_reject_the_record(processed, tmp_path):
     digest = hashlib.sha256(run.read_bytes()).hexdigest()
     result = process_run(run, tmp_path / "out", plots=False)
     row = result.records.set_index("file").loc[name]
-    assert row["status"].startswith("rejected: acceleration has 1 NaN/Inf sample(s); the first at index 4000")
+    assert row["status"].startswith(
+        "rejected: nonfinite_samples:acceleration: 1 NaN/Inf sample(s); the first at index 4000")
     assert (result.records["status"] == "ok").sum() == len(result.records) - 1
     assert hashlib.sha256(run.read_bytes()).hexdigest() == digest

@@ -77,7 +77,7 @@ def info_cmd(run_file: Path) -> None:
     _require_file(run_file)
     with open_run(run_file) as run:
         c = run.campaign
-        rows = [run.record_attrs(n) for n in run.record_names]
+        rows = run.overview()
     click.echo(f"{run_file}: {len(rows)} records from {c.source_folder}")
     click.echo(f"fdlab {c.fdlab_version}, format {c.format_version}, ingested {c.created_utc}"
                f"{' (strict)' if c.strict else ''}; sledge mass {c.sledge_mass_kg:g} kg")

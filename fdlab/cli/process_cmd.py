@@ -73,14 +73,9 @@ def process_cmd(run_file: Path, out_dir: Path | None, pdf: bool, periods_per_blo
 @user_errors
 def report_cmd(out_dir: Path, markdown: bool) -> None:
     """Print the summary of a folder written by `fdlab process`, without reprocessing."""
-    from fdlab.processing.report import load_summary, render_markdown, summary_lines
+    from fdlab.processing.report import report_text
 
-    summary = load_summary(out_dir)
-    if markdown:
-        click.echo(render_markdown(summary), nl=False)
-        return
-    for line in summary_lines(summary):
-        click.echo(line)
+    click.echo(report_text(out_dir, markdown), nl=False)
 
 
 #: the writer named in the marker of a demo folder (fdlab.atomic.MARKER)

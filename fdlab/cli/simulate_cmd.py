@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
@@ -11,6 +10,7 @@ import numpy as np
 from fdlab.cli.common import progress_bar, user_errors
 from fdlab.errors import FdlabInputError
 from fdlab.friction import LAWS
+from fdlab.jsontext import dumps
 from fdlab.tomlfile import read_toml
 
 # flag name -> law parameter name (SI); a flag the chosen law does not use is an error
@@ -138,7 +138,7 @@ def simulate(fr, start, as_json, **opts):
                                  **_solver_opts(opts))
     d = sol.to_dict()
     if as_json:
-        click.echo(json.dumps(_jsonable(d)))
+        click.echo(dumps(d))
         if not sol.converged:
             raise click.exceptions.Exit(2)
         return
@@ -222,20 +222,6 @@ def curve_outputs(output: Path) -> tuple[Path, Path]:
     if output.suffix.lower() == ".png":
         return output.with_suffix(".csv"), output
     return output, output.with_suffix(".png")
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return None if not np.isfinite(obj) else float(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
 
 
 COMMANDS = [simulate, curve]

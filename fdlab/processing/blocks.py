@@ -339,15 +339,27 @@ def plan_blocks(
     """
     if periods_per_block < 1:
         raise ValueError(f"periods_per_block must be >= 1, got {periods_per_block}")
+    if not (math.isfinite(frequency) and frequency > 0 and math.isfinite(grid.sample_rate)
+            and grid.sample_rate > 0 and math.isfinite(grid.t0)):
+        raise ValueError(f"plan_blocks needs a finite frequency and sample rate > 0 and a "
+                         f"finite t0, got {frequency!r} Hz, {grid.sample_rate!r} Hz, "
+                         f"t0 {grid.t0!r}")
     period = 1.0 / frequency
     length = periods_per_block * period
     t_first, t_last = grid.t0, grid.t_end
     latest = t_last - length
-    if latest < t_first - 1e-9 * period:
+    if not latest >= t_first - 1e-9 * period:  # also when a time is not finite
         return []
+    # the loop below must end on any input: every block covers at least one sample (no
+    # more blocks than samples), and each step moves the start back (a length below the
+    # resolution of the start time, as for 1e20 Hz, would not)
+    if length * grid.sample_rate < 1.0 or not (latest - length < latest):
+        raise ValueError(f"plan_blocks: a block of {periods_per_block} periods of "
+                         f"{frequency:g} Hz covers fewer than one sample at "
+                         f"{grid.sample_rate:g} Hz; check the frequency and the sample rate")
     aligned = False
     start = latest
-    if align_time is not None:
+    if align_time is not None and math.isfinite(align_time):
         k = math.floor((latest - align_time) / period + 1e-9)
         candidate = align_time + k * period
         if candidate >= t_first - 1e-9 * period:

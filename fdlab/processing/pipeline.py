@@ -31,9 +31,13 @@ import pandas as pd
 from fdlab import __version__
 from fdlab.atomic import atomic_path, output_folder, write_text_atomic
 from fdlab.campaign import REQUIRED_ROLES
+from fdlab.checks import nonfinite_samples
 from fdlab.errors import FdlabInputError
+from fdlab.jsontext import dumps
 from fdlab.normalise import normalised_energy, normalised_friction
-from fdlab.processing.record import OK, ProcessParams, RecordArrays, process_batch
+from fdlab.processing.plausibility import apply_checks
+from fdlab.processing.record import ProcessParams, RecordArrays, process_batch
+from fdlab.processing.status import OK, rejected, status_counts
 from fdlab.processing.threshold import find_threshold, measured_optimum, scaled_friction
 from fdlab.runfile import open_run
 from fdlab.theory import ED_MAX, F_OPT, PHASE_OPT, THRESHOLD
@@ -89,22 +93,20 @@ def _flag_reason(rec) -> str | None:
     bad = [r for r in REQUIRED_ROLES if rec.overload.get(r) or rec.clipped.get(r)]
     if not bad:
         return None
-    return ("rejected: overload/clipping on " + ", ".join(sorted(set(bad)))
-            + " (process with keep_flagged to use it anyway)")
+    return rejected("overload/clipping", detail="on " + ", ".join(sorted(set(bad)))
+                    + " (process with keep_flagged to use it anyway)")
 
 
 def _nonfinite_reason(rec) -> str | None:
     """Why a record with NaN or Inf samples is rejected (ingest refuses such files, so a
-    run file that has them was written or edited by something else). One sum per channel
-    proves the common case clean; only then are the bad samples counted."""
+    run file that has them was written or edited by something else)."""
     for role in ("force", "acceleration", "velocity", "displacement"):
         x = getattr(rec, role)
-        if x is None or math.isfinite(float(np.add.reduce(x))):
-            continue
-        bad = np.flatnonzero(~np.isfinite(x))
-        if bad.size:
-            return (f"rejected: {role} has {bad.size} NaN/Inf sample(s); the first at index "
-                    f"{int(bad[0])} (fdlab ingest refuses these; check how the run file was made)")
+        found = None if x is None else nonfinite_samples(x)
+        if found is not None:
+            return rejected("nonfinite_samples", role,
+                            f"{found[0]} NaN/Inf sample(s); the first at index {found[1]} "
+                            "(fdlab ingest refuses these; check how the run file was made)")
     return None
 
 
@@ -171,7 +173,7 @@ def _write_outputs(run_path: Path, out: Path, params: ProcessParams, plots: bool
     table, summary, drop_log = _process_records(run_path, out, params, sha, progress)
     files = [out / "results.h5"]
     files.append(_write_csv(out / "records.csv", table))
-    files.append(write_text_atomic(out / "threshold.json", json.dumps(summary, indent=2, default=_json_default) + "\n"))
+    files.append(write_text_atomic(out / "threshold.json", dumps(summary, indent=2) + "\n"))
     from fdlab.processing.report import render_markdown
 
     files.append(write_text_atomic(out / "threshold.md", render_markdown(summary)))
@@ -208,14 +210,18 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
             def flush() -> None:
                 nonlocal n_rows
                 todo = [w for _, _, w in batch if isinstance(w, RecordArrays)]
-                done = iter(process_batch(todo, mass, params))
+                # an absurd record (samples of 1e308) overflows on its way to a status
+                # of nonfinite: no RuntimeWarning on the terminal for it
+                with np.errstate(all="ignore"):
+                    done = iter(process_batch(todo, mass, params))
                 for name, file, work in batch:
                     if isinstance(work, RecordArrays):
                         res = next(done)
                         rows.append(res.row)
                         drop_log.extend((file, d) for d in res.drops)
                         if res.snippet is not None:
-                            snippets.add(name, res.snippet)
+                            with np.errstate(all="ignore"):  # float32 of 1e300: inf
+                                snippets.add(name, res.snippet)
                     else:
                         rows.append(work)
                         drop_log.append((file, work["status"]))
@@ -231,9 +237,6 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
                 reason = _nonfinite_reason(rec)
                 if reason is None and not params.keep_flagged:
                     reason = _flag_reason(rec)
-                if reason is None and not (rec.excitation_hz > 0 and rec.sample_rate > 0):
-                    reason = (f"rejected: excitation_hz {rec.excitation_hz} / sample rate "
-                              f"{rec.sample_rate}: both must be > 0")
                 if reason is not None:
                     batch.append((rec.name, rec.file, {**_meta(rec), "status": reason}))
                 else:
@@ -243,11 +246,13 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
                 if len(batch) >= BATCH_RECORDS:
                     flush()
             flush()
-            snippets.close()
+            with np.errstate(all="ignore"):  # float32 of 1e300: inf (a rejected record)
+                snippets.close()
             table = pd.DataFrame(rows)
             if chunks:
                 table = pd.concat([*chunks, table], ignore_index=True)
             table = _finish_table(table, mass)
+            drop_log.extend(apply_checks(table, mass))
             summary = _summarise(table, mass, run_path, sha, params, drop_log)
             _write_h5_table(h5, table, summary)
     return table, summary, drop_log
@@ -260,11 +265,12 @@ def _finish_table(table: pd.DataFrame, mass: float) -> pd.DataFrame:
             table[col] = math.nan if col not in ("regime", "status", "f_r_scaling") else ""
     ok = table["status"] == OK
     w = 2 * np.pi * table["excitation_hz"].astype(float)
-    table["e_d"] = np.where(ok, normalised_energy(table["Ed_J"].to_numpy(float), mass,
-                                                  w.to_numpy(), table["F0_N"].to_numpy(float)),
-                            np.nan)
-    table["f_r_direct"] = np.where(ok, normalised_friction(table["friction_N_direct"].to_numpy(float),
-                                                           table["F0_N"].to_numpy(float)), np.nan)
+    with np.errstate(all="ignore"):  # F0 = 0 (a dead force channel): rejected by apply_checks
+        table["e_d"] = np.where(ok, normalised_energy(table["Ed_J"].to_numpy(float), mass,
+                                                      w.to_numpy(), table["F0_N"].to_numpy(float)),
+                                np.nan)
+        table["f_r_direct"] = np.where(ok, normalised_friction(
+            table["friction_N_direct"].to_numpy(float), table["F0_N"].to_numpy(float)), np.nan)
     table["f_r"] = np.nan
     table["f_r_scaling"] = ""
     return table[list(COLUMNS) + [c for c in table.columns if c not in COLUMNS]]
@@ -324,16 +330,11 @@ def _summarise(table: pd.DataFrame, mass: float, run_path: Path, sha: str,
         "n_records": int(len(table)),
         "n_ok": n_ok,
         "n_rejected": int(len(table) - n_ok),
+        "status_counts": status_counts(table["status"]),
         "regimes": {r: int((table["regime"] == r).sum()) for r in ("stick", "stick-slip", "continuous")},
         "drop_log": [{"file": f, "reason": r} for f, r in drop_log],
         "sweeps": sweeps,
     }
-
-
-def _json_default(x):
-    if isinstance(x, np.generic):
-        return x.item()
-    raise TypeError(f"not JSON serialisable: {type(x)}")
 
 
 def _write_csv(path: Path, table: pd.DataFrame) -> Path:
@@ -351,7 +352,7 @@ def _write_h5_table(h5: h5py.File, table: pd.DataFrame, summary: dict) -> None:
     h5.attrs["parameters"] = json.dumps(summary["parameters"])
     h5.attrs["provenance"] = (f"fdlab {__version__}: process({summary['input']['path']!r}, "
                               f"{json.dumps(summary['parameters'])})")
-    h5.attrs["summary"] = json.dumps(summary, default=_json_default)
+    h5.attrs["summary"] = dumps(summary)
     g = h5.create_group("records")
     g.attrs["columns"] = json.dumps(list(table.columns))
     for col in table.columns:

@@ -72,6 +72,11 @@ class BlockQuantities:
         Mean of F_r over the block (what the offset treatment removed), N.
     force_mean, accel_mean, velocity_mean : float
         Means over the block (the channels' DC offsets for a periodic motion).
+    force_amp, accel_amp, velocity_amp : float
+        Amplitudes of the fundamentals of the force, acceleration and velocity (N,
+        m/s^2, m/s), for the plausibility checks (:mod:`fdlab.processing.plausibility`).
+        The acceleration's is ``|F - F_r| / m`` of the fundamentals (Eq. 18), which costs
+        no further sum over the samples.
     """
 
     F0: float
@@ -85,6 +90,9 @@ class BlockQuantities:
     force_mean: float
     accel_mean: float
     velocity_mean: float
+    force_amp: float = float("nan")
+    accel_amp: float = float("nan")
+    velocity_amp: float = float("nan")
 
     @property
     def Ed_std(self) -> float:
@@ -243,6 +251,9 @@ def blocks_quantities(items, mass: float) -> list[BlockQuantities]:
                 force_mean=float(F_mean[b]),
                 accel_mean=float(a_mean[b]),
                 velocity_mean=float(v_mean[b]),
+                force_amp=abs(Fh),
+                accel_amp=abs(Fh - Frh) / mass,
+                velocity_amp=abs(Vh),
             )
     return out
 

@@ -19,12 +19,11 @@ from fdlab.processing.blocks import (
     upward_zero_crossing,
     whole_periods,
 )
+from fdlab.processing.plausibility import undersampled_detail
 from fdlab.processing.quantities import blocks_quantities, displacement_drift
 from fdlab.processing.stats import mean, std1
+from fdlab.processing.status import OK, rejected
 from fdlab.processing.stickslip import REGIMES, classify_regimes_stacked
-
-#: status of a record that was processed
-OK = "ok"
 
 
 @dataclass(frozen=True)
@@ -81,9 +80,10 @@ class RecordArrays:
     meta: dict | None = None
 
 
-def _rejected(row: dict, reason: str) -> RecordResult:
-    row["status"] = reason
-    return RecordResult(row, None, [reason])
+def _rejected(row: dict, status: str, detail: str = "") -> RecordResult:
+    """The result of a record rejected with ``status``; its drop-log line adds ``detail``."""
+    row["status"] = status
+    return RecordResult(row, None, [status + (f": {detail}" if detail else "")])
 
 
 def process_arrays(
@@ -176,13 +176,16 @@ def _plan(rec: RecordArrays, params: ProcessParams) -> RecordResult | _Pending:
     row = dict(rec.meta or {})
     row.update(_empty_quantities())
     force, excitation_hz, sample_rate = rec.force, rec.excitation_hz, rec.sample_rate
+    detail = undersampled_detail(sample_rate, excitation_hz)
+    if detail is not None:  # before anything divides by the period or counts periods
+        return _rejected(row, rejected("undersampled"), detail)
     grid = SampleGrid(len(force), float(sample_rate), float(rec.t0))
     P = sample_rate / excitation_hz
     row["samples_per_period"] = P
     n_whole = whole_periods(grid, excitation_hz)
     if n_whole < params.periods_per_block:
-        return _rejected(row, f"rejected: too short: {n_whole} whole periods < "
-                              f"{params.periods_per_block} per block")
+        return _rejected(row, rejected("too short", detail=f"{n_whole} whole periods < "
+                                       f"{params.periods_per_block} per block"))
     t_up = upward_zero_crossing(force, grid, excitation_hz)
     blocks = plan_blocks(grid, excitation_hz, params.periods_per_block, align_time=t_up)
     halfwidth = int(round(P * params.peak_window_deg / 360.0)) if params.peak_window_deg > 0 else 0
@@ -193,8 +196,8 @@ def _finish(pending: _Pending, mass: float, params: ProcessParams) -> RecordResu
     """The row and snippet of a record whose kept blocks have their regimes."""
     rec, row, kept = pending.rec, pending.row, pending.kept
     if not kept:
-        return RecordResult({**row, "status": "rejected: no steady block"}, None,
-                            pending.drops + ["rejected: no steady block"])
+        status = rejected("no steady block")
+        return RecordResult({**row, "status": status}, None, pending.drops + [status])
     Ed_periods = np.concatenate([q.Ed_periods for _, q, _ in kept])
     F0_periods = np.concatenate([q.F0_periods for _, q, _ in kept])
     regimes = [r.regime for _, _, r in kept]
@@ -215,6 +218,12 @@ def _finish(pending: _Pending, mass: float, params: ProcessParams) -> RecordResu
         force_offset_N=last_q.force_mean,
         accel_offset_m_s2=last_q.accel_mean,
         velocity_offset_m_s=last_q.velocity_mean,
+        force_range_N=_range(rec.force),
+        accel_range_m_s2=_range(rec.acceleration),
+        velocity_range_m_s=_range(rec.velocity),
+        force_amp_N=_mean([q.force_amp for _, q, _ in kept]),
+        accel_amp_m_s2=_mean([q.accel_amp for _, q, _ in kept]),
+        velocity_amp_m_s=_mean([q.velocity_amp for _, q, _ in kept]),
         n_blocks=len(kept),
         n_periods=int(len(Ed_periods)),
         status=OK,
@@ -223,6 +232,11 @@ def _finish(pending: _Pending, mass: float, params: ProcessParams) -> RecordResu
                               mass, pending.grid, last_block, last_q, params.snippet_periods)
     row["drift_m_s"] = drift
     return RecordResult(row, snippet, pending.drops)
+
+
+def _range(x: np.ndarray) -> float:
+    """Largest minus smallest sample of the record (0 for a dead or constant channel)."""
+    return float(x.max() - x.min())
 
 
 def _mean(values: list[float], skip_nan: bool = False) -> float:
@@ -240,7 +254,9 @@ def _empty_quantities() -> dict:
         "stick_fraction": nan, "regime_confidence": nan, "crossing_accel": nan,
         "phase_rad": nan, "phase_friction_rad": nan, "friction_N_direct": nan,
         "force_offset_N": nan, "accel_offset_m_s2": nan, "velocity_offset_m_s": nan,
-        "drift_m_s": nan, "n_blocks": 0, "n_periods": 0, "samples_per_period": nan,
+        "drift_m_s": nan, "force_range_N": nan, "accel_range_m_s2": nan, "velocity_range_m_s": nan,
+        "force_amp_N": nan, "accel_amp_m_s2": nan, "velocity_amp_m_s": nan,
+        "n_blocks": 0, "n_periods": 0, "samples_per_period": nan,
         "status": "",
     }
 

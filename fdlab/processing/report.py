@@ -13,23 +13,53 @@ import os
 from pathlib import Path
 
 from fdlab.errors import FdlabInputError
+from fdlab.jsontext import nan_for_null
+from fdlab.processing.status import STATUS_CODES
 
 
 def load_summary(out_dir: str | os.PathLike) -> dict:
-    """Read ``threshold.json`` of a processed folder."""
+    """Read ``threshold.json`` of a processed folder (``null`` numbers back as NaN)."""
     path = Path(out_dir) / "threshold.json"
     if not path.is_file():
         raise FdlabInputError(f"{path}: not found; give a folder written by `fdlab process`")
     try:
-        summary = json.loads(path.read_text(encoding="utf-8"))
+        summary = json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise FdlabInputError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise FdlabInputError(f"{path}: not UTF-8 text (byte {exc.start}); not a threshold "
+                              "summary written by `fdlab process`; run `fdlab process` again"
+                              ) from None
     except json.JSONDecodeError as exc:
         raise FdlabInputError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno}); "
                               "run `fdlab process` again") from None
+    except RecursionError:
+        raise FdlabInputError(f"{path}: nested too deeply to be a threshold summary; run "
+                              "`fdlab process` again") from None
     missing = [k for k in SUMMARY_KEYS if not isinstance(summary, dict) or k not in summary]
     if missing:
         raise FdlabInputError(f"{path}: not a threshold summary written by `fdlab process` "
                               f"(missing {', '.join(missing)}); run `fdlab process` again")
-    return summary
+    return nan_for_null(summary)
+
+
+def report_text(out_dir: str | os.PathLike, markdown: bool = False) -> str:
+    """What ``fdlab report`` prints: the summary lines, or the whole ``threshold.md``.
+
+    A ``threshold.json`` that parses but whose content is not what ``fdlab process``
+    writes (a field missing or of the wrong type) is an :class:`FdlabInputError` naming
+    the file, not a traceback.
+    """
+    summary = load_summary(out_dir)
+    try:
+        if markdown:
+            return render_markdown(summary)
+        return "\n".join(summary_lines(summary)) + "\n"
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        what = f"field {exc.args[0]!r} missing" if isinstance(exc, KeyError) else str(exc)
+        raise FdlabInputError(f"{Path(out_dir) / 'threshold.json'}: not a threshold summary "
+                              f"written by this fdlab ({what[:120]}); run `fdlab process` "
+                              "again") from None
 
 
 #: keys every threshold.json has (written by fdlab.processing.pipeline)
@@ -61,11 +91,29 @@ def _title(sw: dict) -> str:
     return f"series {sw['series']}, {sw['excitation_hz']:g} Hz, {sw['direction']}"
 
 
+def _rejected_codes(summary: dict) -> str:
+    """`` (no_signal 2, undersampled 1)``: the rejected records by status code."""
+    counts = {k: v for k, v in summary.get("status_counts", {}).items() if k != "ok"}
+    return " (" + ", ".join(f"{k or 'unknown'} {v}" for k, v in counts.items()) + ")" if counts else ""
+
+
+def status_table(summary: dict) -> list[str]:
+    """Markdown lines: each status code present with its count and its meaning
+    (:data:`fdlab.processing.status.STATUS_CODES`)."""
+    counts = summary.get("status_counts", {})
+    if not counts:
+        return []
+    out = ["| status | records | meaning |", "|---|---|---|"]
+    out += [f"| {k or '(unknown)'} | {v} | {STATUS_CODES.get(k, 'not a status of this fdlab')} |"
+            for k, v in counts.items()]
+    return out
+
+
 def summary_lines(summary: dict) -> list[str]:
     """A few lines per sweep for the terminal."""
     lines = [
         f"{summary['n_records']} records: {summary['n_ok']} processed, "
-        f"{summary['n_rejected']} rejected; regimes "
+        f"{summary['n_rejected']} rejected{_rejected_codes(summary)}; regimes "
         + ", ".join(f"{k} {v}" for k, v in summary["regimes"].items()),
     ]
     for sw in summary["sweeps"]:
@@ -147,6 +195,7 @@ def render_markdown(summary: dict) -> str:
                        f"| {e['regime']} | {_f(e['stick_fraction'], '.4f')} | {_f(e['confidence'], '.2f')} "
                        f"| {_f(e['crossing_accel'], '.3f')} | {_f(e['implied_friction_N'])} |")
     drops = summary.get("drop_log", [])
+    out += ["", "## Record status", "", *(status_table(summary) or ["No status recorded."])]
     out += ["", "## Drop log", ""]
     out += [f"- {d['file']}: {d['reason']}" for d in drops] or ["Nothing was dropped."]
     return "\n".join(out) + "\n"

@@ -26,9 +26,28 @@ import h5py
 import numpy as np
 from h5py import h5a, h5d, h5g, h5s, h5t
 
+from fdlab.checks import in_physical_range, require_physical
 from fdlab.errors import FdlabInputError
-from fdlab.runfile.schema import format_version, merged_fields
+from fdlab.runfile.schema import H5_READ_ERRORS, format_version, merged_fields
+from fdlab.runfile.validate import record_problems
 from fdlab.units import ROLES
+
+#: what a refusal of a damaged run file adds
+_SEE_VALIDATE = "run `fdlab validate` on the file to list its problems"
+
+
+@contextlib.contextmanager
+def _reading(where: str) -> Iterator[None]:
+    """Turn what h5py raises on a damaged or hand-edited file into one FdlabInputError
+    naming ``where`` (the file, the record)."""
+    try:
+        yield
+    except FdlabInputError:
+        raise
+    except H5_READ_ERRORS as exc:
+        text = str(exc).replace("Unable to synchronously ", "cannot ")
+        raise FdlabInputError(f"{where}: cannot be read as a run file ({type(exc).__name__}: "
+                              f"{text[:160]}); {_SEE_VALIDATE}") from None
 
 
 @dataclass(frozen=True)
@@ -194,9 +213,21 @@ class RunFile:
         self._f = h5
         self.path = path
         self._attrs = _AttrReader()
+        with _reading(f"{path}: /campaign"):
+            self.campaign = self._campaign(h5)
+        with _reading(f"{path}: /records"):
+            if h5.get("records", getclass=True) is not h5py.Group:
+                raise FdlabInputError(f"{path}: /records: no group of records; "
+                                      f"{_SEE_VALIDATE}")
+
+    def _campaign(self, h5: h5py.File) -> CampaignInfo:
         a, c = h5.attrs, h5["campaign"].attrs
-        self.campaign = CampaignInfo(
-            sledge_mass_kg=float(c["sledge_mass_kg"]),
+        mass = c["sledge_mass_kg"]
+        mass = mass.item() if isinstance(mass, np.generic) else mass
+        if not in_physical_range("sledge_mass_kg", mass):
+            require_physical("sledge_mass_kg", mass, f"{self.path}: /campaign")
+        return CampaignInfo(
+            sledge_mass_kg=float(mass),
             source_folder=_text(c["source_folder"]),
             roles={r: _text(c[f"role_{r}"]) for r in ROLES if _text(c.get(f"role_{r}", ""))},
             fdlab_version=_text(a["fdlab_version"]),
@@ -223,26 +254,63 @@ class RunFile:
         alone costs ~45 us), so a second pass over the attributes would cost that twice.
         A few values per record, like the one row per record that the processing keeps.
         """
-        gid = self._f["records"].id
+        with _reading(f"{self.path}: /records"):
+            gid = self._f["records"].id
+            names = list(self._f["records"])
         rows = []
-        for n in self._f["records"]:
-            g = h5g.open(gid, n.encode())
-            rows.append((n, self._attrs.read(g, b"record", _RECORD_NUMERIC),
-                         self._manifest_attrs(g) if meta else None))
+        for n in names:
+            with _reading(f"{self.path}: record {n}"):
+                g = h5g.open(gid, n.encode())
+                r = self._attrs.read(g, b"record", _RECORD_NUMERIC)
+                m = self._manifest_attrs(g) if meta else None
+                _check_record(f"{self.path}: record {n}", r, m)
+            rows.append((n, r, m))
         return sorted(rows, key=lambda row: int(row[1]["manifest_index"]))
 
     def _manifest_attrs(self, g) -> tuple:
         """source_file, source_sha256, series, excitation_hz, drive_v, direction, sequence
-        of the open record group ``g``."""
+        of the open record group ``g`` (the numbers as stored: :func:`_check_record`
+        checks their types)."""
         at = self._attrs
         return (at.text(g, b"source_file"), at.text(g, b"source_sha256"), at.text(g, b"series"),
-                float(at.read(g, b"excitation_hz")), float(at.read(g, b"drive_v")),
-                at.text(g, b"direction"), int(at.read(g, b"sequence")))
+                _scalar(at.read(g, b"excitation_hz")), _scalar(at.read(g, b"drive_v")),
+                at.text(g, b"direction"), _scalar(at.read(g, b"sequence")))
 
     def record_attrs(self, name: str) -> dict:
         """The attributes of one record group, compound ``record`` fields merged in (no
-        samples read)."""
-        return _fields(self._f["records"][name].attrs)
+        samples read; not checked: :meth:`overview` gives the checked fields)."""
+        with _reading(f"{self.path}: record {name}"):
+            return _fields(self._f["records"][name].attrs)
+
+    def overview(self) -> list[dict]:
+        """Per record in manifest order, the checked fields ``fdlab info`` shows:
+        source_file, series, excitation_hz, direction, drive_v, sample_rate_hz,
+        n_samples, flagged, overload, clipped (no samples read)."""
+        out = []
+        gid = self._f["records"].id
+        for name, r, m in self._index():
+            with _reading(f"{self.path}: record {name}"):
+                self._check_channels(name, h5g.open(gid, name.encode()), int(r["n_samples"]))
+            out.append({"source_file": m[0], "series": m[2], "excitation_hz": float(m[3]),
+                        "drive_v": float(m[4]), "direction": m[5],
+                        "sample_rate_hz": float(r["sample_rate_hz"]),
+                        "n_samples": int(r["n_samples"]), "flagged": int(r["flagged"]),
+                        "overload": int(r["overload"]), "clipped": int(r["clipped"])})
+        return out
+
+    def _check_channels(self, name: str, g, n: int) -> None:
+        """Refuse a record whose force, acceleration or velocity is not a dataset of ``n``
+        numbers (what :meth:`read_record` would find when it reads the samples)."""
+        for role in ("force", "acceleration", "velocity"):
+            key = role.encode()
+            if key not in g:
+                raise FdlabInputError(f"{self.path}: record {name}: no {role} channel; "
+                                      f"{_SEE_VALIDATE}")
+            dset = h5d.open(g, key)
+            if dset.shape != (n,) or dset.dtype.kind not in "fiu":
+                raise FdlabInputError(
+                    f"{self.path}: record {name}, channel {role}: {dset.shape} samples of "
+                    f"{dset.dtype} but n_samples is {n} numbers; {_SEE_VALIDATE}")
 
     def read_record(self, name: str) -> RunRecord:
         """Read one record's samples and metadata.
@@ -253,8 +321,13 @@ class RunFile:
         ``clipped`` flag is set; the validator checks that those are the OR of the
         channels' flags, so otherwise every channel's flag is False.
         """
-        g = h5g.open(self._f["records"].id, name.encode())
-        return self._read_record(name, g, self._attrs.read(g, b"record", _RECORD_NUMERIC))
+        where = f"{self.path}: record {name}"
+        with _reading(where):
+            g = h5g.open(self._f["records"].id, name.encode())
+            r = self._attrs.read(g, b"record", _RECORD_NUMERIC)
+            meta = self._manifest_attrs(g)
+            _check_record(where, r, meta)
+            return self._read_record(name, g, r, meta)
 
     def _read_record(self, name: str, g, r: np.void, meta: tuple | None = None) -> RunRecord:
         """:meth:`read_record` of the open group ``g`` whose numeric ``record`` fields
@@ -275,22 +348,28 @@ class RunFile:
                         continue
                     raise
                 channels[role] = _read_channel(dset, n)
-            except (OSError, ValueError, TypeError, KeyError) as exc:
+            except H5_READ_ERRORS as exc:
                 raise FdlabInputError(
                     f"{self.path}: record {name}, channel {role}: not {n} numeric samples "
                     f"as the record's n_samples says ({exc}); run `fdlab validate` on the "
                     "file") from None
         present = list(channels)
         if r["overload"] or r["clipped"]:
-            cal = {role: at.read(h5d.open(g, role.encode()), b"calibration", _FLAGS)
-                   for role in present}
+            with _reading(f"{self.path}: record {name}, calibration"):
+                cal = {role: at.read(h5d.open(g, role.encode()), b"calibration", _FLAGS)
+                       for role in present}
             overload = {role: bool(cal[role]["overload"]) for role in present}
             clipped = {role: bool(cal[role]["clipped"]) for role in present}
         else:
             overload = clipped = dict.fromkeys(present, False)
+        for role in ("force", "acceleration", "velocity"):
+            if role not in channels:
+                raise FdlabInputError(f"{self.path}: record {name}: no {role} channel; "
+                                      f"{_SEE_VALIDATE}")
         return RunRecord(
-            name=name, file=file, sha256=sha256, series=series, excitation_hz=excitation_hz,
-            drive_v=drive_v, direction=direction, sequence=sequence,
+            name=name, file=file, sha256=sha256, series=series,
+            excitation_hz=float(excitation_hz), drive_v=float(drive_v), direction=direction,
+            sequence=int(sequence),
             manifest_index=int(r["manifest_index"]),
             sample_rate=float(r["sample_rate_hz"]), t0=float(r["t0_s"]),
             force=channels["force"], acceleration=channels["acceleration"],
@@ -320,10 +399,46 @@ class RunFile:
             if excitation_hz is not None and not math.isclose(meta[3], excitation_hz,
                                                               rel_tol=1e-9):
                 continue
-            yield self._read_record(name, h5g.open(gid, name.encode()), r, meta)
+            with _reading(f"{self.path}: record {name}"):
+                g = h5g.open(gid, name.encode())
+            yield self._read_record(name, g, r, meta)
 
     def __len__(self) -> int:
-        return len(self._f["records"])
+        with _reading(f"{self.path}: /records"):
+            return len(self._f["records"])
+
+
+def _scalar(v):
+    """A numeric attribute value as a Python number; anything else (text, an array) as it
+    is, for :func:`_check_record` to refuse."""
+    if isinstance(v, np.generic) and v.dtype.kind in "biuf":
+        return v.item()
+    return v
+
+
+#: the record fields that must be whole numbers
+_WHOLE = ("manifest_index", "n_samples", "sequence")
+
+
+def _check_record(where: str, r: np.void, meta: tuple | None) -> None:
+    """Refuse a record whose fields the processing needs are of the wrong type or out of
+    their physical range (:func:`fdlab.runfile.validate.record_problems`, the checks of
+    ``fdlab validate``), with one line naming the record and the field."""
+    fields = {"sample_rate_hz": float(r["sample_rate_hz"]), "t0_s": float(r["t0_s"]),
+              "n_samples": int(r["n_samples"]), "manifest_index": int(r["manifest_index"])}
+    if meta is not None:
+        fields.update(excitation_hz=meta[3], drive_v=meta[4], sequence=meta[6])
+        for key, v in (("series", meta[2]), ("direction", meta[5])):
+            if not v:
+                raise FdlabInputError(f"{where}: {key} is empty; {_SEE_VALIDATE}")
+    for key in _WHOLE:
+        v = fields.get(key, 0)
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise FdlabInputError(f"{where}: {key} must be a whole number, but got "
+                                  f"{v!r:.40} instead; {_SEE_VALIDATE}")
+    problems = record_problems(where, fields, typed=meta is not None)
+    if problems:
+        raise FdlabInputError(f"{problems[0]}; {_SEE_VALIDATE}")
 
 
 @contextlib.contextmanager
@@ -349,13 +464,15 @@ def open_run(path: str | os.PathLike) -> Iterator[RunFile]:
     except OSError as exc:
         raise FdlabInputError(f"{path}: not a readable HDF5 run file ({exc})") from None
     try:
-        if _text(h5.attrs.get("format", "")) != "fdlab-run" or "campaign" not in h5:
-            raise FdlabInputError(f"{path}: format: not an fdlab run file (run "
-                                  "`fdlab validate` on it)")
-        version = _text(h5.attrs.get("format_version", ""))
-        if version.split(".")[0] != format_version().split(".")[0]:
-            raise FdlabInputError(f"{path}: format_version {version!r}: this fdlab reads "
-                                  f"version {format_version()}")
-        yield RunFile(h5, path)
+        with _reading(str(path)):
+            if _text(h5.attrs.get("format", "")) != "fdlab-run" or "campaign" not in h5:
+                raise FdlabInputError(f"{path}: format: not an fdlab run file (run "
+                                      "`fdlab validate` on it)")
+            version = _text(h5.attrs.get("format_version", ""))
+            if version.split(".")[0] != format_version().split(".")[0]:
+                raise FdlabInputError(f"{path}: format_version {version!r}: this fdlab reads "
+                                      f"version {format_version()}")
+            run = RunFile(h5, path)
+        yield run
     finally:
         h5.close()

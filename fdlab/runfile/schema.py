@@ -79,17 +79,69 @@ def _dtype_name(ds: h5py.Dataset) -> str:
     return "string" if h5py.check_string_dtype(ds.dtype) is not None else str(ds.dtype)
 
 
-def describe(obj: h5py.Group) -> dict[str, Any]:
-    """JSON-able description of an HDF5 group (recursively), without sample data."""
-    attrs = {k: attr_value(v) for k, v in obj.attrs.items()}
+#: what reading a damaged or hand-edited HDF5 file raises through h5py (besides
+#: FdlabInputError): missing objects (KeyError), unreadable or truncated data (OSError),
+#: unconvertible types (TypeError, ValueError), link loops (RuntimeError)
+H5_READ_ERRORS = (KeyError, OSError, TypeError, ValueError, RuntimeError, IndexError,
+                  AttributeError, MemoryError)
+
+
+def _attrs(obj, where: str, problems: list[str] | None) -> dict[str, Any]:
+    out = {}
+    try:
+        names = list(obj.attrs)
+    except H5_READ_ERRORS as exc:
+        _problem(problems, where, f"attributes cannot be read ({exc})")
+        return out
+    for k in names:
+        try:
+            out[k] = attr_value(obj.attrs[k])
+        except H5_READ_ERRORS as exc:
+            _problem(problems, where, f"attribute {k!r} cannot be read ({exc})")
+    return out
+
+
+def _problem(problems: list[str] | None, where: str, what: str) -> None:
+    if problems is None:
+        raise ValueError(f"{where}: {what}")
+    problems.append(f"{where}: {what}")
+
+
+def describe(obj: h5py.Group, problems: list[str] | None = None,
+             where: str = "") -> dict[str, Any]:
+    """JSON-able description of an HDF5 group (recursively), without sample data.
+
+    Links are not followed: a soft or external link (a run file holds none; a loop of
+    them would never end) and an object that cannot be read are left out and appended
+    to ``problems`` as one line each (``ValueError`` when ``problems`` is None).
+    """
+    attrs = _attrs(obj, where or "/", problems)
     datasets, groups = {}, {}
-    for name, item in obj.items():
+    try:
+        names = list(obj)
+    except H5_READ_ERRORS as exc:
+        _problem(problems, where or "/", f"members cannot be listed ({exc})")
+        names = []
+    for name in names:
+        at = f"{where}/{name}"
+        try:
+            link = obj.get(name, getlink=True)
+            if isinstance(link, h5py.SoftLink | h5py.ExternalLink):
+                target = link.path if isinstance(link, h5py.SoftLink) else \
+                    f"{link.filename}:{link.path}"
+                _problem(problems, at, f"is a {type(link).__name__} to {target!r}; a run file "
+                         "holds its groups and datasets themselves, no links")
+                continue
+            item = obj[name]
+        except H5_READ_ERRORS as exc:
+            _problem(problems, at, f"cannot be read ({exc})")
+            continue
         if isinstance(item, h5py.Dataset):
-            datasets[name] = {
-                "dtype": _dtype_name(item),
-                "shape": list(item.shape),
-                "attrs": {k: attr_value(v) for k, v in item.attrs.items()},
-            }
+            try:
+                datasets[name] = {"dtype": _dtype_name(item), "shape": list(item.shape),
+                                  "attrs": _attrs(item, at, problems)}
+            except H5_READ_ERRORS as exc:
+                _problem(problems, at, f"cannot be read ({exc})")
         elif isinstance(item, h5py.Group):
-            groups[name] = describe(item)
+            groups[name] = describe(item, problems, at)
     return {"attrs": attrs, "datasets": datasets, "groups": groups}

@@ -1,0 +1,79 @@
+"""The status codes of a processed record: one table, used by records.csv and the report.
+
+A record's ``status`` (records.csv, results.h5) is ``ok`` or ``rejected: CODE``, where
+``CODE`` is a key of :data:`STATUS_CODES`, possibly qualified by the channel or quantity
+concerned (``no_signal:force``, ``nonfinite:e_d``), possibly followed by ``": "`` and a
+detail (``rejected: too short: 9 whole periods < 25 per block``). The code is fixed text
+that a script can count on; the details with numbers also go to the drop log
+(threshold.json, threshold.md). :func:`status_code` recovers the code of a status.
+
+Only an ``ok`` record takes part in a sweep's threshold and maximum, and an ``ok`` record
+has finite F0, E_d and e_d (:data:`FINITE_WHEN_OK`).
+"""
+
+from __future__ import annotations
+
+#: status of a record that was processed and passed every check
+OK = "ok"
+#: prefix of every other status
+REJECTED = "rejected: "
+
+#: code -> what it means (the report prints this table for the codes present)
+STATUS_CODES: dict[str, str] = {
+    OK: "processed: every check passed",
+    "overload/clipping": "an overload flag or clipped samples on the force, acceleration or "
+                         "velocity channel (`process --keep-flagged` uses such records)",
+    "nonfinite_samples": "NaN or Inf samples in the channel named after the colon (ingest "
+                         "refuses these; the run file was written or edited elsewhere)",
+    "undersampled": "fewer than 8 samples per excitation period (sample rate / excitation_hz): "
+                    "the period integrals (Eq. 19), the force extremes (Eq. 20) and the "
+                    "stick detection need more; check excitation_hz and the sample rate",
+    "too short": "fewer whole excitation periods than one block holds",
+    "no steady block": "the force amplitude changes within every block (a transient)",
+    "no_signal": "the channel named after the colon carries no signal at the excitation "
+                 "frequency (dead, disconnected or constant); check the sensor and its cable",
+    "negative_input_power": "mean input power negative: E_d (Eq. 19) below zero by more than "
+                            "three standard errors; the force or the velocity polarity is "
+                            "inverted (check the sign of its EU value)",
+    "nonfinite": "the result named after the colon is NaN or Inf (e.g. an EU value so large "
+                 "that F0 overflows)",
+}
+
+#: the quantities an ``ok`` record must have finite
+FINITE_WHEN_OK = ("F0_N", "F0_std_N", "Ed_J", "Ed_std_J", "e_d")
+
+
+def rejected(code: str, qualifier: str = "", detail: str = "") -> str:
+    """The status ``rejected: CODE[:qualifier][: detail]``; ``code`` must be in the table."""
+    if code not in STATUS_CODES or code == OK:
+        raise KeyError(f"unknown status code {code!r}")
+    text = REJECTED + code + (f":{qualifier}" if qualifier else "")
+    return text + (f": {detail}" if detail else "")
+
+
+def status_code(status: str) -> str:
+    """The code of a status (``ok``, ``no_signal``, ``too short``, ...); ``""`` when the
+    status is not one of :data:`STATUS_CODES` (e.g. a table written by an older fdlab)."""
+    if status == OK:
+        return OK
+    if not isinstance(status, str) or not status.startswith(REJECTED):
+        return ""
+    rest = status[len(REJECTED):]
+    matches = [c for c in STATUS_CODES if c != OK and rest.startswith(c)
+               and rest[len(c):len(c) + 1] in ("", ":", " ")]
+    return max(matches, key=len) if matches else ""
+
+
+def status_counts(statuses) -> dict[str, int]:
+    """How many records have each code, in the table's order (codes with no record left
+    out; unknown statuses counted under ``""``)."""
+    counts: dict[str, int] = {}
+    for s in statuses:
+        code = status_code(s)
+        counts[code] = counts.get(code, 0) + 1
+    order = list(STATUS_CODES) + [""]
+    return {c: counts[c] for c in order if c in counts}
+
+
+__all__ = ["FINITE_WHEN_OK", "OK", "REJECTED", "STATUS_CODES", "rejected", "status_code",
+           "status_counts"]
