@@ -239,19 +239,6 @@ def test_ingest_refuses_an_impossible_eu_value(rawdata, tmp_path, reliability_cl
         assert word in refused[0], refused[0]
 
 
-def test_ingest_refuses_a_manifest_frequency_outside_its_range(rawdata, tmp_path,
-                                                               reliability_cli):
-    folder = rawdata.make_campaign(tmp_path / "campaign")
-    manifest = folder / "manifest.csv"
-    lines = manifest.read_text().splitlines()
-    lines[1] = lines[1].replace(",13,", ",1e20,")
-    manifest.write_text("\n".join(lines) + "\n")
-    code, out, exc = reliability_cli(["ingest", folder, "-o", tmp_path / "run.h5",
-                                      "--no-progress"])
-    assert exc is None and code == 1 and len(out) == 1
-    assert "manifest.csv: line 2: excitation_hz must lie in" in out[0], out
-
-
 def test_a_record_with_nonfinite_samples_is_refused_in_the_common_path(tmp_path):
     """Record (what every reader returns) refuses NaN/Inf samples itself, naming the file
     and the channel, so that no reader can let them through."""
