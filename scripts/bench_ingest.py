@@ -125,6 +125,8 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=8192)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--profile", action="store_true", help="cProfile one ingest and print it")
+    ap.add_argument("--markdown", action="store_true",
+                    help="also print the README's benchmark-table row of these figures")
     ap.add_argument("--baseline-only", nargs=2, metavar=("DIR", "OUT"), type=Path,
                     help=argparse.SUPPRESS)  # the baseline as a whole script (figure 2)
     args = ap.parse_args()
@@ -167,9 +169,19 @@ def main() -> None:
         print(f"kernel: ingest {i:.3f} s ({1e3 * i / n:.2f} ms/record) against "
               f"loadmat/loadtxt + h5py {b:.3f} s ({1e3 * b / n:.2f} ms/record): "
               f"ratio {i / b:.2f} (target <= 1.5)")
-        b, i = whole["baseline"], whole["ingest"]
-        print(f"whole command: fdlab ingest {i:.3f} s against the baseline script {b:.3f} s "
-              f"(each a process, start to exit): ratio {i / b:.2f}")
+        wb, wi = whole["baseline"], whole["ingest"]
+        print(f"whole command: fdlab ingest {wi:.3f} s against the baseline script {wb:.3f} s "
+              f"(each a process, start to exit): ratio {wi / wb:.2f}")
+        if args.markdown:
+            load = os.getloadavg()[0]
+            print(f"| ingest, {n} records of {args.samples} x 4, {100 - 100 // TXT_EVERY} % "
+                  f"`.vos` version 2 and {100 // TXT_EVERY} % text export "
+                  "(`python scripts/bench_ingest.py`) | the same files read by "
+                  "scipy.io.loadmat / numpy.loadtxt, arrays written by h5py, no checks: "
+                  f"{1e3 * b / n:.1f} ms/record; as a script, start to exit: {wb:.2f} s "
+                  f"| `ingest` {1e3 * i / n:.1f} ms/record; `fdlab ingest` start to exit "
+                  f"{wi:.2f} s | {i / b:.2f}x (whole command: {wi / wb:.2f}x; load average "
+                  f"{load:.0f} on {os.cpu_count()} cores) | <= 1.5x |")
 
         if args.profile:
             prof = cProfile.Profile()
