@@ -27,7 +27,12 @@ from fdlab.runfile import open_run, validate_run
 @user_errors
 def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, partial: bool,
                no_progress: bool) -> None:
-    """Read a SigLab campaign folder into one HDF5 run file."""
+    """Read a SigLab campaign folder into one HDF5 run file.
+
+    \b
+    The folder's format: docs/campaign-format.md
+    (`fdlab init` drafts its rig.toml and manifest.csv from the records).
+    """
     campaign = plan(campaign_dir)
     with progress_bar(len(campaign.present), "ingest", enabled=not no_progress) as bar:
         report = ingest(campaign, output, strict=strict, partial=partial,

@@ -21,8 +21,10 @@ def init_cmd(folder: Path, write: bool) -> None:
     Labels, EU state and unit, sample rate, the generator frequency (OutF1) and the
     acquisition time come from the records; what they cannot tell (the sledge mass, the
     sensitivities of EU-off channels, drive_v, direction, the frequency of a text export)
-    is left blank to fill in. `fdlab ingest` names every blank still left. The format:
-    docs/campaign-format.md.
+    is left blank to fill in. `fdlab ingest` names every blank still left.
+
+    \b
+    The format: docs/campaign-format.md
     """
     from fdlab.campaign import MANIFEST_FILE, RIG_FILE
     from fdlab.scaffold import scaffold
