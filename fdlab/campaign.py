@@ -480,7 +480,15 @@ def assign_roles(record: Record, rig: Rig) -> dict[str, Channel]:
         ``[sensitivity]`` entry, a channel whose unit is not of its role's quantity.
     """
     out = {}
+    labels = {c.label for c in record.channels}
     for role, label in rig.roles.items():
+        if label not in labels:
+            present = ", ".join(repr(c.label) for c in record.channels)
+            raise FdlabInputError(
+                f"{record.source}: ChanLabel: no channel labelled {label!r}, the {role} "
+                f"channel of {rig.path} [channels] (labels: {present}); correct the label "
+                "there (labels are compared exactly)"
+            )
         ch = record.channel(label)
         if ch.quantity == "voltage":
             sens = rig.sensitivity.get(role)

@@ -155,7 +155,7 @@ def test_role_without_channel_and_wrong_quantity(tmp_path, rawdata):
     rig_path.write_text(rawdata.rig.replace('"LDV vel"', '"Laser"'))
     with pytest.raises(FdlabInputError) as info:
         assign_roles(rec, load_rig(rig_path))
-    _one_line(info, "no channel labelled 'Laser'", "'LDV vel'")
+    _one_line(info, "no channel labelled 'Laser'", "'LDV vel'", str(rig_path), "velocity")
     rig_path.write_text(rawdata.rig.replace('velocity = "LDV vel"\ndisplacement = "LDV disp"',
                                             'velocity = "LDV disp"\ndisplacement = "LDV vel"'))
     with pytest.raises(FdlabInputError) as info:
