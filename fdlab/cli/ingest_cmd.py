@@ -10,8 +10,6 @@ import click
 
 from fdlab.cli.common import progress_bar, user_errors
 from fdlab.errors import FdlabInputError
-from fdlab.ingest import ingest, plan
-from fdlab.runfile import open_run, validate_run
 
 
 @click.command("ingest")
@@ -33,6 +31,8 @@ def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, partial: bool,
     The folder's format: docs/campaign-format.md
     (`fdlab init` drafts its rig.toml and manifest.csv from the records).
     """
+    from fdlab.ingest import ingest, plan
+
     campaign = plan(campaign_dir)
     with progress_bar(len(campaign.present), "ingest", enabled=not no_progress) as bar:
         report = ingest(campaign, output, strict=strict, partial=partial,
@@ -65,6 +65,8 @@ def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, partial: bool,
 def validate_cmd(run_file: Path) -> None:
     """Check a run file against raw_data_schema; list what is wrong."""
     _require_file(run_file)
+    from fdlab.runfile import validate_run
+
     problems = validate_run(run_file)
     for line in problems:
         click.echo(f"{run_file}: {line}")
@@ -80,6 +82,8 @@ def validate_cmd(run_file: Path) -> None:
 def info_cmd(run_file: Path) -> None:
     """Summary of a run file: series x frequency x direction, rates, lengths, flags."""
     _require_file(run_file)
+    from fdlab.runfile import open_run
+
     with open_run(run_file) as run:
         c = run.campaign
         rows = run.overview()

@@ -9,7 +9,7 @@ import click
 
 from fdlab.cli.common import progress_bar, user_errors
 from fdlab.errors import FdlabInputError
-from fdlab.processing.blocks import PERIODS_PER_BLOCK
+from fdlab.processing.defaults import PERIODS_PER_BLOCK
 
 #: the bundled default scene of ``fdlab demo``: package data (synthetic/small.toml in the
 #: repository is a link to it), so the demo runs from any install

@@ -26,8 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-#: default number of whole excitation periods per block (the paper records 25)
-PERIODS_PER_BLOCK = 25
+from fdlab.processing.defaults import PERIODS_PER_BLOCK  # noqa: F401  (re-exported)
 
 
 @dataclass(frozen=True)
