@@ -423,6 +423,11 @@ def _read_v1(path: Path, mat: dict, sha256: str, level: int, key: str) -> Record
         detail = ", ".join(f"{k} {v}" for k, v in counts.items())
         raise FdlabInputError(f"{path}: channel counts disagree ({detail}); the record is "
                               "inconsistent - export it again")
+    for r, label in enumerate(table.labels):
+        if not label:
+            raise FdlabInputError(f"{path}: ChanLabel: row {r + 1} (channel "
+                                  f"{table.numbers[r]}) has no label; give each channel a "
+                                  "label in SigLab and save again")
     rows = []
     for col, n in enumerate(timemap):
         r = table.row_of(n)
@@ -589,11 +594,10 @@ def _v2_channel(path: Path, n: int, entry: Any, table: _ChanTable | None,
     r = table.row_of(n) if table is not None else None
     if r is not None:
         flat_label = table.labels[r] if r < len(table.labels) else ""
-        if label and flat_label and not (label == flat_label or (
-                len(flat_label) >= 19 and label.startswith(flat_label))):
+        # ChanLabel holds 19 characters and the '~': a longer struct label is cut there
+        if not (label == flat_label or (len(flat_label) >= 19 and label.startswith(flat_label))):
             raise FdlabInputError(f"{path}: channel {n}: {owner}.label {label!r} disagrees "
                                   f"with ChanLabel {flat_label!r}; the record is inconsistent")
-        label = label or flat_label
         stat_on = table.stat[r, 1] != 0
         if stat_on != eu_on:
             raise FdlabInputError(

@@ -291,7 +291,8 @@ def _overloaded(path: Path, m: re.Match, numbers: list[int], text: str) -> set[i
     tokens = _numbers_in(listed)
     if not all(t.isdigit() for t in tokens):
         raise _header_fail(path, 8, "overloaded channel numbers", text)
-    flagged = {int(t) for t in tokens}
+    flagged = {require_int(int(t), f"{path}: line 8", "overloaded channel number", 1,
+                           MAX_CHANNEL) for t in tokens}
     # "had overloads" without a list: every channel is suspect, none is silently clean
     return flagged or set(numbers)
 

@@ -90,6 +90,16 @@ def test_chanstat_flags_not_zero_or_one(tmp_path, rawdata, layout, col, value, w
              "ChanStat row 1", *words)
 
 
+def test_empty_label(tmp_path, rawdata):
+    def blank(d):
+        d["ChanLabel"][0] = "~".ljust(20, "~")
+    _refused(_v1(tmp_path, rawdata, blank), "ChanLabel", "row 1", "no label")
+    # version 2: the struct's label and ChanLabel must agree, an empty one included
+    _refused(_v2(tmp_path, rawdata, blank), "channel 1", "'Force'", "ChanLabel ''")
+    _refused(_v2(tmp_path, rawdata, lambda d: _sc(d, 1).__setitem__("label", "")),
+             "channel 1", "label ''", "ChanLabel 'Force'")
+
+
 def test_channel_number_out_of_range(tmp_path, rawdata):
     _refused(_v1(tmp_path, rawdata, lambda d: d["ChanStat"].__setitem__((1, 0), 1e300)),
              "ChanStat row 2 channel number", "[1, 16]")
@@ -173,6 +183,7 @@ def _txt(tmp_path, rawdata, line: int, text: str):
     (4, "Acquired data on 4 channels ( 1,2,3,99 )", ["line 4", "channel number"]),
     (4, "Acquired data on 4 channels ( 1,2,3,3 )", ["line 4", "distinct"]),
     (8, "Had Overloads on \x02 channels: (2 x)", ["line 8", "overload"]),
+    (8, "Had Overloads on \x01 channels: (99)", ["line 8", "overloaded channel number"]),
     (10, "Zoom Center Frequency = 1.2.3 Hz", ["line 10", "zoom"]),
 ])
 def test_malformed_text_header(tmp_path, rawdata, line, text, words):
