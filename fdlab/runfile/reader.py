@@ -26,6 +26,7 @@ import h5py
 import numpy as np
 from h5py import h5a, h5d, h5g, h5s, h5t
 
+from fdlab.campaign import DIRECTIONS
 from fdlab.checks import in_physical_range, require_physical
 from fdlab.errors import FdlabInputError
 from fdlab.runfile.schema import H5_READ_ERRORS, format_version, merged_fields
@@ -428,9 +429,12 @@ def _check_record(where: str, r: np.void, meta: tuple | None) -> None:
               "n_samples": int(r["n_samples"]), "manifest_index": int(r["manifest_index"])}
     if meta is not None:
         fields.update(excitation_hz=meta[3], drive_v=meta[4], sequence=meta[6])
-        for key, v in (("series", meta[2]), ("direction", meta[5])):
-            if not v:
-                raise FdlabInputError(f"{where}: {key} is empty; {_SEE_VALIDATE}")
+        if not meta[2]:
+            raise FdlabInputError(f"{where}: series is empty; {_SEE_VALIDATE}")
+        if meta[5] not in DIRECTIONS:
+            raise FdlabInputError(f"{where}: direction must be one of "
+                                  f"{', '.join(DIRECTIONS)}, but got {meta[5]!r:.40} instead; "
+                                  f"{_SEE_VALIDATE}")
     for key in _WHOLE:
         v = fields.get(key, 0)
         if isinstance(v, bool) or not isinstance(v, int):

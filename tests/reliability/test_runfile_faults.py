@@ -90,6 +90,8 @@ MUTATIONS = {
     "record attribute as text": (lambda f: _first(f).attrs.__setitem__("record", "x"),
                                  ["record"]),
     "series missing": (lambda f: _first(f).attrs.__delitem__("series"), ["series"]),
+    "direction not up or down": (lambda f: _first(f).attrs.__setitem__("direction", "sideways"),
+                                 ["direction", "sideways"]),
     "refusals dataset missing": (lambda f: f["campaign"].__delitem__("refused"), ["refused"]),
     "records group missing": (lambda f: f.__delitem__("records"), ["records"]),
     "soft-link loop (record)": (_soft_loop, ["link"]),
