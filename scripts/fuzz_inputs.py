@@ -1594,7 +1594,8 @@ def gen_rig(rng: random.Random) -> list[Case]:
                         names=nm))
     out.append(Case("rig", "rig:whole=bom", "campaign", "m_rig",
                     {"how": "whole", "text": "\ufeff[rig]\nsledge_mass_kg = 1.32\n[channels]\n"
-                     'force = "Force"\nacceleration = "Accel"\nvelocity = "LDV vel"\n'},
+                     'force = "Force"\nacceleration = "Accel"\nvelocity = "LDV vel"\n'
+                     'displacement = "LDV disp"\n'},
                     names=nm))
     return out
 
@@ -2243,7 +2244,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="markdown list of distinct failures by area")
     ap.add_argument("--previous", type=Path, default=None,
                     help="an earlier --report: mark what got fixed / is new in --findings")
-    ap.add_argument("--case", default=None, help="replay the cases whose name contains this")
+    ap.add_argument("--case", default=None,
+                    help="replay the cases whose name contains this ('A||B': either)")
     ap.add_argument("--keep", default=None, help="with --case: keep the mutant in this folder")
     ap.add_argument("--list", action="store_true", help="list the selected cases and exit")
     ap.add_argument("-v", "--verbose", action="store_true", help="print each non-clean case")
@@ -2266,7 +2268,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"unknown family {bad}; choose from {FAMILIES}")
     candidates = all_cases(args.seed, families)
     if args.case:
-        cases = [c for c in candidates if args.case in c.name]
+        wanted = args.case.split("||")
+        cases = [c for c in candidates if any(w in c.name for w in wanted)]
         if not cases:
             ap.error(f"no case name contains {args.case!r}")
     else:
@@ -2290,7 +2293,7 @@ def main(argv: list[str] | None = None) -> int:
         for p in base["baseline_problems"]:
             print(f"baseline problem (not counted per case): {p}", file=sys.stderr)
         results = []
-        if args.case:
+        if args.case and (args.keep or len(cases) <= 2):
             for i, c in enumerate(cases):
                 keep = None
                 if args.keep:
