@@ -14,7 +14,8 @@ one dataset per channel. Two figures, both CPU time (the machine may be shared):
 2. whole command: ``python -m fdlab ingest DIR -o run.h5`` as a user runs it, in a
    subprocess from start to exit (imports, campaign checks, progress bar, summary),
    against the baseline as a whole script (``--baseline-only``) in a subprocess too;
-   the children's CPU time from ``resource.getrusage(RUSAGE_CHILDREN)``.
+   the children's CPU time from ``resource.getrusage(RUSAGE_CHILDREN)``, after one
+   warm-up run of each (bytecode caches written, as after an install).
 
 Target (issue 11): ingest <= 1.5x the baseline. ``--profile`` prints where ingest's
 time goes (cProfile, the 25 largest own times).
@@ -112,10 +113,16 @@ def _child_cpu() -> float:
 
 
 def run_child(args: list[str]) -> float:
-    """CPU time of one subprocess, start to exit."""
+    """CPU time of one subprocess, start to exit.
+
+    Bytecode caches may be written (``PYTHONDONTWRITEBYTECODE`` is dropped), as after
+    ``pip install``: otherwise every module without a ``.pyc`` (a source checkout run
+    with that variable set) is compiled anew at each start, about 0.7 s for fdlab's.
+    """
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     before = _child_cpu()
     subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   env=os.environ.copy())
+                   env=env)
     return _child_cpu() - before
 
 
@@ -158,6 +165,7 @@ def main() -> None:
                "--no-progress"]
         base_cmd = [sys.executable, str(Path(__file__).resolve()), "--baseline-only",
                     str(camp), str(tmp / "cli_baseline.h5")]
+        run_child(base_cmd), run_child(cmd)  # warm: page cache, bytecode caches
         whole = {"baseline": float("inf"), "ingest": float("inf")}
         for _ in range(max(1, args.repeat // 2)):
             whole["baseline"] = min(whole["baseline"], run_child(base_cmd))
