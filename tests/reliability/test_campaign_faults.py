@@ -39,6 +39,15 @@ def _stored(out: Path) -> list[str]:
         return list(f["records"])
 
 
+def _refused_line(camp: Path, out: Path, old: str, new: str) -> str:
+    """Edit manifest.csv, ingest: exit 1 and exactly one refusal, returned."""
+    _edit(camp / "manifest.csv", old, new)
+    r = _ingest(camp, out)
+    assert r.exit_code == 1, r.output
+    (line,) = [s for s in r.output.splitlines() if s.startswith("refused:")]
+    return line
+
+
 # ---- manifest.csv: a fault in one row refuses that record, the rest goes on -------------
 
 #: the first data row of the fixture's manifest is "B13_001.vos,B,13,0.060,up,1"
@@ -73,12 +82,8 @@ def test_bad_manifest_value_refuses_its_record_only(tmp_path, rawdata_campaign, 
 def test_absurd_excitation_on_a_record_without_outf1(tmp_path, rawdata_campaign):
     # the .txt record carries no OutF1 to disagree with: before, 1e20 Hz passed ingest
     # (0.0 samples per period) and made `process` loop forever (issue 10 item 9)
-    manifest = rawdata_campaign / "manifest.csv"
-    _edit(manifest, "B13_003.txt,B,13,", "B13_003.txt,B,1e20,")
     out = tmp_path / "run.h5"
-    r = _ingest(rawdata_campaign, out)
-    assert r.exit_code == 1
-    (line,) = [s for s in r.output.splitlines() if s.startswith("refused:")]
+    line = _refused_line(rawdata_campaign, out, "B13_003.txt,B,13,", "B13_003.txt,B,1e20,")
     assert "line 4 (B13_003.txt)" in line and "excitation_hz" in line and "1e+20" in line
     assert _stored(out) == ["B13_001.vos", "B14_002.vos"]
 
@@ -147,12 +152,8 @@ def test_bad_rig_toml_is_named(tmp_path, rawdata_campaign, text, words):
 def test_excitation_above_nyquist_refuses_its_record(tmp_path, rawdata_campaign):
     # the text record (2560 Hz, no OutF1): before, 1500 Hz was ingested, and process gave
     # e_d inf with status ok (issue 10 item 6); 1280 Hz is exactly the Nyquist frequency
-    manifest = rawdata_campaign / "manifest.csv"
-    _edit(manifest, "B13_003.txt,B,13,", "B13_003.txt,B,1280,")
     out = tmp_path / "run.h5"
-    r = _ingest(rawdata_campaign, out)
-    assert r.exit_code == 1
-    (line,) = [s for s in r.output.splitlines() if s.startswith("refused:")]
+    line = _refused_line(rawdata_campaign, out, "B13_003.txt,B,13,", "B13_003.txt,B,1280,")
     assert "B13_003.txt" in line and "excitation_hz 1280 Hz" in line and "line 4" in line
     assert "Nyquist frequency 1280 Hz" in line
     assert _stored(out) == ["B13_001.vos", "B14_002.vos"]
@@ -161,11 +162,8 @@ def test_excitation_above_nyquist_refuses_its_record(tmp_path, rawdata_campaign)
 def test_row_with_more_values_than_the_header(tmp_path, rawdata_campaign):
     # before: the extra value was dropped in silence and the row ingested
     manifest = rawdata_campaign / "manifest.csv"
-    _edit(manifest, ROW, ROW + ",B13 repeat")
     out = tmp_path / "run.h5"
-    r = _ingest(rawdata_campaign, out)
-    assert r.exit_code == 1
-    (line,) = [s for s in r.output.splitlines() if s.startswith("refused:")]
+    line = _refused_line(rawdata_campaign, out, ROW, ROW + ",B13 repeat")
     assert "line 2 (B13_001.vos): 7 values but the header has 6 columns" in line
     assert _stored(out) == ["B14_002.vos", "B13_003.txt"]
     # an empty value after a trailing comma is harmless
