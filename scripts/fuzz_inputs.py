@@ -2143,29 +2143,30 @@ GENERIC_CHECKS = {"ok-nonfinite", "ok-nan-f_r", "ok-nonpositive", "ok-undersampl
                   "converged-nonfinite", "coulomb-bound"}
 
 
-def group_key(call: dict) -> str:
-    """The deduplication key of a non-clean call: command + error signature."""
+def group_keys(call: dict) -> list[str]:
+    """The deduplication keys of a non-clean call: command + error signature (one per
+    failed output check for the generic checks)."""
     sig = call["signature"] or f"{call['command']}: {call['outcome']}"
     if call["outcome"] == "silent_wrong":
         ids = {p.split(":")[0].strip() for p in call["reason"].split("; ")}
         generic = sorted(ids & GENERIC_CHECKS)
         if generic and not ids - GENERIC_CHECKS:
-            return f"{call['command']}: {' + '.join(generic)}"
-    return sig
+            return [f"{call['command']}: {g}" for g in generic]
+    return [sig]
 
 
 def write_findings(path: Path, results: list[dict], argv_line: str, table: str,
-                   previous: dict | None, base: dict) -> None:
+                   previous: dict | None, base: dict, cases_run: list | None = None) -> None:
     groups: dict[str, dict[str, dict]] = defaultdict(dict)
     for r in results:
         fam = r["case"]["family"]
         for c in r["calls"]:
             if c["outcome"] in ("accepted", "refused") or c["command"] == "fuzzer":
                 continue   # (a "fuzzer" call is an error of this script: see the report)
-            sig = group_key(c)
             area = area_of(c, fam)
-            g = groups[area].setdefault(sig, {"outcome": c["outcome"], "cases": [], "call": c})
-            g["cases"].append(r["case"]["name"])
+            for sig in group_keys(c):
+                g = groups[area].setdefault(sig, {"outcome": c["outcome"], "cases": [], "call": c})
+                g["cases"].append(r["case"]["name"])
     lines = [f"# fuzz_inputs findings ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})", "",
              f"Run: `{argv_line}`", "", "```", table, "```", ""]
     if base["baseline_problems"]:
@@ -2194,9 +2195,15 @@ def write_findings(path: Path, results: list[dict], argv_line: str, table: str,
         lines.append("")
     if previous:
         now = {sig for area in groups.values() for sig in area}
-        fixed = sorted(set(previous) - now)
-        lines += [f"## fixed since the previous findings ({len(fixed)})", ""]
+        ran = set(cases_run or ())
+        gone = sorted(set(previous) - now)
+        fixed = [s for s in gone if previous[s] in ran]
+        unknown = [s for s in gone if previous[s] not in ran]
+        lines += [f"## fixed since the previous findings ({len(fixed)}: the same case re-run "
+                  "and clean)", ""]
         lines += [f"- ~~`{s}`~~ ({previous[s]})" for s in fixed] + [""]
+        lines += [f"## not seen, but not re-run in this selection ({len(unknown)})", ""]
+        lines += [f"- `{s}` ({previous[s]})" for s in unknown] + [""]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
@@ -2259,7 +2266,7 @@ def main(argv: list[str] | None = None) -> int:
         previous = _previous(args.previous)
         write_findings(args.findings, results, rep["command"], rep["counts_by_family"] + "\n\n"
                        + rep["counts_by_command"], previous,
-                       {"baseline_problems": rep["baseline_problems"]})
+                       {"baseline_problems": rep["baseline_problems"]}, rep.get("cases"))
         return 0
 
     families = [f for f in (args.only.split(",") if args.only else FAMILIES) if f]
@@ -2344,13 +2351,15 @@ def main(argv: list[str] | None = None) -> int:
             "counts_by_family": t1, "counts_by_command": t2,
             "baseline_problems": base["baseline_problems"],
             "outcomes": dict(Counter(r["outcome"] for r in results)),
+            "cases": [r["case"]["name"] for r in results],
             "non_clean": [{"family": r["case"]["family"], "mutation": r["case"]["name"],
                            "outcome": r["outcome"],
                            "calls": [c for c in r["calls"] if c["outcome"] != "accepted"]}
                           for r in bad_cases]}, indent=1), encoding="utf-8")
     if args.findings:
         previous = _previous(args.previous)
-        write_findings(args.findings, results, argv_line, t1 + "\n\n" + t2, previous, base)
+        write_findings(args.findings, results, argv_line, t1 + "\n\n" + t2, previous, base,
+                       [r["case"]["name"] for r in results])
     return 1 if n_fail else 0
 
 
@@ -2363,7 +2372,8 @@ def _previous(path: Path | None) -> dict | None:
     for r in prev["non_clean"]:
         for c in r["calls"]:
             if c["outcome"] not in ("accepted", "refused"):
-                out.setdefault(group_key(c), r["mutation"])
+                for key in group_keys(c):
+                    out.setdefault(key, r["mutation"])
     return out
 
 
