@@ -47,6 +47,25 @@ PHYSICAL_RANGES: dict[str, tuple[float, float, str, str]] = {
     "scale_to_si": (1e-15, 1e15, "SI units per file unit", "a scale factor"),
     # the analyzer's input range; SigLab's run from 10 mV to 10 V
     "vrng_v": (1e-6, 1e4, "V", "an analyzer input range"),
+    # the simulator's scene (fdlab simulate / curve, scene files, the synth rig): wide
+    # enough for any bench, narrow enough that no scale (v0 = F0/(m w0), x = v0/w0,
+    # E = F0 v0/w0, e_d = m w0^2 E_d/F0^2) overflows or underflows a float
+    "mass_kg": (1e-9, 1e6, "kg", "a moving mass"),
+    "force_amplitude_n": (1e-9, 1e9, "N", "an excitation force amplitude"),
+    "excitation_rad_s": (2 * math.pi * 1e-6, 2 * math.pi * 1e6, "rad/s",
+                         "a mechanical excitation frequency"),
+    # the spring and the damper relative to the scene, k/(m w0^2) and c/(m w0): below
+    # 1e-4 (1e-5 for a damper without spring) the closed-form slip phases lose e_d to
+    # rounding (their constant-force offset F/k, F/c is that many times the motion;
+    # measured: e_d off by 1e-5 at k/(m w0^2) = 1e-12, by 75 % at 1e-16); such a spring
+    # changes e_d by less than ~1e-4 anyway. Above, the spring's oscillation (w_n > 100
+    # w0) needs 64 event-grid points per natural period: 1e4 is 6400 per period, seconds
+    # per solution; the damper's decay is resolved by graded quadrature up to 1e6
+    "spring_ratio": (1e-4, 1e4, "", "a spring the simulator resolves; omit k for a free "
+                     "mass"),
+    "damper_ratio": (1e-5, 1e6, "", "a damper the simulator resolves; omit c for none"),
+    # Fs/F0: 1e6 is a mass that never moves
+    "friction_ratio": (0.0, 1e6, "", "a normalised friction force Fs/F0"),
 }
 
 

@@ -14,8 +14,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from fdlab.checks import require_physical
 from fdlab.errors import FdlabInputError
 from fdlab.harmonics import upward_crossings
+
+#: Most harmonics of an excitation: the event grid has 64 points per harmonic, and a
+#: force record is smooth long before that (one period of 2049 samples has 1024).
+MAX_HARMONICS = 1024
 
 
 @dataclass(frozen=True)
@@ -40,11 +45,13 @@ class Excitation:
     sin: np.ndarray = field(default_factory=lambda: np.zeros(1))
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.w0) and self.w0 > 0):
-            raise FdlabInputError(f"excitation: w0 = {self.w0!r} rad/s must be a finite number > 0")
+        object.__setattr__(self, "w0", require_physical("excitation_rad_s", self.w0, "excitation", "w0"))
         c = np.atleast_1d(np.asarray(self.cos, dtype=float))
         s = np.atleast_1d(np.asarray(self.sin, dtype=float))
         n = max(len(c), len(s))
+        if n > MAX_HARMONICS:
+            raise FdlabInputError(f"excitation: {n} harmonics, more than the {MAX_HARMONICS} "
+                                  "allowed (the event grid has 64 points per harmonic)")
         c = np.pad(c, (0, n - len(c)))
         s = np.pad(s, (0, n - len(s)))
         if not (np.all(np.isfinite(c)) and np.all(np.isfinite(s)) and np.isfinite(self.a0)):
@@ -60,8 +67,7 @@ class Excitation:
     @classmethod
     def sine(cls, F0: float, w0: float) -> Excitation:
         """``F0 sin(w0 t)``: the harmonic force of section 2."""
-        if not (np.isfinite(F0) and F0 > 0):
-            raise FdlabInputError(f"excitation: F0 = {F0!r} N must be a finite number > 0")
+        F0 = require_physical("force_amplitude_n", F0, "excitation", "F0")
         return cls(w0=float(w0), a0=0.0, cos=np.zeros(1), sin=np.array([float(F0)]))
 
     @classmethod
@@ -83,14 +89,16 @@ class Excitation:
         w0 : float
             Fundamental radian frequency [rad/s].
         n_harmonics : int, optional
-            Harmonics kept; default all below the Nyquist limit.
+            Harmonics kept; default all below the Nyquist limit, at most
+            :data:`MAX_HARMONICS` (the higher ones of a smooth force are far below its
+            rounding).
         """
         f = np.asarray(samples, dtype=float)
         if f.ndim != 1 or len(f) < 4 or not np.all(np.isfinite(f)):
             raise FdlabInputError("excitation samples: need a 1-D array of at least 4 finite values over one period")
         spec = np.fft.rfft(f) / len(f)
         nmax = (len(f) - 1) // 2
-        n = nmax if n_harmonics is None else min(int(n_harmonics), nmax)
+        n = min(nmax, MAX_HARMONICS) if n_harmonics is None else min(int(n_harmonics), nmax)
         coef = spec[1 : n + 1]
         return cls(w0=float(w0), a0=float(spec[0].real), cos=2 * coef.real, sin=-2 * coef.imag)
 

@@ -36,8 +36,16 @@ from pathlib import Path
 
 import numpy as np
 
+from fdlab.checks import (
+    PHYSICAL_RANGES,
+    require_choice,
+    require_keys,
+    require_physical,
+    require_range,
+    require_real,
+)
 from fdlab.errors import FdlabInputError
-from fdlab.excitation import Excitation
+from fdlab.excitation import MAX_HARMONICS, Excitation
 from fdlab.friction import LAWS, FrictionLaw, make_law
 from fdlab.tomlfile import read_toml
 
@@ -70,14 +78,29 @@ class Scene:
     c: float | None = None
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.m) and self.m > 0):
-            raise FdlabInputError(f"scene: mass m = {self.m!r} kg must be a finite number > 0")
-        for name in ("k", "c"):
+        # the ranges of fdlab.checks.PHYSICAL_RANGES: outside them a scale of the problem
+        # overflows, or the closed-form slip phases lose their accuracy (see there)
+        m = require_physical("mass_kg", self.m, "scene", "mass m")
+        object.__setattr__(self, "m", m)
+        require_physical("force_amplitude_n", self.excitation.amplitude, "scene",
+                         "force amplitude F0")
+        w0 = self.excitation.w0
+        for name, unit in (("k", "N/m"), ("c", "N s/m")):
             val = getattr(self, name)
-            if val is not None and not (np.isfinite(val) and val >= 0):
-                raise FdlabInputError(f"scene: {name} = {val!r} must be a finite number >= 0 or omitted")
-            if val == 0:
-                object.__setattr__(self, name, None)
+            if val is None:
+                continue
+            val = require_range(val, "scene", name, 0.0, None, unit)
+            object.__setattr__(self, name, val if val > 0 else None)
+        if self.k is not None:
+            require_physical("spring_ratio", self.k / (m * w0**2), "scene",
+                             f"k/(m w0^2) (k = {self.k:g} N/m)")
+        if self.c is not None:
+            ratio = self.c / (m * w0)
+            if self.k is None:  # the damper's offset F/c only matters without a spring
+                require_physical("damper_ratio", ratio, "scene", f"c/(m w0) (c = {self.c:g} N s/m)")
+            else:
+                require_range(ratio, "scene", f"c/(m w0) (c = {self.c:g} N s/m)", None,
+                              PHYSICAL_RANGES["damper_ratio"][1])
 
     # ----------------------------------------------------------------- derived
     @property
@@ -142,76 +165,114 @@ class Scene:
 
 # --------------------------------------------------------------------------- builders
 
-_SCENE_KEYS = {"m", "k", "c"}
-_EXC_KEYS = {"F0", "w0", "f_hz", "a0", "cos", "sin", "samples"}
+_SCENE_KEYS = ("m", "k", "c")
+_EXC_KEYS = ("F0", "w0", "f_hz", "a0", "cos", "sin", "samples")
+#: The tables of a scene file.
+SCENE_TABLES = ("scene", "excitation", "friction")
+
+
+def _numbers(value, where: str, what: str, max_len: int) -> list[float]:
+    """A list of finite numbers of at most ``max_len`` entries (a TOML array)."""
+    if not isinstance(value, (list, tuple)):
+        raise FdlabInputError(f"{where}: {what} must be a list of numbers, but got "
+                              f"{type(value).__name__} instead")
+    if len(value) > max_len:
+        raise FdlabInputError(f"{where}: {what} has {len(value)} entries, more than the "
+                              f"{max_len} allowed")
+    return [require_real(v, where, f"{what}[{i}]") for i, v in enumerate(value)]
 
 
 def build_excitation(spec: dict, where: str = "excitation") -> Excitation:
     """Excitation from a dict with F0/w0 (or f_hz), a Fourier series or samples."""
-    unknown = sorted(set(spec) - _EXC_KEYS)
-    if unknown:
-        raise FdlabInputError(f"{where}: unknown key(s) {', '.join(unknown)}; allowed are {', '.join(sorted(_EXC_KEYS))}")
+    require_keys(spec, where, _EXC_KEYS)
     if "w0" in spec and "f_hz" in spec:
         raise FdlabInputError(f"{where}: give w0 (rad/s) or f_hz (Hz), not both")
-    w0 = float(spec["w0"]) if "w0" in spec else (2 * np.pi * float(spec["f_hz"]) if "f_hz" in spec else PAPER_DEFAULTS["w0"])
+    if "w0" in spec:
+        w0 = require_real(spec["w0"], where, "w0")
+    elif "f_hz" in spec:
+        w0 = 2 * np.pi * require_real(spec["f_hz"], where, "f_hz")
+    else:
+        w0 = PAPER_DEFAULTS["w0"]
     kinds = [k for k in ("samples", "cos", "sin", "a0") if k in spec]
     if "samples" in spec:
         if "F0" in spec or "cos" in spec or "sin" in spec:
             raise FdlabInputError(f"{where}: samples exclude F0, cos and sin")
-        return Excitation.from_samples(spec["samples"], w0)
+        samples = _numbers(spec["samples"], where, "samples", 64 * MAX_HARMONICS)
+        return Excitation.from_samples(samples, w0)
     if kinds:
         if "F0" in spec:
             raise FdlabInputError(f"{where}: give F0 for a sine or a Fourier series (a0, cos, sin), not both")
-        return Excitation.fourier(w0, a0=spec.get("a0", 0.0), cos=spec.get("cos", ()), sin=spec.get("sin", ()))
-    return Excitation.sine(float(spec.get("F0", PAPER_DEFAULTS["F0"])), w0)
+        return Excitation.fourier(w0, a0=require_real(spec.get("a0", 0.0), where, "a0"),
+                                  cos=_numbers(spec.get("cos", []), where, "cos", MAX_HARMONICS),
+                                  sin=_numbers(spec.get("sin", []), where, "sin", MAX_HARMONICS))
+    return Excitation.sine(require_real(spec.get("F0", PAPER_DEFAULTS["F0"]), where, "F0"), w0)
 
 
 def build_law(spec: dict, F0: float, where: str = "friction") -> FrictionLaw:
     """Friction law from a dict with ``law`` and its parameters; ``fr`` scales Fs (or Fd) by F0."""
     spec = dict(spec)
-    name = spec.pop("law", "coulomb")
-    if name not in LAWS:
-        raise FdlabInputError(f"{where}: unknown law {name!r}; allowed values are {', '.join(LAWS)}")
+    name = require_choice(spec.pop("law", "coulomb"), where, "law", tuple(LAWS))
     force_key = "Fs" if "Fs" in {f.name for f in dataclasses.fields(LAWS[name])} else "Fd"
+    for key in list(spec):
+        spec[key] = require_real(spec[key], where, key)
     if "fr" in spec:
         if force_key in spec:
             raise FdlabInputError(f"{where}: give fr (= {force_key}/F0) or {force_key} in N, not both")
-        fr = float(spec.pop("fr"))
-        if not (np.isfinite(fr) and fr >= 0):
-            raise FdlabInputError(f"{where}: fr = {fr!r} must be a finite number >= 0")
+        fr = require_physical("friction_ratio", spec.pop("fr"), where, "fr")
         spec[force_key] = fr * F0
         if name == "coulomb" and "gamma" in spec:
-            spec["Fd"] = float(spec.pop("gamma")) * spec["Fs"]
+            spec["Fd"] = spec.pop("gamma") * spec["Fs"]
     elif name == "coulomb" and "gamma" in spec:
         if "Fs" not in spec:
             raise FdlabInputError(f"{where}: gamma needs fr or Fs")
-        spec["Fd"] = float(spec.pop("gamma")) * float(spec["Fs"])
+        spec["Fd"] = spec.pop("gamma") * spec["Fs"]
     if force_key not in spec:
         raise FdlabInputError(f"{where}: law {name!r} needs fr (normalised) or {force_key} (N)")
-    return make_law(name, **{k: float(v) for k, v in spec.items()})
+    return make_law(name, **spec)
 
 
 def build_scene(scene: dict | None = None, excitation: dict | None = None,
                 friction: dict | None = None, where: str = "scene") -> Scene:
     """A :class:`Scene` from the three tables of a scene file (all optional but friction)."""
     scene = dict(scene or {})
-    unknown = sorted(set(scene) - _SCENE_KEYS)
-    if unknown:
-        raise FdlabInputError(f"{where}: unknown key(s) {', '.join(unknown)} in [scene]; allowed are m, k, c")
-    exc = build_excitation(dict(excitation or {}), where=f"{where} [excitation]")
+    require_keys(scene, f"{where} [scene]", _SCENE_KEYS)
+    values = {key: require_real(scene[key], f"{where} [scene]", key) for key in scene}
+    try:
+        exc = build_excitation(dict(excitation or {}), where=f"{where} [excitation]")
+    except FdlabInputError as exc_:
+        msg = str(exc_)
+        raise FdlabInputError(msg if msg.startswith(where) else f"{where}: {msg}") from None
     law = build_law(dict(friction or {"law": "coulomb", "fr": 0.5}), exc.amplitude, where=f"{where} [friction]")
-    return Scene(m=float(scene.get("m", PAPER_DEFAULTS["m"])), law=law, excitation=exc,
-                 k=scene.get("k"), c=scene.get("c"))
+    try:
+        return Scene(m=values.get("m", PAPER_DEFAULTS["m"]), law=law, excitation=exc,
+                     k=values.get("k"), c=values.get("c"))
+    except FdlabInputError as exc_:
+        raise FdlabInputError(f"{where}: {exc_}") from None
+
+
+def read_scene_tables(path: str | Path) -> tuple[dict, dict, dict]:
+    """The ``[scene]``, ``[excitation]`` and ``[friction]`` tables of a scene file.
+
+    An unknown table (a misspelled ``[excitaton]``, a ``rig.toml``), a top-level key or
+    a table that is not a table is an error naming it, never a silent run on defaults.
+    """
+    data = read_toml(path, "scene file")
+    require_keys(data, f"{path} (a scene file: tables [scene], [excitation], [friction])",
+                 SCENE_TABLES)
+    out = []
+    for name in SCENE_TABLES:
+        table = data.get(name, {})
+        if not isinstance(table, dict):
+            raise FdlabInputError(f"{path}: {name} must be a table [{name}], but got "
+                                  f"{type(table).__name__} instead")
+        out.append(dict(table))
+    return out[0], out[1], out[2]
 
 
 def load_scene(path: str | Path) -> Scene:
     """Read a scene TOML file (see the module docstring for the layout)."""
-    path = Path(path)
-    data = read_toml(path, "scene file")
-    unknown = sorted(set(data) - {"scene", "excitation", "friction"})
-    if unknown:
-        raise FdlabInputError(f"{path}: unknown table(s) {', '.join(unknown)}; allowed are [scene], [excitation], [friction]")
-    return build_scene(data.get("scene"), data.get("excitation"), data.get("friction"), where=str(path))
+    scene, exc, fric = read_scene_tables(path)
+    return build_scene(scene, exc, fric, where=str(path))
 
 
 def paper_scene(law: str = "coulomb", fr: float = 0.5, **params: float) -> Scene:

@@ -7,11 +7,11 @@ from pathlib import Path
 import click
 import numpy as np
 
+from fdlab.checks import require_choice
 from fdlab.cli.common import progress_bar, user_errors
 from fdlab.errors import FdlabInputError
 from fdlab.friction import LAWS
 from fdlab.jsontext import dumps
-from fdlab.tomlfile import read_toml
 
 # flag name -> law parameter name (SI); a flag the chosen law does not use is an error
 _LAW_FLAGS = {
@@ -53,13 +53,10 @@ def scene_options(func):
 
 def scene_builder(opts: dict, fr: float | None):
     """A function ``f_r -> Scene`` from the CLI flags (and the scene file they override)."""
-    from fdlab.scene import build_scene
+    from fdlab.scene import build_scene, read_scene_tables
 
-    data = read_toml(opts["scene_file"], "scene file") if opts.get("scene_file") else {}
     where = opts.get("scene_file") or "command line"
-    scene = dict(data.get("scene", {}))
-    exc = dict(data.get("excitation", {}))
-    fric = dict(data.get("friction", {}))
+    scene, exc, fric = read_scene_tables(opts["scene_file"]) if opts.get("scene_file") else ({}, {}, {})
     for key in ("m", "k", "c"):
         if opts.get(key) is not None:
             scene[key] = opts[key]
@@ -73,6 +70,7 @@ def scene_builder(opts: dict, fr: float | None):
             fric = {}
         fric["law"] = opts["law"]
     fric.setdefault("law", "coulomb")
+    require_choice(fric["law"], f"{where} [friction]", "law", tuple(LAWS))
     for flag, param in _LAW_FLAGS.items():
         if opts.get(flag) is not None:
             fric[param] = opts[flag]

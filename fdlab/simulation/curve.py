@@ -21,8 +21,19 @@ CURVE_COLUMNS = (
 )
 
 
+#: Most friction levels of one curve: 1e5 levels take hours (tens of ms each); a finer
+#: curve is several runs over parts of the range.
+MAX_LEVELS = 100_000
+
+
 def parse_range(text: str) -> np.ndarray:
-    """``START:STOP:COUNT`` (inclusive, like numpy.linspace) -> array of values."""
+    """``START:STOP:COUNT`` (inclusive, like numpy.linspace) -> array of values.
+
+    START and STOP are normalised friction forces (the range of ``friction_ratio`` in
+    :data:`fdlab.checks.PHYSICAL_RANGES`), COUNT a whole number from 1 to
+    :data:`MAX_LEVELS`; checked before any work.
+    """
+    from fdlab.checks import require_int, require_physical
     from fdlab.errors import FdlabInputError
 
     parts = text.split(":")
@@ -32,8 +43,14 @@ def parse_range(text: str) -> np.ndarray:
         start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
         raise FdlabInputError(f"--fr {text!r}: expected START:STOP:COUNT, e.g. 0.01:0.99:50") from None
-    if count < 1 or not (np.isfinite(start) and np.isfinite(stop)) or min(start, stop) < 0:
-        raise FdlabInputError(f"--fr {text!r}: need COUNT >= 1 and finite START, STOP >= 0")
+    where = f"--fr {text!r}"
+    start = require_physical("friction_ratio", start, where, "START")
+    stop = require_physical("friction_ratio", stop, where, "STOP")
+    try:
+        count = require_int(count, where, "COUNT", 1, MAX_LEVELS)
+    except FdlabInputError as exc:
+        raise FdlabInputError(f"{exc}; split a finer curve into several runs over parts of "
+                              "the range") from None
     return np.linspace(start, stop, count)
 
 

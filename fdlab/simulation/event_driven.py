@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fdlab.errors import FdlabConvergenceError
+from fdlab.simulation import budget
 from fdlab.simulation.phases import Phase, slip_until_rest, stick_phase
 from fdlab.simulation.roots import first_nonpositive
 
@@ -25,8 +26,15 @@ MAX_PHASES_PER_PERIOD = 2000
 
 
 def grid_step(scene: Scene) -> float:
-    """Grid step on which events are bracketed before they are located exactly."""
-    return scene.period / (64.0 * scene.excitation.n_harmonics)
+    """Grid step on which events are bracketed before they are located exactly: 64 per
+    period of the highest harmonic and, with a spring, of the natural frequency
+    ``sqrt(k/m)`` (a stiff spring's oscillation reverses the velocity between coarser
+    points: measured e_d 1 % off at w_n = 100 w0 on T/64). Normal scenes (``w_n <= w0``)
+    keep ``T / 64`` per harmonic."""
+    h = scene.period / (64.0 * scene.excitation.n_harmonics)
+    if scene.k is not None:
+        h = min(h, 2.0 * math.pi / (64.0 * math.sqrt(scene.k / scene.m)))
+    return h
 
 
 def integrate(scene: Scene, t0: float, x0: float, v0: float, t1: float, rtol: float = 1e-12,
@@ -70,6 +78,8 @@ def integrate(scene: Scene, t0: float, x0: float, v0: float, t1: float, rtol: fl
     sens: float | None = 1.0
     m, c = scene.m, scene.damping
     n = 0
+    # the DOP853 step budget of the numerical slip phases over [t0, t1]
+    steps_left = [int(budget.MAX_STEPS_PER_PERIOD * budget.periods(scene, t0, t1))]
     while t < t1:
         n += 1
         if n > MAX_PHASES_PER_PERIOD * max(1, int(np.ceil((t1 - t0) / scene.period))):
@@ -100,7 +110,7 @@ def integrate(scene: Scene, t0: float, x0: float, v0: float, t1: float, rtol: fl
             direction = 1 if applied > 0 else -1
         else:
             direction = 1 if v > 0 else -1
-        phase, x, v, _ = slip_until_rest(scene, t, x, v, direction, t1, rtol, h, xtol)
+        phase, x, v, _ = slip_until_rest(scene, t, x, v, direction, t1, rtol, h, xtol, steps_left)
         if sensitivity and sens:
             sens *= _slip_factor(scene, phase, m, c)
         if keep or sensitivity:

@@ -25,6 +25,7 @@ from fdlab.errors import FdlabConvergenceError, FdlabInputError
 from fdlab.harmonics import crossing_lag
 from fdlab.normalise import normalised_energy
 from fdlab.simulation import event_driven, smooth
+from fdlab.simulation.budget import TooStiffError
 from fdlab.simulation.phases import Phase
 from fdlab.simulation.quadrature import integrate_on
 from fdlab.simulation.shooting import ShootingResult, shoot
@@ -255,14 +256,30 @@ def _phase_energies(scene, phases: list[Phase]):
 # --------------------------------------------------------------------------- shooting
 
 
+#: A start state (or guess) lies within this many times the scene's scales
+#: F0/(m w0^2), F0/(m w0) (and Fs/sigma0): a steady motion is within a few of them (a
+#: lightly damped resonance within 1/zeta, zeta >= 1e-5 / 2 by the damper's range), and
+#: beyond 1e6 the period map's residual drowns in the rounding of the start itself
+#: (a start at 1e300 would give P(z) - z = 0 exactly: "converged" on nothing).
+START_LIMIT = 1e6
+
+
 def _start_state(scene, start) -> np.ndarray:
     n = 2 + scene.law.n_states
     if start is None:
         return np.zeros(n)
     z = np.zeros(n)
+    names = ("x", "v", "z")[:n]
     vals = np.asarray(start, dtype=float).ravel()
     if len(vals) > n or not np.all(np.isfinite(vals)):
-        raise FdlabInputError(f"start state: give up to {n} finite values (x, v{', z' if n > 2 else ''})")
+        raise FdlabInputError(f"start state: give up to {n} finite values ({', '.join(names)})")
+    scales = _scales(scene)
+    for name, val, scale, unit in zip(names, vals, scales, ("m", "m/s", "m"), strict=False):
+        lim = START_LIMIT * scale
+        if abs(val) > lim:
+            raise FdlabInputError(
+                f"start state: {name} = {val:g} {unit} lies beyond {START_LIMIT:g} times the "
+                f"scene's scale ({scale:.3g} {unit}); give a start within +-{lim:.3g} {unit}")
     z[: len(vals)] = vals
     return z
 
@@ -369,6 +386,8 @@ def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step, z_guess=None, di
     """
     try:
         half = _shoot_from_start(gmap, z0, scale, 0.5 * tol, max_iter, fd_step, z_guess, direct)
+    except TooStiffError:
+        raise  # the full period is as stiff
     except FdlabConvergenceError:
         return None  # Newton strayed where the integrator fails: the full period decides
     if not half.converged:
@@ -430,12 +449,53 @@ def _finish(scene, res, y0, rtol, method, tol) -> PeriodicSolution:
     else:
         regime = "continuous"
     fl = res.floquet
-    return PeriodicSolution(
+    sol = PeriodicSolution(
         scene=scene, state0=y0, converged=res.converged, residual=res.residual,
         iterations=res.iterations, floquet=fl, E_d=float(E), W_in=float(W), E_damper=float(C),
         drift=float(drift), regime=regime, stick_fraction=float(frac), method=used,
         message=res.message, _phases=phases, _dense=dense, _mirror=mirror,
     )
+    _check_energy(sol, rtol)
+    return sol
+
+
+#: Energy balance ``|W_in - E_d - E_damper|`` (relative, :attr:`PeriodicSolution.
+#: energy_mismatch`) that a converged solution must meet: closed-form slip phases are
+#: exact but for rounding (measured at most 3.5e-13 over the extreme-case grid and the
+#: spring/damper scenes up to k = 1e4 m w0^2, c = 1e6 m w0), so 1e-8; numerical
+#: integration carries an error of order rtol: measured at most 5.0e3 rtol (Stribeck,
+#: v_s = 1e-6 v0, DOP853 at 1e-12) and 3.1e3 rtol (switch, eta = 1e-6, BDF at 1e-10)
+#: over the extreme-case grid and the regularisation-bias sweeps, at most 53 rtol over
+#: the work-precision laws at rtol 1e-4 .. 1e-8 (every method), so 1e5 rtol, at least
+#: 1e-8 and at most 0.1 (a tenth of the input work missing is no solution at any rtol).
+ENERGY_TOL_EXACT = 1e-8
+ENERGY_TOL_PER_RTOL = 1e5
+ENERGY_TOL_MAX = 0.1
+
+
+def energy_tolerance(scene, rtol: float) -> float:
+    """The energy mismatch a converged solution of ``scene`` at ``rtol`` may have."""
+    if scene.law.set_valued and scene.law.constant_slip:
+        return ENERGY_TOL_EXACT
+    return min(max(ENERGY_TOL_EXACT, ENERGY_TOL_PER_RTOL * rtol), ENERGY_TOL_MAX)
+
+
+def _check_energy(sol: PeriodicSolution, rtol: float) -> None:
+    """A solution whose energy does not balance, or whose e_d is not finite, is not
+    converged, whatever the shooting residual says (a spring too weak for the closed
+    form once gave e_d 3.886 for 1.238 with a mismatch of -2.1, "converged")."""
+    if not sol.converged:
+        return
+    tol = energy_tolerance(sol.scene, rtol)
+    mismatch = sol.energy_mismatch
+    if not math.isfinite(sol.e_d):
+        sol.converged = False
+        sol.message = f"e_d = {sol.e_d} is not a finite number"
+    elif not abs(mismatch) <= tol:
+        sol.converged = False
+        sol.message = (f"the energy does not balance: W_in - E_d - E_damper = {mismatch:.3g} "
+                       f"of the input work, above {tol:.3g} (the integrator's accuracy); the "
+                       "scene is outside what the simulator resolves or needs a tighter rtol")
 
 
 #: A smooth law counts as sticking where |v| <= min(band, STICK_V * v0) and

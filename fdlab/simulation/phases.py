@@ -9,6 +9,7 @@ with dense output otherwise.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from fdlab.errors import FdlabInputError
 from fdlab.excitation import Excitation
+from fdlab.simulation import budget
 from fdlab.simulation.roots import first_nonpositive, newton_bracketed
 
 
@@ -39,6 +41,10 @@ class Phase:
         ``piece`` seconds.
     piece : float
         Longest quadrature piece of an analytic phase.
+    transient : float
+        Time constant of a fast decay from the phase start (``m / c`` of a strong
+        damper): the pieces are then also cut at ``t_start + transient 2^j``, so the
+        quadrature resolves the decay (0: none).
     """
 
     kind: str
@@ -48,6 +54,7 @@ class Phase:
     state: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
     breakpoints: np.ndarray | None = None
     piece: float = np.inf
+    transient: float = 0.0
 
     @property
     def duration(self) -> float:
@@ -61,6 +68,11 @@ class Phase:
         n = max(1, math.ceil(self.duration / self.piece)) if math.isfinite(self.piece) else 1
         pieces = self.t_start + (self.t_end - self.t_start) / n * np.arange(n + 1)
         pieces[-1] = self.t_end
+        if 0.0 < self.transient < pieces[1] - pieces[0]:
+            # a decay much faster than the pieces: cut geometrically from the start
+            k = math.ceil(math.log2((pieces[1] - pieces[0]) / self.transient))
+            graded = self.t_start + self.transient * 2.0 ** np.arange(k)
+            pieces = np.union1d(pieces, graded[graded < pieces[1]])
         return pieces
 
 
@@ -152,6 +164,8 @@ class LinearSlip:
     def _expm(self, tau):
         if self.q2 > 0:
             q = np.sqrt(self.q2)
+            if np.max(np.abs(q * np.asarray(tau)), initial=0.0) >= 1.0:
+                return self._expm_overdamped(np.asarray(tau, dtype=float), q)
             ch, shq = np.cosh(q * tau), np.sinh(q * tau) / q
         elif self.q2 < 0:
             w = np.sqrt(-self.q2)
@@ -161,6 +175,29 @@ class LinearSlip:
         em = np.exp(self.mu * tau)
         mu = self.mu
         return (em * (ch - mu * shq), em * shq, em * (-self.kk * shq), em * (ch + mu * shq))
+
+    def _expm_overdamped(self, tau, q):
+        """``expm(A tau)`` of an overdamped phase from the two real roots
+        ``r1 = mu + q = -kk / (q - mu)`` (written without cancellation) and ``r2 = mu - q``
+        of ``r^2 + cc r + kk``: ``e12 = (e^{r1 tau} - e^{r2 tau}) / (2q)``,
+        ``e11 = (r1 e^{r2 tau} - r2 e^{r1 tau}) / (2q)``, ``e22 = (r1 e^{r1 tau} - r2 e^{r2 tau}) / (2q)``.
+        ``cosh(q tau)`` alone would overflow (c/m of 1e3 w0 over a period) where
+        ``e^{mu tau}`` underflows; where ``q tau < 1`` the cosh form is kept (no
+        cancellation in ``e12`` there)."""
+        mu = self.mu
+        r1, r2 = -self.kk / (q - mu), mu - q
+        a, b = np.exp(r1 * tau), np.exp(r2 * tau)
+        e12 = (a - b) / (2.0 * q)
+        e11 = (r1 * b - r2 * a) / (2.0 * q)
+        e22 = (r1 * a - r2 * b) / (2.0 * q)
+        small = np.abs(q * tau) < 1.0
+        if np.any(small):
+            em = np.exp(mu * tau[small])
+            ch, shq = np.cosh(q * tau[small]), np.sinh(q * tau[small]) / q
+            e11[small] = em * (ch - mu * shq)
+            e12[small] = em * shq
+            e22[small] = em * (ch + mu * shq)
+        return e11, e12, -self.kk * e12, e22
 
     def velocity(self, t):
         return self(t)[1]
@@ -281,9 +318,13 @@ class NumericSlip:
     tolerance.
     """
 
-    def __init__(self, scene, t0: float, x0: float, v0: float, direction: int, rtol: float):
+    def __init__(self, scene, t0: float, x0: float, v0: float, direction: int, rtol: float,
+                 max_steps: int = budget.MAX_STEPS_PER_PERIOD):
         self.scene, self.t0, self.x0, self.v0, self.s = scene, t0, x0, v0, float(direction)
         self.rtol = rtol
+        #: accepted steps this phase may take (its share of the period's budget)
+        self.max_steps = max(int(max_steps), 1)
+        self.n_steps = 0
         law, exc = scene.law, scene.excitation
         m, k, c = scene.m, scene.stiffness, scene.damping
         s = self.s
@@ -299,7 +340,8 @@ class NumericSlip:
     def _solver(self, t, y):
         from scipy.integrate import ode
 
-        r = ode(self.rhs_scaled).set_integrator("dop853", rtol=self.rtol, atol=self.atol, nsteps=10**6)
+        r = ode(self.rhs_scaled).set_integrator("dop853", rtol=self.rtol, atol=self.atol,
+                                                nsteps=self.max_steps)
         r.set_initial_value([a / b for a, b in zip(y, self._scale, strict=True)], t)
         return r
 
@@ -307,7 +349,15 @@ class NumericSlip:
         return [a * b for a, b in zip(yh, self._scale, strict=True)]
 
     def _integrate(self, r, t: float) -> list:
-        r.integrate(t)
+        with warnings.catch_warnings():  # scipy warns on stderr; the error says it
+            warnings.simplefilter("ignore", UserWarning)
+            r.integrate(t)
+        code = r.get_return_code()
+        if not r.successful() and code in (-2, -3, -4):
+            # -2: more than max_steps steps, -3: the step size underflows, -4: stiff
+            raise self._too_stiff(None if code == -2 else
+                                  "makes DOP853's step size underflow" if code == -3 else
+                                  "is stiff for DOP853")
         if not r.successful():
             from fdlab.errors import FdlabConvergenceError
 
@@ -317,6 +367,10 @@ class NumericSlip:
                 f"far below the motion's (v_s / v0 = {getattr(self.scene.law, 'vs', float('nan')) / self.scene.v0:.3g})"
             )
         return self._unscale(r.y)
+
+    def _too_stiff(self, why: str | None = None):
+        return budget.too_stiff(self.scene, budget.MAX_STEPS_PER_PERIOD, "DOP853 steps",
+                                f"slip phase from t = {self.t0:.6g} s, rtol {self.rtol:g}", why)
 
     def rhs(self, t: float, y) -> list:
         """Physical time derivative of the physical state."""
@@ -332,11 +386,16 @@ class NumericSlip:
             steps.append((t, y.tolist()))
             if t > self.t0 and s * y[1] <= 0:
                 return -1
+            if len(steps) > self.max_steps:
+                return -1  # out of budget: refused below
             return 0
 
         r = self._solver(self.t0, self.y_end)
         r.set_solout(solout)
         y_stop = self._integrate(r, t_end)
+        self.n_steps = len(steps)
+        if len(steps) > self.max_steps:
+            raise self._too_stiff()
         t_last, y_last = steps[-1]
         if not (t_last > self.t0 and s * y_last[1] <= 0):
             self.t_end, self.y_end = t_end, y_stop
@@ -422,8 +481,12 @@ class NumericSlip:
 
 
 def slip_until_rest(scene, t0: float, x0: float, v0: float, direction: int, t_end: float,
-                    rtol: float, grid_step: float, xtol: float):
+                    rtol: float, grid_step: float, xtol: float,
+                    steps_left: list[int] | None = None):
     """One slip phase from ``t0`` until the velocity returns to zero or ``t_end``.
+
+    ``steps_left`` (a one-element list) is the DOP853 step budget left to the numerical
+    slip phases of this integration; the phase's steps are taken off it.
 
     Returns ``(phase, x_end, v_end, stopped_by_event)``.
     """
@@ -437,9 +500,17 @@ def slip_until_rest(scene, t0: float, x0: float, v0: float, direction: int, t_en
         x1, v1 = traj.state_at(t1)
         # quadrature pieces of T/4 per harmonic: 12 Gauss-Legendre nodes integrate the
         # analytic integrands there to rounding ((pi/2)^24 / 24! ~ 1e-19)
-        phase = Phase("slip", t0, t1, direction, traj, piece=16 * grid_step)
+        # a damper stronger than the pieces (c/m above 1/piece) decays within the first
+        transient = scene.m / scene.damping if scene.damping else 0.0
+        phase = Phase("slip", t0, t1, direction, traj, piece=16 * grid_step, transient=transient)
         return phase, x1, (0.0 if stop else v1), stop
-    traj = NumericSlip(scene, t0, x0, v0, direction, rtol)
+    left = budget.MAX_STEPS_PER_PERIOD if steps_left is None else steps_left[0]
+    if left <= 0:
+        raise budget.too_stiff(scene, budget.MAX_STEPS_PER_PERIOD, "DOP853 steps",
+                               f"slip phases up to t = {t0:.6g} s, rtol {rtol:g}")
+    traj = NumericSlip(scene, t0, x0, v0, direction, rtol, max_steps=left)
     stop = traj.run(t_end, xtol)
+    if steps_left is not None:
+        steps_left[0] -= traj.n_steps
     phase = Phase("slip", traj.t0, traj.t_end, direction, traj, piece=16 * grid_step)
     return phase, float(traj.y_end[0]), (0.0 if stop else float(traj.y_end[1])), stop

@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 
 from fdlab.errors import FdlabConvergenceError
 from fdlab.friction import LuGre, Switch
+from fdlab.simulation import budget
 from fdlab.simulation.event_driven import grid_step
 
 #: Default solver per smooth law, from measured error against time (issue 6 note,
@@ -155,9 +156,18 @@ def atol_vector(scene, rtol: float, energies: bool) -> np.ndarray:
     return np.array(tol)
 
 
+class _OutOfBudget(Exception):
+    """Raised inside the right-hand side once the work budget is spent (it propagates
+    through solve_ivp, LSODA's Fortran included)."""
+
+
 def integrate_smooth(scene, t0: float, y0: np.ndarray, t1: float, rtol: float = 1e-9,
                      method: str = DEFAULT_METHOD, energies: bool = False, dense: bool = False):
-    """Integrate a smooth-law scene from ``t0`` to ``t1``; returns the solve_ivp result."""
+    """Integrate a smooth-law scene from ``t0`` to ``t1``; returns the solve_ivp result.
+
+    At most :data:`fdlab.simulation.budget.MAX_RHS_PER_PERIOD` right-hand-side evaluations
+    per period; past them a "too stiff" :class:`~fdlab.errors.FdlabConvergenceError`.
+    """
     rhs, jac = make_rhs(scene, energies)
     y0 = np.asarray(y0, dtype=float)
     if energies:
@@ -169,8 +179,22 @@ def integrate_smooth(scene, t0: float, y0: np.ndarray, t1: float, rtol: float = 
         # break-away window near the force peak (e_d = 0 or half of it at f_r >= 0.85):
         # steps are capped at the event grid of the set-valued laws, T / 64 per harmonic
         kw["max_step"] = grid_step(scene)
-    sol = solve_ivp(rhs, (t0, t1), y0, method=method, rtol=rtol,
-                    atol=atol_vector(scene, rtol, energies), dense_output=dense, **kw)
+    limit = int(budget.MAX_RHS_PER_PERIOD * budget.periods(scene, t0, t1))
+    count = 0
+
+    def counted(t, y):
+        nonlocal count
+        count += 1
+        if count > limit:
+            raise _OutOfBudget
+        return rhs(t, y)
+
+    try:
+        sol = solve_ivp(counted, (t0, t1), y0, method=method, rtol=rtol,
+                        atol=atol_vector(scene, rtol, energies), dense_output=dense, **kw)
+    except _OutOfBudget:
+        raise budget.too_stiff(scene, budget.MAX_RHS_PER_PERIOD, "right-hand-side evaluations",
+                               f"{method}, rtol {rtol:g}") from None
     if sol.status != 0:
         raise FdlabConvergenceError(f"smooth integration ({method}) failed: {sol.message}")
     return sol
