@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,11 @@ from fdlab.ingest import ingest
 from fdlab.synth.generate import generate_campaign, plan_campaign
 from fdlab.synth.scene_file import load_scene, parse_scene
 from fdlab.theory import F_OPT, THRESHOLD
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 SMALL = Path(__file__).resolve().parents[1] / "synthetic" / "small.toml"
 
@@ -109,7 +115,7 @@ def test_same_seed_gives_byte_identical_campaigns(tmp_path):
 def test_eu_off_channel_gets_its_sensitivity_in_rig_toml(tmp_path):
     generate_campaign(parse_scene(TINY), tmp_path / "c")
     text = (tmp_path / "c" / "rig.toml").read_text()
-    assert 'acceleration = { value = 98.0665, unit = "m/s^2" }' in text
+    assert tomllib.loads(text)["sensitivity"] == {"acceleration": {"value": 98.0665, "unit": "m/s^2"}}
     report = ingest(tmp_path / "c", tmp_path / "run.h5", strict=True)
     assert report.ok and report.n_records == 6
 

@@ -187,22 +187,19 @@ def render_record(scene: SynthScene, rec: PlannedRecord, sol, seed: int, folder:
 
 
 def rig_toml_text(scene: SynthScene, seed: int) -> str:
-    """The campaign's ``rig.toml`` (``docs/campaign-format.md`` section 4)."""
-    lines = [
-        f"# Synthetic campaign {scene.name!r} written by fdlab {__version__} "
-        f"(fdlab synth, seed {seed}); ground truth in {TRUTH_FILE}.",
-        "[rig]",
-        f"sledge_mass_kg = {_format_number(scene.rig.sledge_mass)}",
-        "",
-        "[channels]",
-    ]
-    lines += [f'{s.role} = "{s.label}"' for s in scene.sensors]
+    """The campaign's ``rig.toml`` (the campaign format's rig file), written with tomli-w
+    so that any channel label (quotes, backslashes) is quoted correctly."""
+    import tomli_w
+
+    doc: dict = {"rig": {"sledge_mass_kg": float(scene.rig.sledge_mass)},
+                 "channels": {s.role: s.label for s in scene.sensors}}
     eu_off = [s for s in scene.sensors if not s.eu_on]
     if eu_off:
-        lines += ["", "[sensitivity]"]
-        lines += [f'{s.role} = {{ value = {_format_number(s.sensitivity)}, unit = "{s.unit}" }}'
-                  for s in eu_off]
-    return "\n".join(lines) + "\n"
+        doc["sensitivity"] = {s.role: {"value": float(s.sensitivity), "unit": s.unit}
+                              for s in eu_off}
+    header = (f"# Synthetic campaign {scene.name!r} written by fdlab {__version__} "
+              f"(fdlab synth, seed {seed}); ground truth in {TRUTH_FILE}.\n")
+    return header + tomli_w.dumps(doc)
 
 
 def _csv_text(rows: list[dict], columns: tuple[str, ...]) -> str:

@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from fdlab.campaign import MIN_PERIODS  # the paper's periods per drive level (synthetic records)
+from fdlab.checks import require_physical
 from fdlab.errors import FdlabInputError
 from fdlab.friction import LAWS, FrictionLaw
 from fdlab.scene import build_law
@@ -114,6 +115,8 @@ SENSOR_DEFAULTS: dict[str, dict[str, Any]] = {
                          drift=2e-5, hum=0.0),
 }
 
+#: Most records of one campaign: 1e5 records are hours of simulation and gigabytes.
+MAX_RECORDS = 100_000
 _TABLES = ("campaign", "rig", "acquisition", "channels", "friction", "sweep", "series")
 _SERIES_NAME = re.compile(r"^[A-Za-z0-9-]{1,8}$")
 
@@ -256,9 +259,10 @@ def _sensors(path: Path, doc: dict) -> tuple[Sensor, ...]:
         if labels.count(s.label) > 1:
             raise _fail(path, f"[channels.{s.role}]", f"label {s.label!r} is used twice; "
                         "give each channel its own label")
-        if not (0 < len(s.label) < 20 and "~" not in s.label):
-            raise _fail(path, f"[channels.{s.role}]", f"label {s.label!r}: 1 to 19 characters, "
-                        "no '~'")
+        if not (0 < len(s.label) < 20 and "~" not in s.label and s.label.isprintable()
+                and s.label.isascii()):
+            raise _fail(path, f"[channels.{s.role}]", f"label {s.label!r}: 1 to 19 printable "
+                        "ASCII characters (SigLab's ChanLabel), no '~'")
     return tuple(sensors)
 
 
@@ -294,13 +298,15 @@ def _series(path: Path, doc: dict) -> tuple[Series, ...]:
                 isinstance(f, (int, float)) and not isinstance(f, bool) and math.isfinite(f)
                 and f > 0 for f in freqs)):
             raise _fail(path, where, f"frequencies_hz = {freqs!r}: give a list of numbers > 0")
+        for f in freqs:
+            require_physical("excitation_hz", f, f"{path}: {where}", "frequencies_hz")
         if len(set(freqs)) != len(freqs):
             raise _fail(path, where, f"frequencies_hz = {freqs!r} repeats a frequency")
         if "fr" in entry:
             raise _fail(path, where, "fr: give the static friction force Fs in N")
         spec = {**friction, **entry}
         law_name = spec.get("law", "coulomb")
-        if law_name in LAWS and "Fs" not in {f.name for f in fields(LAWS[law_name])}:
+        if isinstance(law_name, str) and law_name in LAWS and "Fs" not in {f.name for f in fields(LAWS[law_name])}:
             spec["Fd"] = spec.pop("Fs")  # laws with Fs = Fd name their force Fd
         try:
             law = build_law(spec, math.nan, where=f"{path}: {where}")
@@ -328,8 +334,7 @@ def parse_scene(doc: dict, path: str | Path = "<scene>") -> SynthScene:
     if camp["mat_version"] not in (1, 2):
         raise _fail(path, "[campaign]", f"mat_version = {camp['mat_version']}: allowed values "
                     "are 1 and 2")
-    if camp["record_interval_s"] <= 0:
-        raise _fail(path, "[campaign]", "record_interval_s must be > 0")
+    require_physical("record_interval_s", camp["record_interval_s"], f"{path}: [campaign]")
     if camp["seed"] < 0:
         raise _fail(path, "[campaign]", "seed must be >= 0")
     rig_keys = _scalars(path, doc, "rig")
@@ -356,6 +361,11 @@ def parse_scene(doc: dict, path: str | Path = "<scene>") -> SynthScene:
         if not any(s.role == role for s in sensors):  # pragma: no cover - always present
             raise _fail(path, "[channels]", f"{role} is required")
     series = _series(path, doc)
+    n_records = sum(2 * sweep.levels * len(s.frequencies) for s in series)
+    if n_records > MAX_RECORDS:
+        raise _fail(path, "[[series]]", (
+            f"{n_records} records (2 x {sweep.levels} levels per frequency), more than the "
+            f"{MAX_RECORDS} a campaign may have; split it into several scene files"))
     for s in series:
         for f in s.frequencies:
             periods = acq.duration() * f
@@ -364,10 +374,23 @@ def parse_scene(doc: dict, path: str | Path = "<scene>") -> SynthScene:
                     f"at {f:g} Hz a record of {acq.frame_length} samples at "
                     f"{acq.sample_rate:g} Hz holds {periods:.1f} periods, fewer than "
                     f"{MIN_PERIODS}; raise frame_length or the decimation"))
+            w2m = rig.moving_mass * (2.0 * math.pi * f) ** 2
+            if rig.spring and not rig.damping and math.isclose(rig.spring, w2m, rel_tol=1e-9):
+                raise _fail(path, f"[[series]] {s.name} at {f:g} Hz", (
+                    f"undamped resonance: spring_n_per_m = {rig.spring:g} is (m_s + m_a) w^2 "
+                    "with no damping; give back_emf_damping_ns_per_m or "
+                    "bearing_damping_ns_per_m > 0, or another frequency"))
             try:
-                sweep.drive_levels(s.law.static_force, f, rig)  # raises on a bad level set
+                volts = sweep.drive_levels(s.law.static_force, f, rig)  # raises on a bad set
+                for v in (volts[0], volts[-1]):  # the simulator's ranges, before any work
+                    rig.scene(float(v), f, s.law)
             except FdlabInputError as exc:
-                raise _fail(path, f"[[series]] {s.name}", str(exc)) from None
+                raise _fail(path, f"[[series]] {s.name} at {f:g} Hz", str(exc)) from None
+    last = camp["record_interval_s"] * max(n_records - 1, 0)
+    if last > (_dt.datetime.max - camp["start"]).total_seconds():
+        raise _fail(path, "[campaign]", (
+            f"start = {camp['start']} plus {n_records - 1} x record_interval_s = "
+            f"{camp['record_interval_s']:g} s passes the year 9999; give a shorter interval"))
     return SynthScene(
         path=path, name=camp["name"] or path.stem, seed=camp["seed"], start=camp["start"],
         record_interval_s=camp["record_interval_s"], txt_every=camp["txt_every"],

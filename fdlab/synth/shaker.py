@@ -124,7 +124,12 @@ class Rig:
     def gain(self, f: float) -> float:
         """``G(f)`` [N/V] of amplifier and shaker (see the module docstring)."""
         r = f / self.gain_resonance_hz
-        return self.coil_gain / math.hypot(1.0 - r * r, 2.0 * self.gain_damping * r)
+        den = math.hypot(1.0 - r * r, 2.0 * self.gain_damping * r)
+        if not den > 0:
+            raise FdlabInputError(
+                f"rig: the shaker's gain is infinite at {f:g} Hz = gain_resonance_hz with "
+                "gain_damping = 0; give gain_damping > 0 or another frequency")
+        return self.coil_gain / den
 
     def linear_slope(self, f: float) -> float:
         """``H(f)`` [N/V]: force-cell amplitude per drive volt for a friction-free sledge."""

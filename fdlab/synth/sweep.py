@@ -24,6 +24,11 @@ from fdlab.synth.shaker import Rig
 from fdlab.theory import F_OPT, THRESHOLD
 
 
+#: Most drive levels per direction: an operator's sweep has tens; 1000 levels at two
+#: directions is 2000 records per frequency.
+MAX_LEVELS = 1000
+
+
 @dataclass(frozen=True)
 class Sweep:
     """Drive levels of one frequency, in normalised friction force of the Coulomb theory.
@@ -48,8 +53,9 @@ class Sweep:
     resolution_v: float = 0.001
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.levels, int) and self.levels >= 3):
-            raise FdlabInputError(f"sweep: levels = {self.levels!r}: give an integer >= 3")
+        if not (isinstance(self.levels, int) and 3 <= self.levels <= MAX_LEVELS):
+            raise FdlabInputError(f"sweep: levels = {self.levels!r}: give an integer from 3 "
+                                  f"to {MAX_LEVELS}")
         if not (math.isfinite(self.fr_high) and THRESHOLD < self.fr_high < 1.5):
             raise FdlabInputError(
                 f"sweep: fr_high = {self.fr_high!r} must lie above the stick-slip threshold "

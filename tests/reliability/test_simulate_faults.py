@@ -258,8 +258,12 @@ def test_normal_scenes_stay_within_the_budget(monkeypatch):
     ("-1:0.5:5", "START"),
     ("0.1:1e300:5", "STOP"),
 ])
-def test_curve_counts_are_bounded_before_any_work(tmp_path, spec, named):
-    t = time.perf_counter()
+def test_curve_counts_are_bounded_before_any_work(tmp_path, monkeypatch, spec, named):
+    import fdlab.simulation.curve as curve
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("a level was simulated before the range was checked")
+
+    monkeypatch.setattr(curve, "find_periodic_solution", no_work)
     run(["curve", "--fr", spec, "-o", str(tmp_path / "c.csv"), "--no-progress"], named)
-    assert time.perf_counter() - t < 5
     assert not (tmp_path / "c.csv").exists()
