@@ -66,6 +66,9 @@ PHYSICAL_RANGES: dict[str, tuple[float, float, str, str]] = {
     "damper_ratio": (1e-5, 1e6, "", "a damper the simulator resolves; omit c for none"),
     # Fs/F0: 1e6 is a mass that never moves
     "friction_ratio": (0.0, 1e6, "", "a normalised friction force Fs/F0"),
+    # the simulator's integrator tolerance: below 1e-14 it is under the rounding of the
+    # states (DOP853 and solve_ivp refuse or crawl), above 1e-2 no digit of e_d is right
+    "rtol": (1e-14, 1e-2, "", "an integrator tolerance"),
     # fdlab synth: the time between two records of a campaign; over 11 days is no sweep
     "record_interval_s": (1e-3, 1e6, "s", "a time between two records"),
 }

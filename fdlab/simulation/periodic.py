@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from fdlab.checks import require_physical
 from fdlab.errors import FdlabConvergenceError, FdlabInputError
 from fdlab.harmonics import crossing_lag
 from fdlab.normalise import normalised_energy
@@ -590,6 +591,7 @@ def find_periodic_solution(
         )
     if rtol is None:
         rtol = 1e-12 if set_valued else smooth.default_rtol(scene.law, method)
+    rtol = require_physical("rtol", rtol, "solver options")
     # the period map is only as exact as its integrator: closed-form slip phases are exact
     # to rounding; numerical slip phases (DOP853) and smooth laws (Radau) carry an error
     # of order rtol per step, which sets the floor of the shooting residual

@@ -23,7 +23,6 @@ from fdlab.errors import FdlabInputError
 from fdlab.synth.shaker import Rig
 from fdlab.theory import F_OPT, THRESHOLD
 
-
 #: Most drive levels per direction: an operator's sweep has tens; 1000 levels at two
 #: directions is 2000 records per frequency.
 MAX_LEVELS = 1000

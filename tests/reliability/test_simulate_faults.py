@@ -267,3 +267,9 @@ def test_curve_counts_are_bounded_before_any_work(tmp_path, monkeypatch, spec, n
     monkeypatch.setattr(curve, "find_periodic_solution", no_work)
     run(["curve", "--fr", spec, "-o", str(tmp_path / "c.csv"), "--no-progress"], named)
     assert not (tmp_path / "c.csv").exists()
+
+
+@pytest.mark.parametrize("law", ["coulomb", "stribeck", "arctan"])
+@pytest.mark.parametrize("rtol", ["0", "-1", "nan", "1e-300", "1"])
+def test_absurd_rtol_is_refused(law, rtol):
+    run(["simulate", "--law", law, f"--rtol={rtol}"], "rtol")
