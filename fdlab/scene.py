@@ -38,7 +38,6 @@ import numpy as np
 
 from fdlab.checks import (
     PHYSICAL_RANGES,
-    require_choice,
     require_keys,
     require_physical,
     require_range,
@@ -211,7 +210,9 @@ def build_excitation(spec: dict, where: str = "excitation") -> Excitation:
 def build_law(spec: dict, F0: float, where: str = "friction") -> FrictionLaw:
     """Friction law from a dict with ``law`` and its parameters; ``fr`` scales Fs (or Fd) by F0."""
     spec = dict(spec)
-    name = require_choice(spec.pop("law", "coulomb"), where, "law", tuple(LAWS))
+    name = spec.pop("law", "coulomb")
+    if not (isinstance(name, str) and name in LAWS):
+        raise FdlabInputError(f"{where}: unknown law {name!r}; allowed values are {', '.join(LAWS)}")
     force_key = "Fs" if "Fs" in {f.name for f in dataclasses.fields(LAWS[name])} else "Fd"
     for key in list(spec):
         spec[key] = require_real(spec[key], where, key)
