@@ -154,6 +154,18 @@ def _types(kinds: type | tuple[tuple[str, type], ...]) -> tuple:
     return dtype, h5t.py_create(dtype, logical=True), h5t.py_create(dtype)
 
 
+@functools.cache
+def _compound_types(names: tuple[str, ...], kinds: tuple[type, ...]) -> tuple:
+    """:func:`_types` of a compound, cached by its field names and value types."""
+    return _types(tuple(zip(names, kinds)))
+
+
+@functools.cache
+def _space(shape: tuple[int, ...]) -> h5s.SpaceID:
+    """A simple dataspace of ``shape``, created once (HDF5 copies it into each dataset)."""
+    return h5s.create_simple(shape)
+
+
 def _attr_array(value) -> tuple[np.ndarray, h5t.TypeID, h5t.TypeID]:
     """The value of one attribute with its HDF5 file and memory types.
 
@@ -161,8 +173,9 @@ def _attr_array(value) -> tuple[np.ndarray, h5t.TypeID, h5t.TypeID]:
     a struct in MATLAB), one HDF5 object where separate attributes would cost one each.
     """
     if isinstance(value, dict):
-        dtype, ftype, mtype = _types(tuple((k, type(v)) for k, v in value.items()))
-        return np.array(tuple(value.values()), dtype=dtype), ftype, mtype
+        values = tuple(value.values())
+        dtype, ftype, mtype = _compound_types(tuple(value), tuple(map(type, values)))
+        return np.array(values, dtype=dtype), ftype, mtype
     dtype, ftype, mtype = _types(type(value))
     return np.array(value, dtype=dtype), ftype, mtype
 
@@ -208,7 +221,7 @@ def _put_channel(group: ObjectID, node: dict, name: str, ch: Channel) -> None:
     # float64 samples while they cost write and read time (scripts/bench_ingest.py).
     # Low-level create + one write: group.create_dataset costs twice as much in Python.
     data = np.ascontiguousarray(ch.data, dtype=np.float64)
-    ds = h5d.create(group, name.encode(), _F64, h5s.create_simple(data.shape), lcpl=_LCPL)
+    ds = h5d.create(group, name.encode(), _F64, _space(data.shape), lcpl=_LCPL)
     ds.write(h5s.ALL, h5s.ALL, data)
     node["datasets"][name] = {"dtype": "float64", "shape": list(data.shape),
                               "attrs": _set_attrs(ds, _channel_attrs(ch))}
