@@ -157,7 +157,7 @@ def _types(kinds: type | tuple[tuple[str, type], ...]) -> tuple:
 @functools.cache
 def _compound_types(names: tuple[str, ...], kinds: tuple[type, ...]) -> tuple:
     """:func:`_types` of a compound, cached by its field names and value types."""
-    return _types(tuple(zip(names, kinds)))
+    return _types(tuple(zip(names, kinds, strict=True)))
 
 
 @functools.cache
