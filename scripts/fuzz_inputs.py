@@ -1839,7 +1839,8 @@ def gen_cli(rng: random.Random) -> list[Case]:
             argv = ["simulate", "--law", law, f"--{flag}", v, "--json"]
             out.append(Case("cli", f"cli:simulate --law {law} --{flag} {v}", "cli", "m_none",
                             argv=(tuple(argv),), expect="refuse" if v in refuse else "any",
-                            names=(f"--{flag}", f"{flag} =", f"{flag}="), expected_records=None))
+                            names=(f"--{flag}", f"{flag} =", f"{flag}=", f" {flag} must"),
+                            expected_records=None))
     for start in ("1e300,1e300", "nan,0", "0,inf", "1,2,3", "abc", "", "1e-300,-1e-300"):
         out.append(Case("cli", f"cli:simulate --start {start!r}", "cli", "m_none",
                         argv=(("simulate", "--start", start, "--json"),),
