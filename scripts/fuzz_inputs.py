@@ -287,8 +287,12 @@ def process_problems(out_dir: Path) -> list[str]:
                 except ValueError:
                     v = math.nan
                 if not math.isfinite(v):
-                    # f_r on its own: it is NaN when a sweep's threshold is not found,
-                    # a separate finding from a non-finite F0/E_d/e_d
+                    # f_r is undefined, by design, in a sweep without a visible transition
+                    # (Eq. 21 needs F0|threshold; the paper's Fig. 10d): the row then says
+                    # so in f_r_scaling = "unscaled" and the report names the sweep. Only
+                    # an f_r that is NaN without that reason is a finding
+                    if col == "f_r" and row.get("f_r_scaling") == "unscaled":
+                        continue
                     cid = "ok-nan-f_r" if col == "f_r" else "ok-nonfinite"
                     probs.append(f"{cid}: {row.get('file')} {col}={row.get(col)!r} with status ok")
                 elif col in ("F0_N", "Ed_J") and v <= 0:
