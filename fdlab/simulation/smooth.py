@@ -12,6 +12,8 @@ State vector: ``[x, v]`` plus ``z`` for LuGre, and in energy runs
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -190,11 +192,18 @@ def integrate_smooth(scene, t0: float, y0: np.ndarray, t1: float, rtol: float = 
         return rhs(t, y)
 
     try:
-        sol = solve_ivp(counted, (t0, t1), y0, method=method, rtol=rtol,
-                        atol=atol_vector(scene, rtol, energies), dense_output=dense, **kw)
+        with warnings.catch_warnings():  # LSODA's and numpy's warnings: the error says it
+            warnings.simplefilter("ignore")
+            sol = solve_ivp(counted, (t0, t1), y0, method=method, rtol=rtol,
+                            atol=atol_vector(scene, rtol, energies), dense_output=dense, **kw)
     except _OutOfBudget:
         raise budget.too_stiff(scene, budget.MAX_RHS_PER_PERIOD, "right-hand-side evaluations",
                                f"{method}, rtol {rtol:g}") from None
+    except (ValueError, FloatingPointError, ZeroDivisionError, OverflowError) as exc:
+        # the state overflowed (a law parameter of 1e300): no solution to report
+        raise budget.too_stiff(scene, budget.MAX_RHS_PER_PERIOD, "right-hand-side evaluations",
+                               f"{method}, rtol {rtol:g}",
+                               f"overflows the integration ({exc})") from None
     if sol.status != 0:
         raise FdlabConvergenceError(f"smooth integration ({method}) failed: {sol.message}")
     return sol

@@ -273,3 +273,18 @@ def test_curve_counts_are_bounded_before_any_work(tmp_path, monkeypatch, spec, n
 @pytest.mark.parametrize("rtol", ["0", "-1", "nan", "1e-300", "1"])
 def test_absurd_rtol_is_refused(law, rtol):
     run(["simulate", "--law", law, f"--rtol={rtol}"], "rtol")
+
+
+@pytest.mark.parametrize("args", [["--law", "lugre", "--sigma0", "1e300"],
+                                  ["--law", "viscous", "--eta", "1e-300"]])
+def test_overflowing_law_parameter_is_one_line(args):
+    # sigma0 = 1e300 gave "ValueError: array must not contain infs or NaNs"; eta = 1e-300
+    # added LSODA's warnings on stderr (checked in a subprocess, where they would show)
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "fdlab", "simulate", *args],
+                          capture_output=True, text=True, timeout=300)
+    lines = (proc.stdout + proc.stderr).strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1, lines
+    assert lines[0].startswith("Error: ") and ("too stiff" in lines[0] or "LSODA" in lines[0]), lines
