@@ -201,15 +201,24 @@ def _alive(pid: int) -> bool:
     return True
 
 
+#: the temporary output folders this process made (output_folder): nothing stale can be
+#: in them, and synth writes hundreds of records into one, so listing it for each record
+#: would cost O(n^2)
+_fresh: set[Path] = set()
+
+
 def clean_stale(target: str | os.PathLike) -> list[Path]:
     """Remove the temporaries that a killed writer of ``target`` left beside it.
 
     Only names of fdlab's own pattern (``.NAME.PID-XXXXXXXX.tmp|tmpdir|old``) whose PID
     is no longer running are touched; each removal is logged. A left-over ``.old`` folder
     (a swap interrupted between its two renames) is put back when the target is missing.
+    The temporary output folders of this process are skipped (nothing stale in them).
     """
     target = Path(target)
     removed: list[Path] = []
+    if target.parent in _fresh:
+        return removed
     try:
         entries = list(target.parent.iterdir())
     except OSError:
@@ -529,6 +538,7 @@ def output_folder(target: str | os.PathLike, writer: str, *, inputs: Iterable = 
             with _as_output_errors(target):
                 os.mkdir(tmp, 0o700)
                 os.chmod(tmp, dir_mode())
+            _fresh.add(tmp)
             try:
                 yield tmp
             except FdlabOutputError as exc:  # name the output folder, not the temporary
@@ -545,6 +555,7 @@ def output_folder(target: str | os.PathLike, writer: str, *, inputs: Iterable = 
                     json.dump(doc, fh, indent=1)
                 _swap_in(tmp, target)
         finally:
+            _fresh.discard(tmp)
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
 
@@ -567,16 +578,8 @@ def _swap_in(new: Path, target: Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
-def make_dirs(path: str | os.PathLike) -> Path:
-    """``mkdir -p`` inside a temporary output folder, with the umask's permissions."""
-    path = Path(path)
-    with _as_output_errors(path):
-        path.mkdir(parents=True, exist_ok=True)
-    return path
-
-
 __all__ = [
     "CAMPAIGN_FILES", "MARKER", "OutputLock", "atomic_path", "check_replaceable",
     "check_free_space", "check_target", "check_write_failures", "clean_stale", "hdf5_broken", "dir_mode", "file_mode", "file_set", "is_campaign_folder",
-    "make_dirs", "output_folder", "read_marker", "write_error", "write_text_atomic",
+    "output_folder", "read_marker", "write_error", "write_text_atomic",
 ]

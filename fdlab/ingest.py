@@ -100,9 +100,6 @@ def ingest(
     if output.is_dir():
         raise FdlabInputError(f"{output}: is a folder; -o names the run file to write, e.g. {output / 'run.h5'}")
     out_dir = output.parent.resolve()
-    if out_dir == src or src in out_dir.parents:
-        raise FdlabInputError(f"{output}: the run file would be written inside the campaign "
-                              f"folder {src}, which fdlab never writes to; choose another -o")
     check_target(output, [campaign.folder / row.file for row in campaign.present]
                  + [campaign.rig.path], what="run file")
     if not out_dir.is_dir():
