@@ -168,9 +168,13 @@ def _flag_last(it):
 
 
 def process(path: Path, out: Path, plots: bool) -> None:
+    from fdlab.plots.process_plots import make_all_plots
     from fdlab.processing.pipeline import process_run
 
-    process_run(path, out, plots=plots)
+    def draw(folder: Path, result) -> list[Path]:  # what `fdlab process` draws
+        return make_all_plots(folder, result.records, folder / "results.h5")
+
+    process_run(path, out, extra=draw if plots else None)
 
 
 def timed(fn, *args) -> tuple[float, float]:
@@ -244,7 +248,7 @@ def main() -> None:
         base, _ = peak_memory_mb("from fdlab.processing.pipeline import process_run")
         peak, traced = peak_memory_mb(
             f"from fdlab.processing.pipeline import process_run\n"
-            f"process_run({str(run)!r}, {str(Path(tmp) / 'out_mem')!r}, plots=False)")
+            f"process_run({str(run)!r}, {str(Path(tmp) / 'out_mem')!r}))")
         print(f"peak RSS of process: {peak:.0f} MB (imports alone: {base:.0f} MB; "
               f"peak traced allocations {traced:.0f} MB; target < 500 MB)")
 

@@ -21,9 +21,9 @@ from fdlab.processing.pipeline import (
     _flag_reason,
     default_out_dir,
     process_run,
-    read_results_table,
 )
 from fdlab.processing.record import process_arrays
+from fdlab.runfile.results import read_results_table
 from fdlab.synth.generate import generate_campaign
 from fdlab.synth.scene_file import load_scene
 
@@ -34,7 +34,7 @@ def processed(tmp_path_factory):
     generate_campaign(load_scene(SMALL_SCENE), root / "campaign")
     run = root / "run.h5"
     ingest(plan(root / "campaign"), run)
-    result = process_run(run, plots=False)
+    result = process_run(run)
     truth = pd.read_csv(root / "campaign" / "truth.csv")
     table = result.records.merge(truth, on="file", suffixes=("", "_true"))
     return SimpleNamespace(root=root, run=run, result=result, table=table)
@@ -159,7 +159,7 @@ def test_rows_kept_in_chunks_give_the_same_tables(processed, tmp_path, monkeypat
     import fdlab.processing.pipeline as pipeline
 
     monkeypatch.setattr(pipeline, "TABLE_CHUNK_ROWS", 5)
-    again = process_run(processed.run, tmp_path / "out", plots=False)
+    again = process_run(processed.run, tmp_path / "out")
     before = (processed.result.out_dir / "records.csv").read_bytes()
     assert (tmp_path / "out" / "records.csv").read_bytes() == before
     pd.testing.assert_frame_equal(again.records, processed.result.records)
@@ -182,7 +182,7 @@ def test_nan_samples_in_a_run_file_reject_the_record(processed, tmp_path):
         data[4000] = np.nan
         group[name]["acceleration"][...] = data
     digest = hashlib.sha256(run.read_bytes()).hexdigest()
-    result = process_run(run, tmp_path / "out", plots=False)
+    result = process_run(run, tmp_path / "out")
     row = result.records.set_index("file").loc[name]
     assert row["status"].startswith(
         "rejected: nonfinite_samples:acceleration: 1 NaN/Inf sample(s); the first at index 4000")

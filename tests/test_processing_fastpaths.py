@@ -274,11 +274,11 @@ def test_mean_and_std1_are_numpys_bit_for_bit():
 def test_snippet_table_with_and_without_displacement(tmp_path):
     """Snippets buffered across flushes, some records without a displacement channel,
     read back as written (the displacement column NaN where there is none)."""
-    from fdlab.processing.pipeline import SNIPPET_KEYS, _SnippetWriter, read_snippet
+    from fdlab.runfile.results import SNIPPET_KEYS, SnippetWriter, read_snippet
 
     written = {}
     with h5py.File(tmp_path / "r.h5", "w") as h5:
-        writer = _SnippetWriter(h5.create_group("snippets"), flush_rows=25)
+        writer = SnippetWriter(h5.create_group("snippets"), flush_rows=25)
         for i in range(7):
             n = int(RNG.integers(5, 15))
             snip = {k: RNG.standard_normal(n) for k in SNIPPET_KEYS if k != "displacement"}

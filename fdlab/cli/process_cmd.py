@@ -28,8 +28,18 @@ def _run_process(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
             bar.length = total
             bar.update(1)
 
-        return process_run(run_file, out_dir, params, plots=not no_plots, pdf=pdf,
-                           progress=progress)
+        return process_run(run_file, out_dir, params, progress=progress,
+                           extra=None if no_plots else _plots(pdf))
+
+
+def _plots(pdf: bool):
+    """The plots of a processed run, drawn into its output set (``process_run(extra=)``)."""
+    def draw(folder: Path, result) -> list[Path]:
+        from fdlab.plots.process_plots import make_all_plots
+
+        return make_all_plots(folder, result.records, folder / "results.h5", pdf=pdf)
+
+    return draw
 
 
 def _print_result(result) -> None:

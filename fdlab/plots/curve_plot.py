@@ -4,15 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from fdlab import theory  # noqa: E402
-from fdlab.atomic import atomic_path  # noqa: E402
+from fdlab import theory
+from fdlab.plots.figure import new_figure, save_figure
 
 _MARKERS = {"stick-slip": ("o", "tab:red"), "continuous": ("s", "tab:blue"), "stick": ("x", "0.4")}
 
@@ -21,8 +17,8 @@ def plot_curve(table: pd.DataFrame, path: str | Path, title: str = "", gamma: fl
                fmt: str | None = None) -> Path:
     """Write the figure of a curve table (columns f_r, e_d, regime) to ``path`` atomically,
     in the format ``fmt`` (default: from the suffix of ``path``, else PNG)."""
-    path = Path(path)
-    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=120)
+    fig = new_figure((6.4, 4.4), 120)
+    ax = fig.subplots()
     f = np.linspace(0.0, 1.05, 600)
     ax.plot(f, theory.coulomb_ed(f), "k-", lw=1.5, label="Coulomb, analytical")
     if gamma < 1:
@@ -46,7 +42,4 @@ def plot_curve(table: pd.DataFrame, path: str | Path, title: str = "", gamma: fl
     if title:
         ax.set_title(title, fontsize=10)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=fmt or path.suffix.lstrip(".") or "png")
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, fmt)

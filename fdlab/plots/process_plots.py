@@ -14,15 +14,12 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from fdlab import theory  # noqa: E402
-from fdlab.atomic import atomic_path  # noqa: E402
+from fdlab import theory
+from fdlab.plots.figure import new_figure, save_figure
+from fdlab.runfile.results import read_snippet
 
 _REGIME_COLOUR = {"stick-slip": "tab:red", "continuous": "tab:blue", "stick": "0.4"}
 # up = increasing drive = decreasing f_r (the paper's "decreasing normalised friction force")
@@ -31,13 +28,7 @@ _DIRECTION_MARKER = {"up": ("v", "increasing F0 (f_r falling)"),
 
 
 def _save(fig, path: Path, pdf: bool) -> list[Path]:
-    out = []
-    for p in [path] + ([path.with_suffix(".pdf")] if pdf else []):
-        with atomic_path(p) as tmp:
-            fig.savefig(tmp, format=p.suffix.lstrip("."))
-        out.append(p)
-    plt.close(fig)
-    return out
+    return [save_figure(fig, p) for p in [path] + ([path.with_suffix(".pdf")] if pdf else [])]
 
 
 def _hz(f: float) -> str:
@@ -72,7 +63,8 @@ def _ed_axes(ax, sub: pd.DataFrame, legend: bool = True) -> None:
 
 def plot_ed_frequency(sub: pd.DataFrame, path: Path, title: str, pdf: bool = False) -> list[Path]:
     """e_d against f_r of one series and frequency, both directions (Figs. 10, 11)."""
-    fig, ax = plt.subplots(figsize=(8.6, 4.4), dpi=120)
+    fig = new_figure((8.6, 4.4), 120)
+    ax = fig.subplots()
     _ed_axes(ax, sub)
     ax.set_xlabel(r"normalised friction force $f_r$ (Eq. 21)")
     ax.set_ylabel(r"normalised energy dissipation $e_d$ (Eq. 10)")
@@ -86,8 +78,8 @@ def plot_ed_series(series_table: pd.DataFrame, path: Path, series: str, pdf: boo
     freqs = sorted(series_table["excitation_hz"].unique())
     ncol = min(3, len(freqs))
     nrow = math.ceil(len(freqs) / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.4 * nrow), dpi=110,
-                             sharex=True, sharey=True, squeeze=False)
+    fig = new_figure((4.2 * ncol, 3.4 * nrow), 110)
+    axes = fig.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False)
     for k, (ax, f) in enumerate(zip(axes.flat, freqs, strict=False)):
         _ed_axes(ax, series_table[series_table["excitation_hz"] == f], legend=False)
         ax.set_title(f"({chr(97 + k)}) {f:g} Hz", fontsize=9)
@@ -134,7 +126,8 @@ def plot_time_records(rows: pd.DataFrame, snippets: dict[str, dict[str, np.ndarr
                       title: str, pdf: bool = False) -> list[Path]:
     """Force and acceleration, velocity and displacement of a few records (Fig. 9)."""
     n = len(rows)
-    fig, axes = plt.subplots(2, n, figsize=(3.3 * n, 5.2), dpi=110, squeeze=False)
+    fig = new_figure((3.3 * n, 5.2), 110)
+    axes = fig.subplots(2, n, squeeze=False)
     for k, (_, row) in enumerate(rows.iterrows()):
         sn = snippets[row["file"]]
         t = sn["t"]
@@ -167,9 +160,12 @@ def plot_time_records(rows: pd.DataFrame, snippets: dict[str, dict[str, np.ndarr
 
 def make_all_plots(out_dir: Path, table: pd.DataFrame, results_h5: Path,
                    pdf: bool = False) -> list[Path]:
-    """All plots of a processed campaign into ``out_dir/plots``; returns the files."""
-    from fdlab.processing.pipeline import read_snippet
+    """All plots of a processed campaign into ``out_dir/plots``; returns the files.
 
+    ``table`` is the records table (``ProcessResult.records`` or
+    :func:`fdlab.runfile.results.read_results_table`), ``results_h5`` the results file
+    holding the snippets of the time plots.
+    """
     plots = Path(out_dir) / "plots"
     plots.mkdir(parents=True, exist_ok=True)
     files: list[Path] = []

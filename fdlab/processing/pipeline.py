@@ -1,4 +1,4 @@
-"""``run.h5`` in, tables, threshold report and plots out (sections 4.2 and 5).
+"""``run.h5`` in, tables and threshold report out (sections 4.2 and 5).
 
 The run file is streamed: one record is read, processed (:mod:`fdlab.processing.record`)
 and released before the next, so memory stays bounded by one record plus one row per
@@ -10,14 +10,14 @@ Outputs in ``out_dir`` (default ``<run>.results/`` beside the run file), written
 set into a temporary folder and swapped in when complete (:mod:`fdlab.atomic`):
 ``records.csv``, ``results.h5`` (the same table, the thresholds, the snippets and the
 provenance: fdlab version, parameters, input SHA-256), ``threshold.json``,
-``threshold.md`` and the plots.
+``threshold.md``; the plots are :mod:`fdlab.plots.process_plots` (``fdlab process``
+draws them into the same output set through ``process_run(..., extra=...)``).
 """
 
 from __future__ import annotations
 
 import datetime as _dt
 import hashlib
-import json
 import math
 import os
 from collections.abc import Callable
@@ -40,6 +40,7 @@ from fdlab.processing.record import ProcessParams, RecordArrays, process_batch
 from fdlab.processing.status import OK, rejected, status_counts
 from fdlab.processing.threshold import find_threshold, measured_optimum, scaled_friction
 from fdlab.runfile import open_run
+from fdlab.runfile.results import SnippetWriter, write_results_table
 from fdlab.theory import ED_MAX, F_OPT, PHASE_OPT, THRESHOLD
 
 #: the columns of records.csv, in order (more may follow)
@@ -120,8 +121,7 @@ def process_run(
     out_dir: str | os.PathLike | None = None,
     params: ProcessParams | None = None,
     *,
-    plots: bool = True,
-    pdf: bool = False,
+    extra: Callable[[Path, ProcessResult], list[Path]] | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> ProcessResult:
     """Process a run file into ``out_dir`` (see the module docstring).
@@ -134,8 +134,12 @@ def process_run(
         Output folder; default :func:`default_out_dir`.
     params : ProcessParams
         Processing parameters.
-    plots, pdf : bool
-        Make the PNG plots; also PDF copies.
+    extra : callable, optional
+        More outputs of the same set: called as ``extra(folder, result)`` once the tables
+        and the report are written, it writes its files into ``folder`` (the temporary
+        folder that is swapped in as ``out_dir``) and returns them. ``fdlab process``
+        passes the plots (:func:`fdlab.plots.process_plots.make_all_plots`) this way; the
+        library itself writes none.
     progress : callable, optional
         Called as ``progress(done, total)`` after each record.
     """
@@ -152,7 +156,7 @@ def process_run(
     # in when complete (fdlab.atomic.output_folder): ``out`` always holds one complete
     # set, a second process writing it is refused, and the input is never replaced
     with output_folder(out, WRITER, inputs=[run_path]) as tmp:
-        result = _write_outputs(run_path, tmp, params, plots, pdf, progress)
+        result = _write_outputs(run_path, tmp, params, extra, progress)
     result.files = [out / p.relative_to(tmp) for p in result.files]
     result.out_dir = out
     return result
@@ -162,7 +166,7 @@ def process_run(
 WRITER = "fdlab process"
 
 
-def _write_outputs(run_path: Path, out: Path, params: ProcessParams, plots: bool, pdf: bool,
+def _write_outputs(run_path: Path, out: Path, params: ProcessParams, extra,
                    progress) -> ProcessResult:
     """Process ``run_path`` and write every output into the (temporary) folder ``out``."""
     # the input's SHA-256 before the records, in this thread: hashed in a second thread
@@ -177,11 +181,10 @@ def _write_outputs(run_path: Path, out: Path, params: ProcessParams, plots: bool
     from fdlab.processing.report import render_markdown
 
     files.append(write_text_atomic(out / "threshold.md", render_markdown(summary)))
-    if plots:
-        from fdlab.plots.process_plots import make_all_plots
-
-        files.extend(make_all_plots(out, table, out / "results.h5", pdf=pdf))
-    return ProcessResult(out, table, summary, drop_log, files)
+    result = ProcessResult(out, table, summary, drop_log, files)
+    if extra is not None:
+        files.extend(extra(out, result))
+    return result
 
 
 #: records processed together (:func:`fdlab.processing.record.process_batch`): enough to
@@ -204,7 +207,7 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
         mass = run.campaign.sledge_mass_kg
         total = len(run)
         with h5py.File(tmp_h5, "w") as h5:
-            snippets = _SnippetWriter(h5.create_group("snippets"))
+            snippets = SnippetWriter(h5.create_group("snippets"))
             batch: list[tuple[str, str, RecordArrays | dict]] = []  # (name, file, work)
 
             def flush() -> None:
@@ -254,7 +257,7 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
             table = _finish_table(table, mass)
             drop_log.extend(apply_checks(table, mass))
             summary = _summarise(table, mass, run_path, sha, params, drop_log)
-            _write_h5_table(h5, table, summary)
+            write_results_table(h5, table, summary)
     return table, summary, drop_log
 
 
@@ -341,119 +344,3 @@ def _write_csv(path: Path, table: pd.DataFrame) -> Path:
     with atomic_path(path) as tmp:
         table.to_csv(tmp, index=False, float_format="%.9g")
     return path
-
-
-def _write_h5_table(h5: h5py.File, table: pd.DataFrame, summary: dict) -> None:
-    h5.attrs["format"] = "fdlab-results"
-    h5.attrs["fdlab_version"] = __version__
-    h5.attrs["created_utc"] = summary["created_utc"]
-    h5.attrs["input_path"] = summary["input"]["path"]
-    h5.attrs["input_sha256"] = summary["input"]["sha256"]
-    h5.attrs["parameters"] = json.dumps(summary["parameters"])
-    h5.attrs["provenance"] = (f"fdlab {__version__}: process({summary['input']['path']!r}, "
-                              f"{json.dumps(summary['parameters'])})")
-    h5.attrs["summary"] = dumps(summary)
-    g = h5.create_group("records")
-    g.attrs["columns"] = json.dumps(list(table.columns))
-    for col in table.columns:
-        values = table[col]
-        if pd.api.types.is_object_dtype(values) or pd.api.types.is_string_dtype(values):
-            g.create_dataset(col, data=values.fillna("").astype(str).to_numpy(dtype=object),
-                             dtype=h5py.string_dtype())
-        else:
-            g.create_dataset(col, data=values.to_numpy())
-
-
-def read_results_table(path: str | os.PathLike) -> pd.DataFrame:
-    """The records table of a ``results.h5`` in its column order."""
-    with h5py.File(path, "r") as h5:
-        g = h5["records"]
-        cols = json.loads(g.attrs["columns"])
-        data = {}
-        for c in cols:
-            v = g[c][()]
-            data[c] = [s.decode() for s in v] if v.dtype == object else v
-    return pd.DataFrame(data, columns=cols)
-
-
-#: the columns of the snippet table in results.h5 (displacement NaN when there is none)
-SNIPPET_KEYS = ("t", "force", "acceleration", "velocity", "friction", "displacement")
-
-
-class _SnippetWriter:
-    """Appends the snippets of all records to one float32 table in ``/snippets``.
-
-    ``samples`` (rows x :data:`SNIPPET_KEYS`), and per record ``names`` with its rows
-    ``start:stop``. Snippets are buffered and written every ``flush_rows`` rows, so that
-    the file costs a few HDF5 calls per thousand records instead of a group and six
-    datasets per record (about 1 ms each record), and memory stays bounded; the float32
-    table of a flush is built column by column from the buffered snippets.
-    """
-
-    def __init__(self, group: h5py.Group, flush_rows: int = 1 << 16) -> None:
-        self.group = group
-        self.flush_rows = flush_rows
-        group.attrs["columns"] = json.dumps(SNIPPET_KEYS)
-        self.samples = group.create_dataset("samples", shape=(0, len(SNIPPET_KEYS)),
-                                            maxshape=(None, len(SNIPPET_KEYS)),
-                                            chunks=(4096, len(SNIPPET_KEYS)), dtype=np.float32)
-        self.names: list[str] = []
-        self.bounds: list[int] = [0]
-        self._buffer: list[dict[str, np.ndarray]] = []
-        self._buffered = 0
-
-    def add(self, name: str, snippet: dict[str, np.ndarray]) -> None:
-        n = len(snippet["t"])
-        self._buffer.append(snippet)
-        self._buffered += n
-        self.names.append(name)
-        self.bounds.append(self.bounds[-1] + n)
-        if self._buffered >= self.flush_rows:
-            self._flush()
-
-    def _flush(self) -> None:
-        if not self._buffer:
-            return
-        # one float32 table for the buffered snippets, column by column
-        data = np.full((self._buffered, len(SNIPPET_KEYS)), np.nan, dtype=np.float32)
-        for j, key in enumerate(SNIPPET_KEYS):
-            if all(key in snip for snip in self._buffer):
-                data[:, j] = np.concatenate([snip[key] for snip in self._buffer])
-            else:  # a column some records lack (displacement): record by record
-                row = 0
-                for snip in self._buffer:
-                    n = len(snip["t"])
-                    if key in snip:
-                        data[row:row + n, j] = snip[key]
-                    row += n
-        start = self.samples.shape[0]
-        self.samples.resize(start + len(data), axis=0)
-        self.samples[start:] = data
-        self._buffer, self._buffered = [], 0
-
-    def close(self) -> None:
-        self._flush()
-        self.group.create_dataset("names", data=np.array(self.names, dtype=object),
-                                  dtype=h5py.string_dtype())
-        self.group.create_dataset("bounds", data=np.asarray(self.bounds, dtype=np.int64))
-
-
-def read_snippet(path: str | os.PathLike, name: str) -> dict[str, np.ndarray] | None:
-    """The stored two-period snippet of one record, or None.
-
-    Also reads the layout of results files before the snippet table (one group per
-    record).
-    """
-    with h5py.File(path, "r") as h5:
-        g = h5["snippets"]
-        if "samples" not in g:
-            return {k: g[name][k][()].astype(float) for k in g[name]} if name in g else None
-        names = [n.decode() if isinstance(n, bytes) else n for n in g["names"][()]]
-        if name not in names:
-            return None
-        i = names.index(name)
-        lo, hi = (int(b) for b in g["bounds"][i:i + 2])
-        block = g["samples"][lo:hi].astype(float)
-        keys = json.loads(g.attrs["columns"])
-        return {k: block[:, j] for j, k in enumerate(keys)
-                if not (k == "displacement" and np.isnan(block[:, j]).all())}

@@ -63,7 +63,7 @@ CASES = {
 def baseline(reliability_run, tmp_path_factory):
     from fdlab.processing.pipeline import process_run
 
-    return process_run(reliability_run, tmp_path_factory.mktemp("base"), plots=False)
+    return process_run(reliability_run, tmp_path_factory.mktemp("base"))
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -119,7 +119,7 @@ def test_checks_keep_every_record_of_a_clean_campaign_with_stick_records(tmp_pat
                      "frequencies_hz = [13]\n")
     generate_campaign(load_scene(scene), tmp_path / "c")
     ingest(plan(tmp_path / "c"), tmp_path / "run.h5")
-    table = process_run(tmp_path / "run.h5", tmp_path / "out", plots=False).records
+    table = process_run(tmp_path / "run.h5", tmp_path / "out").records
     assert (table["regime"] == "stick").sum() == 2
     assert (table["status"] == "ok").all(), table[["file", "status"]]
 
