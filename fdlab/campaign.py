@@ -21,7 +21,7 @@ from pathlib import Path
 
 from fdlab.checks import require_choice, require_int, require_keys, require_physical
 from fdlab.errors import FdlabInputError
-from fdlab.io import EXTENSIONS
+from fdlab.io import is_record_file, supported
 from fdlab.record import Channel, Record
 from fdlab.tomlfile import parse_toml
 from fdlab.units import ROLES, known_units, lookup_unit
@@ -34,8 +34,10 @@ MANIFEST_COLUMNS = ("file", "series", "excitation_hz", "drive_v", "direction", "
 DIRECTIONS = ("up", "down")
 
 #: the tables and keys of rig.toml; anything else is a misspelling and refused
-RIG_TABLES = ("rig", "channels", "sensitivity")
+RIG_TABLES = ("rig", "channels", "sensitivity", "csv")
 RIG_KEYS = ("sledge_mass_kg",)
+#: [csv]: the sample rate of CSV/TSV records without a time column
+CSV_KEYS = ("sample_rate_hz",)
 SENSITIVITY_KEYS = ("value", "unit")
 
 #: what each blank asks for (the hint of its line in :class:`CampaignBlanks`)
@@ -111,6 +113,9 @@ class Rig:
         role -> Sensitivity, for EU-off channels.
     text : str
         The file verbatim (stored in the run file for provenance).
+    csv_sample_rate : float or None
+        ``[csv] sample_rate_hz``: the sample rate of CSV/TSV records without a time
+        column.
     """
 
     path: Path
@@ -118,6 +123,13 @@ class Rig:
     roles: dict[str, str]
     sensitivity: dict[str, Sensitivity] = field(default_factory=dict)
     text: str = ""
+    csv_sample_rate: float | None = None
+
+    @property
+    def reader_options(self) -> dict[str, float]:
+        """The keyword options of the readers that rig.toml sets
+        (:func:`fdlab.io.read_record` passes each to the formats that take it)."""
+        return {} if self.csv_sample_rate is None else {"sample_rate": self.csv_sample_rate}
 
 
 @dataclass(frozen=True)
@@ -227,6 +239,7 @@ def load_rig(path: str | os.PathLike) -> Rig:
     rig = _table(path, doc, "rig", required=False)
     channels = _table(path, doc, "channels", required=False)
     sens_table = _table(path, doc, "sensitivity", required=False)
+    csv_table = _table(path, doc, "csv", required=False)
     blanks = rig_blanks(path, doc)
     if blanks:
         raise CampaignBlanks(path.parent, blanks)
@@ -276,7 +289,11 @@ def load_rig(path: str | os.PathLike) -> Rig:
                                   f"known units are {known_units()}")
         value = require_physical("eu_per_volt", entry["value"], f"{path}: {where}.value")
         sens[role] = Sensitivity(value, unit)
-    return Rig(path=path, mass_kg=mass, roles=roles, sensitivity=sens, text=text)
+    require_keys(csv_table, f"{path}: [csv]", CSV_KEYS)
+    csv_rate = (require_physical("sample_rate_hz", csv_table["sample_rate_hz"],
+                                 f"{path}: [csv]") if "sample_rate_hz" in csv_table else None)
+    return Rig(path=path, mass_kg=mass, roles=roles, sensitivity=sens, text=text,
+               csv_sample_rate=csv_rate)
 
 
 def _line_ranges(lines: list[int]) -> str:
@@ -418,8 +435,12 @@ class Campaign:
     notes: tuple[str, ...]
 
 
-def open_campaign(folder: str | os.PathLike) -> Campaign:
+def open_campaign(folder: str | os.PathLike, format: str | None = None) -> Campaign:
     """Load ``rig.toml`` and ``manifest.csv`` and compare the manifest with the folder.
+
+    A file is a record file when a registered format claims its extension or recognises
+    its content (:func:`fdlab.io.is_record_file`); with ``format`` (``ingest
+    --format``) every listed file is read as that format.
 
     Raises
     ------
@@ -445,22 +466,29 @@ def open_campaign(folder: str | os.PathLike) -> Campaign:
     on_disk = {p.name for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")}
     listed = manifest.by_file()
     problems, notes = [msg for _, msg in manifest.refused], []
+    checked: dict[str, bool] = {}
+
+    def record_file(name: str) -> bool:  # each file's content is looked at once
+        if name not in checked:
+            checked[name] = is_record_file(folder / name)
+        return checked[name]
+
     row_refused = {name for name, _ in manifest.refused}
     for row in manifest.rows:
         if row.file not in on_disk:
             problems.append(f"{folder / row.file}: listed in {MANIFEST_FILE} line {row.line} "
                             "but missing from the folder")
-        elif Path(row.file).suffix.lower() not in EXTENSIONS:
+        elif format is None and not record_file(row.file):
             problems.append(f"{folder / row.file}: listed in {MANIFEST_FILE} line {row.line} "
-                            f"but not a record format ({', '.join(EXTENSIONS)})")
+                            f"but not a record of any supported format ({supported()})")
     for name in sorted(on_disk - set(listed) - row_refused - {RIG_FILE, MANIFEST_FILE}):
-        if Path(name).suffix.lower() in EXTENSIONS:
+        if record_file(name):
             problems.append(f"{folder / name}: record file on disk but not listed in "
                             f"{MANIFEST_FILE}; add a row for it or move it out")
         else:
             notes.append(f"{folder / name}: not a record file, ignored")
     present = tuple(r for r in manifest.rows
-                    if r.file in on_disk and Path(r.file).suffix.lower() in EXTENSIONS)
+                    if r.file in on_disk and (format is not None or record_file(r.file)))
     return Campaign(folder, rig, manifest, present, tuple(problems), tuple(notes))
 
 

@@ -20,6 +20,9 @@ from fdlab.errors import FdlabInputError
 from fdlab.io import read_record
 from fdlab.runfile import CampaignMeta, RecordEntry, write_run
 
+#: records stored as decimal text (about 2.5x the size of their float64 samples)
+TEXT_EXTENSIONS = (".txt", ".csv", ".tsv")
+
 
 @dataclass
 class IngestReport:
@@ -58,9 +61,10 @@ def _flags(entry: RecordEntry) -> list[str]:
     return out
 
 
-def plan(folder: str | os.PathLike) -> Campaign:
-    """Open and cross-check the campaign (raises FdlabInputError for campaign-level faults)."""
-    return open_campaign(folder)
+def plan(folder: str | os.PathLike, format: str | None = None) -> Campaign:
+    """Open and cross-check the campaign (raises FdlabInputError for campaign-level faults);
+    ``format`` reads every record as that registered format instead of sniffing each."""
+    return open_campaign(folder, format)
 
 
 def ingest(
@@ -70,6 +74,7 @@ def ingest(
     strict: bool = False,
     partial: bool = False,
     on_record: Callable[[str], None] | None = None,
+    format: str | None = None,
 ) -> IngestReport:
     """Read a campaign folder and write ``output`` (a run file).
 
@@ -87,6 +92,9 @@ def ingest(
         (a new one is still written where there was none).
     on_record : callable or None
         Called with each file name once it has been handled (for progress bars).
+    format : str or None
+        Read every record as this registered format (:func:`fdlab.io.formats`); None
+        sniffs each file's format from its content.
 
     Raises
     ------
@@ -94,7 +102,7 @@ def ingest(
         Campaign-level faults (rig.toml, manifest.csv, output inside the folder) and
         when no record at all could be stored; then no run file is written.
     """
-    campaign = folder if isinstance(folder, Campaign) else open_campaign(folder)
+    campaign = folder if isinstance(folder, Campaign) else open_campaign(folder, format)
     output = Path(output)
     src = campaign.folder.resolve()
     if output.is_dir():
@@ -112,7 +120,7 @@ def ingest(
         for row in campaign.present:
             path = campaign.folder / row.file
             try:
-                record = read_record(path)
+                record = read_record(path, format, **rig.reader_options)
                 roles = assign_roles(record, rig)
                 check_against_manifest(record, row)
                 used = {c.label for c in roles.values()}
@@ -145,7 +153,8 @@ def ingest(
     # (a text record is ~2.5x its samples' size: counted at 1/2); the previous file is
     # kept until the rename, so the new one needs its own room
     sizes = [(campaign.folder / row.file).stat().st_size * (0.5 if row.file.lower().endswith(
-        ".txt") else 1.0) for row in campaign.present if (campaign.folder / row.file).is_file()]
+        TEXT_EXTENSIONS) else 1.0) for row in campaign.present
+        if (campaign.folder / row.file).is_file()]
     check_free_space(output, int(sum(sizes) * 1.05), "run file")
 
     def commit() -> bool:

@@ -24,7 +24,7 @@ from fdlab import __version__
 from fdlab.atomic import write_text_atomic
 from fdlab.campaign import FORMAT_DOC, MANIFEST_COLUMNS, MANIFEST_FILE, RIG_FILE
 from fdlab.errors import FdlabInputError
-from fdlab.io import EXTENSIONS, read_record
+from fdlab.io import is_record_file, read_record, supported
 from fdlab.units import ROLES, known_units
 
 #: label words that suggest the role of a channel recorded with EU off (volts), whose
@@ -104,12 +104,12 @@ def scan_folder(folder: str | os.PathLike) -> Scan:
     try:
         files = sorted(p for p in folder.iterdir()
                        if p.is_file() and not p.name.startswith(".")
-                       and p.suffix.lower() in EXTENSIONS)
+                       and p.name not in (RIG_FILE, MANIFEST_FILE) and is_record_file(p))
     except OSError as exc:
         raise FdlabInputError(f"{folder}: cannot list the folder ({exc.strerror})") from None
     if not files:
-        raise FdlabInputError(f"{folder}: no record files ({', '.join(EXTENSIONS)}) in this "
-                              "folder")
+        raise FdlabInputError(f"{folder}: no record files in this folder (formats: "
+                              f"{supported()})")
     records = tuple(read_header(p) for p in files)
     notes = [f"{r.error} (listed in {MANIFEST_FILE} all the same: ingest will refuse it "
              "until it is fixed or removed)" for r in records if r.error]

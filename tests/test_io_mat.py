@@ -7,7 +7,7 @@ import pytest
 import scipy.io
 
 from fdlab.errors import FdlabInputError
-from fdlab.io import FORMATS, format_for, read_record
+from fdlab.io import formats, read_record, resolve
 from fdlab.io.mat_vos import is_vos, read_vos
 from fdlab.io.siglab_write import (
     ChannelSpec,
@@ -102,11 +102,12 @@ def test_is_vos_never_raises(tmp_path, rawdata):
 
 
 def test_registry_selects_by_extension_and_names_supported(tmp_path, rawdata):
-    assert set(FORMATS) == {"vos", "siglab-txt"}
+    assert {"vos", "siglab-txt"} <= set(formats())
     p = write_vos(tmp_path / "r.MAT", rawdata.channels(), rawdata.fs)
-    assert format_for(p).name == "vos" and read_record(p).n_samples == rawdata.n
-    with pytest.raises(FdlabInputError, match=r"r\.csv.*\.vos, \.vna, \.vsa, \.mat, \.txt"):
-        format_for(tmp_path / "r.csv")
+    assert resolve(p).name == "vos" and read_record(p).n_samples == rawdata.n
+    (tmp_path / "r.xyz").write_bytes(b"\x00\x01 no record")
+    with pytest.raises(FdlabInputError, match=r"r\.xyz.*vos \(\.vos, \.vna, \.vsa, \.mat\)"):
+        resolve(tmp_path / "r.xyz")
     with pytest.raises(FdlabInputError, match="allowed values are vos, siglab-txt"):
         read_record(p, format="uff")
 

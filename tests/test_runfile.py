@@ -86,8 +86,9 @@ def _broken(tmp_path, run, fn):
     (lambda f: _set_field(f["records/B14_002.vos"], "record", "n_samples", 100),
      ["/records/B14_002.vos/force", "n_samples"]),
     (lambda f: _set_field(f["records/B14_002.vos"], "record", "t0_s", 0.0), ["t0_s"]),
-    (lambda f: _set_field(f["records/B14_002.vos"], "record", "source_format", "wav"),
-     ["/records/B14_002.vos/record/source_format", "'wav'"]),
+    # any registered format name is valid (entry points add names): an empty one is not
+    (lambda f: _set_field(f["records/B14_002.vos"], "record", "source_format", ""),
+     ["/records/B14_002.vos/record/source_format"]),
     (lambda f: _set_field(f["records/B13_001.vos/force"], "calibration", "eu_on", 2),
      ["/records/B13_001.vos/force/calibration/eu_on"]),
     (lambda f: f["records/B14_002.vos"].attrs.__setitem__("colour", "red"), ["colour"]),

@@ -88,3 +88,22 @@ def progress_bar(length: int, label: str, enabled: bool = True):
     """A click progress bar on stderr, hidden when ``enabled`` is False."""
     return click.progressbar(length=length, label=label, file=sys.stderr, hidden=not enabled,
                              show_pos=True, show_eta=True)
+
+
+class FormatChoice(click.Choice):
+    """``--format``: the formats of the reader registry (:func:`fdlab.io.names`), built-in
+    and from entry points, looked up only when the option is used or its help shown
+    (scanning the entry points costs start-up time for every command)."""
+
+    def __init__(self) -> None:
+        super().__init__((), case_sensitive=True)
+
+    @property
+    def choices(self) -> tuple[str, ...]:
+        from fdlab.io import names
+
+        return tuple(names())
+
+    @choices.setter
+    def choices(self, value) -> None:  # click.Choice.__init__ sets it; the registry rules
+        pass

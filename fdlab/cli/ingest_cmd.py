@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from fdlab.cli.common import progress_bar, user_errors
+from fdlab.cli.common import FormatChoice, progress_bar, user_errors
 from fdlab.errors import FdlabInputError
 
 
@@ -21,11 +21,14 @@ from fdlab.errors import FdlabInputError
 @click.option("--partial", is_flag=True,
               help="when records are refused, replace an existing run file anyway with the "
                    "records that passed (without it the existing file is kept)")
+@click.option("--format", "format_", type=FormatChoice(), default=None,
+              help="read every record as this format [default: each file's format, "
+                   "recognised from its content]")
 @click.option("--no-progress", is_flag=True, help="no progress bar")
 @user_errors
 def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, partial: bool,
-               no_progress: bool) -> None:
-    """Read a SigLab campaign folder into one HDF5 run file.
+               format_: str | None, no_progress: bool) -> None:
+    """Read a campaign folder (SigLab, UFF58, TDMS or CSV records) into one HDF5 run file.
 
     \b
     The folder's format: docs/campaign-format.md
@@ -33,10 +36,10 @@ def ingest_cmd(campaign_dir: Path, output: Path, strict: bool, partial: bool,
     """
     from fdlab.ingest import ingest, plan
 
-    campaign = plan(campaign_dir)
+    campaign = plan(campaign_dir, format_)
     with progress_bar(len(campaign.present), "ingest", enabled=not no_progress) as bar:
         report = ingest(campaign, output, strict=strict, partial=partial,
-                        on_record=lambda _: bar.update(1))
+                        on_record=lambda _: bar.update(1), format=format_)
     for line in report.notes:
         click.echo(f"note: {line}", err=True)
     for line in report.warnings:

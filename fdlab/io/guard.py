@@ -22,9 +22,10 @@ PARSE_ERRORS = (ValueError, TypeError, IndexError, KeyError, AttributeError, Ove
 
 
 @contextmanager
-def guarded(path: str | os.PathLike, field: str) -> Iterator[None]:
+def guarded(path: str | os.PathLike, field: str, writer: str = "SigLab") -> Iterator[None]:
     """Re-raise a parsing error inside the block as ``FdlabInputError`` naming ``path``
-    and ``field``; an ``FdlabInputError`` raised inside passes unchanged."""
+    and ``field``; an ``FdlabInputError`` raised inside passes unchanged. ``writer`` is
+    the program the message suggests exporting the record from again."""
     try:
         yield
     except FdlabInputError:
@@ -33,7 +34,7 @@ def guarded(path: str | os.PathLike, field: str) -> Iterator[None]:
         detail = " ".join(str(exc).split())[:120]
         raise FdlabInputError(
             f"{path}: {field}: malformed ({type(exc).__name__}: {detail}); the record is "
-            "damaged or was not written by SigLab - export it again"
+            f"damaged or was not written by {writer} - export it again"
         ) from None
 
 

@@ -43,6 +43,8 @@ from fdlab.units import known_units, lookup_unit
 
 FORMAT = "vos"
 EXTENSIONS = (".vos", ".vna", ".vsa", ".mat")
+DESCRIPTION = "SigLab MAT-file record, version 1 or 2 (vos, vna, vsa)"
+WRITER = "SigLab"
 #: the virtual instruments whose records hold time histories
 INSTRUMENTS = ("vos", "vna", "vsa")
 KEY_PATTERN = re.compile(r"DSPt (\w+)_(\d+) file")

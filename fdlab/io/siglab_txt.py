@@ -58,6 +58,8 @@ from fdlab.units import known_units, lookup_unit
 
 FORMAT = "siglab-txt"
 EXTENSIONS = (".txt",)
+DESCRIPTION = "SigLab's text export (Save to Text)"
+WRITER = "SigLab"
 MAGIC = "DSPT SigLab VOS Data File"
 #: the banner of any SigLab instrument's export (``VOS``, ``VNA``, ``VSA``)
 _BANNER = re.compile(r"DSPT SigLab [A-Z]{2,4} Data File")

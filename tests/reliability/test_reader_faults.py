@@ -230,3 +230,77 @@ def test_one_malformed_record_does_not_stop_the_ingest(tmp_path, rawdata):
 
     with h5py.File(out) as f:
         assert sorted(f["records"]) == ["B13_001.vos", "B13_003.txt"]
+
+
+# ---- issue 15: CSV/TSV and TDMS records -----------------------------------------------------
+
+CSV_GOOD = "Time (s),Force (N),Disp (mm)\n" + "".join(
+    f"{k / 1000:.3f},{np.sin(k / 10):.6f},{np.cos(k / 10):.6f}\n" for k in range(50))
+
+
+def _csv(tmp_path, text: str, name: str = "bad.csv"):
+    path = tmp_path / name
+    path.write_bytes(text.encode("utf-8") if isinstance(text, str) else text)
+    return path
+
+
+def _csv_row(line: int, value: str) -> str:
+    rows = CSV_GOOD.split("\n")
+    rows[line - 1] = value
+    return "\n".join(rows)
+
+
+@pytest.mark.parametrize("text, words", [
+    (_csv_row(5, "0.003,abc,0.1"), ["line 5, column 2", "'abc' is not a number"]),
+    (_csv_row(5, "0.003,1.0"), ["line 5", "column 'Disp'", "empty"]),
+    (_csv_row(5, "0.003,1.0,2.0,3.0"), ["line 5", "4 values", "3 columns"]),
+    (_csv_row(5, "0.003,nan,0.1"), ["line 5", "column 'Force'", "NaN"]),
+    (_csv_row(5, "0.003,inf,0.1"), ["line 5", "column 'Force'", "infinite"]),
+    (_csv_row(5, "0.0031,1.0,0.1"), ["line 5", "not evenly sampled"]),
+    (_csv_row(5, "0.002,1.0,0.1"), ["line 5", "does not increase"]),
+    (_csv_row(1, "Time (s),Force (N),Force (mm)"), ["line 1", "'Force'", "own label"]),
+    (_csv_row(1, "Time (s),t (ms),Force (N)"), ["line 1", "2 time columns"]),
+    ("Time (s),Force (N)\n0,1\n", ["1 data row", "at least 2"]),
+    ("Time (s),Force (N)\n", ["0 data row"]),
+    (b"Time (s),Force (\xb5m\xff)\n0,1\n", ["line 1", "not UTF-8"]),
+])
+def test_malformed_csv(tmp_path, text, words):
+    _refused(_csv(tmp_path, text), *words)
+
+
+@pytest.mark.parametrize("header, words", [
+    ("Time (s),Force (furlong),Disp (mm)", ["column 'Force'", "unknown unit 'furlong'"]),
+    ("Time (s),Force,Disp (mm)", ["line 1", "'<label> (<unit>)'", "'Time (s),Force,"]),
+])
+def test_csv_header_faults(tmp_path, header, words):
+    # a .csv goes to the CSV reader, which names the column; with another extension the
+    # content is no format fdlab knows: the file is named with the formats that exist
+    _refused(_csv(tmp_path, _csv_row(1, header)), *words)
+    _refused(_csv(tmp_path, _csv_row(1, header), "bad.dat"),
+             "not a record of any supported format", "csv (.csv, .tsv)")
+
+
+def _tdms_good(tmp_path):
+    from nptdms import ChannelObject, TdmsWriter
+
+    path = tmp_path / "good.tdms"
+    props = {"wf_increment": 1e-3, "wf_start_offset": 0.0, "unit_string": "N"}
+    with TdmsWriter(str(path)) as w:
+        w.write_segment([ChannelObject("g", "Force", np.sin(np.arange(200) / 7.0), props)])
+    return path.read_bytes()
+
+
+@pytest.mark.parametrize("cut", [8, 28, 60, 120, -100, -1])
+def test_truncated_tdms(tmp_path, cut):
+    raw = _tdms_good(tmp_path)
+    path = tmp_path / "bad.tdms"
+    path.write_bytes(raw[:cut])
+    _refused(path)
+
+
+@pytest.mark.parametrize("content", [b"", b"TDSm", b"TDSm" + bytes(range(256)) * 4,
+                                     b"garbage that is no TDMS"])
+def test_damaged_tdms(tmp_path, content):
+    path = tmp_path / "bad.tdms"
+    path.write_bytes(content)
+    _refused(path)
