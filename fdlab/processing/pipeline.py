@@ -48,6 +48,7 @@ COLUMNS = (
     "file", "series", "excitation_hz", "direction", "drive_v", "sequence",
     "F0_N", "F0_std_N", "Ed_J", "Ed_std_J", "e_d", "f_r", "f_r_scaling", "f_r_direct",
     "regime", "stick_fraction", "regime_confidence", "crossing_accel",
+    "stick_fraction_se", "stick_estimate", "regime_reason",
     "phase_rad", "phase_friction_rad", "friction_N_direct",
     "force_offset_N", "accel_offset_m_s2", "velocity_offset_m_s", "drift_m_s",
     "n_blocks", "n_periods", "samples_per_period", "status",
@@ -265,7 +266,7 @@ def _finish_table(table: pd.DataFrame, mass: float) -> pd.DataFrame:
     """Add e_d (Eq. 10), f_r (Eq. 21) per sweep and the direct f_r; order the columns."""
     for col in COLUMNS:
         if col not in table:
-            table[col] = math.nan if col not in ("regime", "status", "f_r_scaling") else ""
+            table[col] = math.nan if col not in ("regime", "status", "f_r_scaling", "regime_reason") else ""
     ok = table["status"] == OK
     w = 2 * np.pi * table["excitation_hz"].astype(float)
     with np.errstate(all="ignore"):  # F0 = 0 (a dead force channel): rejected by apply_checks

@@ -23,7 +23,7 @@ from fdlab.processing.plausibility import undersampled_detail
 from fdlab.processing.quantities import blocks_quantities, displacement_drift
 from fdlab.processing.stats import mean, std1
 from fdlab.processing.status import OK, rejected
-from fdlab.processing.stickslip import REGIMES, classify_regimes_stacked
+from fdlab.processing.stickslip import classify_regimes_stacked, combine_blocks
 
 
 @dataclass(frozen=True)
@@ -150,13 +150,14 @@ def process_batch(records: list[RecordArrays], mass: float,
                     continue
             kept.append([block, q, None])
         res.kept = kept
-    groups: dict[tuple[int, float], list[tuple[_Pending, int]]] = {}
+    groups: dict[tuple[int, float, float], list[tuple[_Pending, int]]] = {}
     for res in pending:
-        P = res.rec.sample_rate / res.rec.excitation_hz
+        rate = float(res.rec.sample_rate)
+        P = rate / res.rec.excitation_hz
         for k, (block, _, _) in enumerate(res.kept):
             s = block.sample_slice(res.grid)
-            groups.setdefault((s.stop - s.start, P), []).append((res, k))
-    for (length, P), members in groups.items():
+            groups.setdefault((s.stop - s.start, P, rate), []).append((res, k))
+    for (length, P, rate), members in groups.items():
         # velocity rows, then acceleration rows, offsets removed, in one array
         va = np.empty((2 * len(members), length))
         for i, (res, k) in enumerate(members):
@@ -164,7 +165,7 @@ def process_batch(records: list[RecordArrays], mass: float,
             s = block.sample_slice(res.grid)
             np.subtract(res.rec.velocity[s], q.velocity_mean, out=va[i])
             np.subtract(res.rec.acceleration[s], q.accel_mean, out=va[len(members) + i])
-        for (res, k), r in zip(members, classify_regimes_stacked(va, P), strict=True):
+        for (res, k), r in zip(members, classify_regimes_stacked(va, P, sample_rate=rate), strict=True):
             res.kept[k][2] = r
     return [res if isinstance(res, RecordResult) else _finish(res, mass, params)
             for res in results]
@@ -200,18 +201,20 @@ def _finish(pending: _Pending, mass: float, params: ProcessParams) -> RecordResu
         return RecordResult({**row, "status": status}, None, pending.drops + [status])
     Ed_periods = np.concatenate([q.Ed_periods for _, q, _ in kept])
     F0_periods = np.concatenate([q.F0_periods for _, q, _ in kept])
-    regimes = [r.regime for _, _, r in kept]
-    regime = max(REGIMES, key=regimes.count)
+    reg = combine_blocks([r for _, _, r in kept])
     last_block, last_q, _ = kept[-1]
     row.update(
         F0_N=float(mean(F0_periods)),
         F0_std_N=std1(F0_periods) if len(F0_periods) > 1 else 0.0,
         Ed_J=float(mean(Ed_periods)),
         Ed_std_J=std1(Ed_periods) if len(Ed_periods) > 1 else 0.0,
-        regime=regime,
-        stick_fraction=_mean([r.stick_fraction for _, _, r in kept]),
-        regime_confidence=_mean([r.confidence for _, _, r in kept]),
-        crossing_accel=_mean([r.crossing_accel for _, _, r in kept], skip_nan=True),
+        regime=reg.regime,
+        stick_fraction=reg.stick_fraction,
+        regime_confidence=reg.confidence,
+        crossing_accel=reg.crossing_accel,
+        stick_estimate=reg.stick_estimate,
+        stick_fraction_se=reg.stick_se,
+        regime_reason=reg.reason,
         phase_rad=_mean([q.phase for _, q, _ in kept]),
         phase_friction_rad=_mean([q.phase_friction for _, q, _ in kept]),
         friction_N_direct=_mean([q.friction_direct for _, q, _ in kept], skip_nan=True),
@@ -252,6 +255,7 @@ def _empty_quantities() -> dict:
     return {
         "F0_N": nan, "F0_std_N": nan, "Ed_J": nan, "Ed_std_J": nan, "regime": "",
         "stick_fraction": nan, "regime_confidence": nan, "crossing_accel": nan,
+        "stick_estimate": nan, "stick_fraction_se": nan, "regime_reason": "",
         "phase_rad": nan, "phase_friction_rad": nan, "friction_N_direct": nan,
         "force_offset_N": nan, "accel_offset_m_s2": nan, "velocity_offset_m_s": nan,
         "drift_m_s": nan, "force_range_N": nan, "accel_range_m_s2": nan, "velocity_range_m_s": nan,

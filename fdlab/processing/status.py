@@ -39,6 +39,25 @@ STATUS_CODES: dict[str, str] = {
                  "that F0 overflows)",
 }
 
+#: why a processed record's regime is ``undecided`` (column ``regime_reason``): code ->
+#: meaning. The record stays ``ok`` (its E_d and F0 are sound) but takes no side in its
+#: sweep's threshold.
+UNDECIDED_REASONS: dict[str, str] = {
+    "few_passages": "too few velocity zero passages could be timed (a window of the fit ran "
+                    "off the block, or the velocity hardly crosses zero)",
+    "noisy_timing": "the stick fraction's 2-sigma interval holds both 0 and 0.5 %: the "
+                    "noise does not tell a short stick from none (more periods per block, "
+                    "a higher sample rate or less noise would)",
+}
+
+
+def undecided(code: str, detail: str = "") -> str:
+    """The ``regime_reason`` ``undecided: CODE[: detail]``; ``code`` must be in the table."""
+    if code not in UNDECIDED_REASONS:
+        raise KeyError(f"unknown undecided reason {code!r}")
+    return f"undecided: {code}" + (f": {detail}" if detail else "")
+
+
 #: the quantities an ``ok`` record must have finite
 FINITE_WHEN_OK = ("F0_N", "F0_std_N", "Ed_J", "Ed_std_J", "e_d")
 
@@ -75,5 +94,5 @@ def status_counts(statuses) -> dict[str, int]:
     return {c: counts[c] for c in order if c in counts}
 
 
-__all__ = ["FINITE_WHEN_OK", "OK", "REJECTED", "STATUS_CODES", "rejected", "status_code",
-           "status_counts"]
+__all__ = ["FINITE_WHEN_OK", "OK", "REJECTED", "STATUS_CODES", "UNDECIDED_REASONS", "rejected",
+           "status_code", "status_counts", "undecided"]

@@ -35,10 +35,12 @@ the transition, where no measurement can tell the regimes apart.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from fdlab.processing.passages import block_stick, time_passages
 from fdlab.processing.stats import grouped_medians, row_medians
 
 #: noise band half-width in standard deviations
@@ -50,7 +52,15 @@ STICK_ALL = 0.98
 #: moving-average width for the acceleration (1: none, see above)
 SMOOTH_A = 1
 
-REGIMES = ("stick", "stick-slip", "continuous")
+REGIMES = ("stick", "stick-slip", "continuous", "undecided")
+#: stick fraction from which a record is ``stick-slip`` (between the 0 of continuous
+#: sliding and the smallest stick, 0.5 %, that must be seen)
+STICK_DECIDE = 0.0025
+#: the smallest stick fraction that must be told from none
+STICK_MIN = 0.005
+#: fewest timed passages a decision rests on
+MIN_PASSAGES = 4
+
 
 
 @dataclass(frozen=True)
@@ -73,6 +83,16 @@ class RegimeResult:
         transition, large in clear continuous sliding.
     sigma_v, sigma_a : float
         Noise estimates used (after smoothing), m/s and m/s^2.
+    stick_estimate, stick_se : float
+        Stick fraction from the sub-sample timing of the passages
+        (:mod:`fdlab.processing.passages`), signed (negative: continuous sliding, the
+        acceleration passed zero before the velocity), and its standard error; NaN
+        without the sample rate or without timed passages.
+    n_timed : int
+        Passages timed.
+    reason : str
+        Why the regime is ``undecided`` (a code of
+        :data:`fdlab.processing.status.UNDECIDED_REASONS` and a detail), else ``""``.
     """
 
     regime: str
@@ -83,6 +103,10 @@ class RegimeResult:
     crossing_accel: float
     sigma_v: float
     sigma_a: float
+    stick_estimate: float = float("nan")
+    stick_se: float = float("nan")
+    n_timed: int = 0
+    reason: str = ""
 
 
 def quantisation_step(x: np.ndarray) -> float:
@@ -203,6 +227,7 @@ def classify_regime(
     velocity: np.ndarray,
     samples_per_period: float,
     k_sigma: float = K_SIGMA,
+    sample_rate: float | None = None,
 ) -> RegimeResult:
     """Decide stick / stick-slip / continuous for one block of whole periods.
 
@@ -214,10 +239,15 @@ def classify_regime(
         ``sample_rate / excitation_hz``.
     k_sigma : float
         Noise band half-width in standard deviations.
+    sample_rate : float, optional
+        Samples per second. With it the regime and the stick fraction come from the
+        sub-sample timing of the passages (:func:`decide`); without it from the runs of
+        samples at rest only (a floor of 2-4 % of the period).
     """
     a = np.asarray(acceleration, dtype=float)
     v = np.asarray(velocity, dtype=float)
-    return classify_regimes(a[None, :], v[None, :], samples_per_period, k_sigma)[0]
+    return classify_regimes(a[None, :], v[None, :], samples_per_period, k_sigma,
+                            sample_rate)[0]
 
 
 def classify_regimes(
@@ -225,6 +255,7 @@ def classify_regimes(
     velocity: np.ndarray,
     samples_per_period: float,
     k_sigma: float = K_SIGMA,
+    sample_rate: float | None = None,
 ) -> list[RegimeResult]:
     """:func:`classify_regime` of each row of ``(blocks, samples)`` arrays: a batch of
     blocks of one length and one ``samples_per_period`` (the blocks of several records
@@ -237,11 +268,13 @@ def classify_regimes(
     """
     v = np.asarray(velocity, dtype=float)
     a = np.asarray(acceleration, dtype=float)
-    return classify_regimes_stacked(np.concatenate([v, a]), samples_per_period, k_sigma)
+    return classify_regimes_stacked(np.concatenate([v, a]), samples_per_period, k_sigma,
+                                    sample_rate)
 
 
 def classify_regimes_stacked(va: np.ndarray, samples_per_period: float,
-                             k_sigma: float = K_SIGMA) -> list[RegimeResult]:
+                             k_sigma: float = K_SIGMA,
+                             sample_rate: float | None = None) -> list[RegimeResult]:
     """:func:`classify_regimes` of ``va``, the velocity rows of the blocks followed by
     their acceleration rows (``2 B`` rows), as the noise estimate takes them."""
     rows, n = va.shape[0] // 2, va.shape[1]
@@ -282,6 +315,13 @@ def classify_regimes_stacked(va: np.ndarray, samples_per_period: float,
     is_event[cut - 1] = False
     p, q = p[is_event], q[is_event]
     e_row = p // n if n else p
+    timed = None
+    if sample_rate is not None and len(p) and np.isfinite(va).all():
+        before = np.sign(vs.ravel()[p])
+        flip = before != np.sign(vs.ravel()[q])
+        timing = time_passages(v.ravel(), a.ravel(), sig[:rows], sig[rows:], p[flip], q[flip],
+                               before[flip], n, samples_per_period, float(sample_rate))
+        timed = block_stick(timing, rows, n)
     # longest run of rest inside each passage (flat indices: row * n + sample)
     longest = np.zeros(len(p), dtype=np.intp)
     if len(p):
@@ -307,22 +347,97 @@ def classify_regimes_stacked(va: np.ndarray, samples_per_period: float,
     results = []
     for b in range(rows):
         sv, sa = sig_v[b], sig_a[b]
-        if all_stick[b]:
-            results.append(RegimeResult("stick", float(stick_fraction[b]), 1.0, 0, 0,
-                                        float("nan"), sv, sa))
-            continue
         events, ns = int(n_events[b]), int(n_stick[b])
-        if events == 0:
-            results.append(RegimeResult("continuous", 0.0, 0.0, 0, 0, float("nan"), sv, sa))
-            continue
-        nc = events - ns
-        crossing_accel = (float(med_min_a[b] / a_peak[b]) if nc and a_peak[b] > 0
-                          else float("nan"))
-        if ns > nc:
-            regime, share, margin = "stick-slip", ns / events, med_stick[b]
+        if all_stick[b]:
+            res = RegimeResult("stick", float(stick_fraction[b]), 1.0, 0, 0,
+                               float("nan"), sv, sa)
+        elif events == 0:
+            res = RegimeResult("continuous", 0.0, 0.0, 0, 0, float("nan"), sv, sa)
         else:
-            regime, share, margin = "continuous", nc / events, med_cross[b]
-        confidence = float(share * min(1.0, margin / 2.0))
-        results.append(RegimeResult(regime, float(stick_fraction[b]), confidence, ns, nc,
-                                    crossing_accel, sv, sa))
+            nc = events - ns
+            crossing_accel = (float(med_min_a[b] / a_peak[b]) if nc and a_peak[b] > 0
+                              else float("nan"))
+            if ns > nc:
+                regime, share, margin = "stick-slip", ns / events, med_stick[b]
+            else:
+                regime, share, margin = "continuous", nc / events, med_cross[b]
+            confidence = float(share * min(1.0, margin / 2.0))
+            res = RegimeResult(regime, float(stick_fraction[b]), confidence, ns, nc,
+                               crossing_accel, sv, sa)
+        if sample_rate is not None:
+            if timed is None:
+                timed = (np.full(rows, np.nan), np.full(rows, np.nan), np.zeros(rows, int))
+            res = decide(res, float(timed[0][b]), float(timed[1][b]), int(timed[2][b]))
+        results.append(res)
     return results
+
+
+def decide(res: RegimeResult, estimate: float, se: float, n_timed: int) -> RegimeResult:
+    """The regime of a block or record from its timed stick fraction (section 4.2).
+
+    ``stick-slip`` when the estimate is at least :data:`STICK_DECIDE` (0.25 %),
+    ``continuous`` below; ``undecided`` when fewer than :data:`MIN_PASSAGES` passages
+    were timed or when the estimate's 2-sigma interval holds both 0 and
+    :data:`STICK_MIN` (the noise does not tell a 0.5 % stick from none). The reported
+    stick fraction never contradicts the regime: the estimate for ``stick-slip``
+    (at least 0.25 %), 0 for ``continuous``, the estimate clipped at 0 for
+    ``undecided``. The confidence is the probability, for a Gaussian error of the
+    estimate, that it lies on the decided side of :data:`STICK_DECIDE`. A record at
+    rest (``stick``) keeps the decision and the fraction from the runs at rest.
+    """
+    from fdlab.processing.status import undecided
+
+    if res.regime == "stick":
+        return replace(res, stick_estimate=estimate, stick_se=se, n_timed=n_timed)
+    if n_timed < MIN_PASSAGES or not np.isfinite(estimate):
+        return replace(res, regime="undecided", stick_fraction=float("nan"), confidence=0.0,
+                       stick_estimate=estimate, stick_se=se, n_timed=n_timed,
+                       reason=undecided("few_passages", f"{n_timed} velocity passages timed, "
+                                        f"{MIN_PASSAGES} needed"))
+    se = se if np.isfinite(se) else 0.0
+    if estimate - 2 * se < 0 < STICK_MIN < estimate + 2 * se:
+        return replace(res, regime="undecided", stick_fraction=max(estimate, 0.0),
+                       confidence=0.0, stick_estimate=estimate, stick_se=se, n_timed=n_timed,
+                       reason=undecided("noisy_timing", f"stick fraction {100 * estimate:.2f} "
+                                        f"+- {200 * se:.2f} % (2 s.e.) holds both 0 and "
+                                        f"{100 * STICK_MIN:g} %"))
+    z = abs(estimate - STICK_DECIDE) / se if se > 0 else np.inf
+    confidence = float(math.erf(z / math.sqrt(2.0)))
+    if estimate >= STICK_DECIDE:
+        return replace(res, regime="stick-slip", stick_fraction=float(estimate),
+                       confidence=confidence, stick_estimate=estimate, stick_se=se,
+                       n_timed=n_timed)
+    return replace(res, regime="continuous", stick_fraction=0.0, confidence=confidence,
+                   stick_estimate=estimate, stick_se=se, n_timed=n_timed)
+
+
+def combine_blocks(results: list[RegimeResult]) -> RegimeResult:
+    """One result for the blocks of a record: their timed estimates averaged (weighted by
+    the passages timed, standard errors combined) and decided again (:func:`decide`);
+    without timing, the majority regime and the mean fraction."""
+    if len(results) == 1:
+        return results[0]
+    timed = [r for r in results if r.n_timed > 0 and np.isfinite(r.stick_estimate)]
+    first = results[0]
+    stick = [r for r in results if r.regime == "stick"]
+    base = replace(first, regime="stick" if len(stick) * 2 > len(results) else first.regime,
+                   stick_fraction=_fmean([r.stick_fraction for r in results]),
+                   confidence=_fmean([r.confidence for r in results]),
+                   crossing_accel=_fmean([r.crossing_accel for r in results
+                                          if np.isfinite(r.crossing_accel)]),
+                   n_stick=sum(r.n_stick for r in results),
+                   n_cross=sum(r.n_cross for r in results), reason="")
+    if not timed:
+        regimes = [r.regime for r in results]
+        return replace(base, regime=max(REGIMES, key=regimes.count))
+    w = np.array([r.n_timed for r in timed], dtype=float)
+    est = float(np.sum(w * [r.stick_estimate for r in timed]) / w.sum())
+    se = float(np.sqrt(np.sum((w * [r.stick_se if np.isfinite(r.stick_se) else 0.0
+                                    for r in timed]) ** 2)) / w.sum())
+    if base.regime != "stick":
+        base = replace(base, regime="continuous")
+    return decide(base, est, se, int(w.sum()))
+
+
+def _fmean(values: list[float]) -> float:
+    return math.fsum(values) / len(values) if values else float("nan")
