@@ -1,9 +1,15 @@
-"""The core data model: one SigLab record as SI channels with their metadata.
+"""The core data model: one SigLab record, as read from its file and as processed.
 
-Every reader in :mod:`fdlab.io` returns a :class:`Record`. Samples are float64 and
-in SI (N, m/s^2, m/s, m) when the channel was recorded with engineering units on;
-a channel recorded with EU off stays in volts (``quantity == "voltage"``) until
-:func:`fdlab.campaign.assign_roles` applies the sensitivity from ``rig.toml``.
+Every reader in :mod:`fdlab.io` returns a :class:`Record`: the file's channels with
+their labels and calibration. Samples are float64 and in SI (N, m/s^2, m/s, m) when the
+channel was recorded with engineering units on; a channel recorded with EU off stays in
+volts (``quantity == "voltage"``) until :func:`fdlab.campaign.assign_roles` applies the
+sensitivity from ``rig.toml``.
+
+A :class:`RunRecord` is one record by role, in SI, with its manifest fields: what the
+run-file reader (:mod:`fdlab.runfile.reader`) yields and what the processing
+(:mod:`fdlab.processing.record`) takes, the one record type from the run file to the
+results.
 """
 
 from __future__ import annotations
@@ -223,3 +229,70 @@ def check_record_values(record: Record) -> None:
                 hint = ("; a negative EU value inverts the channel (correct the sensor's "
                         "sensitivity in SigLab)" if isinstance(eu, int | float) and eu < 0 else "")
                 raise FdlabInputError(f"{exc}{hint}") from None
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunRecord:
+    """One record by role, all arrays in SI, with its manifest fields.
+
+    The run-file reader yields these (:meth:`fdlab.runfile.RunFile.iter_records`) and the
+    processing takes them (:func:`fdlab.processing.record.process_batch`); a record made
+    from arrays needs only the samples, ``sample_rate`` and ``excitation_hz``.
+
+    Attributes
+    ----------
+    name : str
+        Group name = source file name.
+    file, sha256 : str
+        Source file name and SHA-256.
+    series, direction : str
+    excitation_hz, drive_v : float
+    sequence, manifest_index : int
+    sample_rate : float
+        Hz.
+    t0 : float
+        Time of the first sample, s (negative = pre-trigger).
+    force, acceleration, velocity : numpy.ndarray
+        N, m/s^2, m/s.
+    displacement : numpy.ndarray or None
+        m; None when the rig has no displacement channel.
+    overload, clipped : dict
+        role -> bool, per channel.
+    """
+
+    force: np.ndarray
+    acceleration: np.ndarray
+    velocity: np.ndarray
+    displacement: np.ndarray | None = None
+    sample_rate: float
+    t0: float = 0.0
+    excitation_hz: float
+    name: str = ""
+    file: str = ""
+    sha256: str = ""
+    series: str = ""
+    drive_v: float = math.nan
+    direction: str = ""
+    sequence: int = 0
+    manifest_index: int = 0
+    overload: dict[str, bool] = field(default_factory=dict)
+    clipped: dict[str, bool] = field(default_factory=dict)
+
+    @property
+    def flagged(self) -> bool:
+        """True when any channel has the overload flag or was clipped."""
+        return any(self.overload.values()) or any(self.clipped.values())
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.force.shape[0])
+
+    @property
+    def meta(self) -> dict:
+        """The manifest fields that lead a row of ``records.csv``."""
+        return {"file": self.file, "series": self.series, "excitation_hz": self.excitation_hz,
+                "direction": self.direction, "drive_v": self.drive_v, "sequence": self.sequence}
+
+    def time(self) -> np.ndarray:
+        """Sample instants in s: ``t0 + k / sample_rate``."""
+        return self.t0 + np.arange(self.n_samples) / self.sample_rate

@@ -135,7 +135,7 @@ def process_batches_only(path: Path) -> tuple[float, float]:
     """(wall, CPU) seconds spent inside process_batch over the whole run, in batches of
     the pipeline's size."""
     from fdlab.processing.pipeline import BATCH_RECORDS
-    from fdlab.processing.record import RecordArrays, process_batch
+    from fdlab.processing.record import process_batch
     from fdlab.runfile import open_run
 
     wall = cpu = 0.0
@@ -143,8 +143,7 @@ def process_batches_only(path: Path) -> tuple[float, float]:
         mass = run.campaign.sledge_mass_kg
         batch = []
         for last, rec in _flag_last(run.iter_records()):
-            batch.append(RecordArrays(rec.force, rec.acceleration, rec.velocity, rec.displacement,
-                                      rec.sample_rate, rec.t0, rec.excitation_hz))
+            batch.append(rec)
             if len(batch) == BATCH_RECORDS or last:
                 t, c = time.perf_counter(), time.process_time()
                 process_batch(batch, mass)

@@ -69,3 +69,70 @@ def test_process_run_from_the_package_lazily():
         print("ok")
     """)
     assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr
+
+
+def _small_run(path):
+    """A run file of two records of 40 periods of a sine on every channel, and its
+    campaign metadata."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from fdlab.campaign import ManifestRow
+    from fdlab.record import Channel, Record
+    from fdlab.runfile import CampaignMeta, RecordEntry, write_run
+
+    fs, f, roles = 2560.0, 16.0, ("force", "acceleration", "velocity")
+    t = np.arange(int(40 * fs / f)) / fs
+
+    def entries():
+        for i in range(2):
+            chans = {role: Channel(role, k + 1, (1 + i) * np.sin(2 * np.pi * f * t + k), role,
+                                   "N", True, 1.0, 1.0, 10.0, False)
+                     for k, role in enumerate(roles)}
+            rec = Record(Path(f"r{i}.vos"), "vos", fs, 0, tuple(chans.values()), "0" * 64)
+            yield RecordEntry(rec, ManifestRow(f"r{i}.vos", "A", f, 0.1 + i, "up", i + 1, i,
+                                               i + 2), chans)
+
+    meta = CampaignMeta(source_folder="t", sledge_mass_kg=1.32, roles={r: r for r in roles},
+                        rig_toml="[rig]\n", manifest_csv="file\n", strict=True)
+    write_run(path, meta, entries())
+    return meta
+
+
+def test_one_campaign_type_for_writer_and_reader(tmp_path):
+    """The reader gives back the writer's CampaignMeta, with the fields the file adds."""
+    import dataclasses
+
+    from fdlab import __version__
+    from fdlab.runfile import open_run
+    from fdlab.runfile.schema import format_version
+
+    meta = _small_run(tmp_path / "run.h5")
+    with open_run(tmp_path / "run.h5") as run:
+        got = run.campaign
+    assert got == dataclasses.replace(meta, fdlab_version=__version__,
+                                      created_utc=got.created_utc,
+                                      format_version=format_version(), n_records=2)
+
+
+def test_reader_records_go_to_the_processing_as_they_are(tmp_path):
+    """process_batch takes the reader's records as they are; the row of each is what
+    process_arrays gives for the same samples and manifest fields (one record per call:
+    a batch of several may differ in the last bit, its matrix products are summed in
+    another order)."""
+    from fdlab.processing.record import process_arrays, process_batch
+    from fdlab.record import RunRecord
+    from fdlab.runfile import open_run
+
+    _small_run(tmp_path / "run.h5")
+    with open_run(tmp_path / "run.h5") as run:
+        recs = list(run.iter_records())
+    assert all(type(r) is RunRecord for r in recs)
+    rows = [process_batch([rec], 1.32)[0].row for rec in recs]
+    for rec, row in zip(recs, rows, strict=True):
+        alone = process_arrays(rec.force, rec.acceleration, rec.velocity, None, rec.sample_rate,
+                               rec.t0, rec.excitation_hz, 1.32, meta=rec.meta).row
+        assert row["status"] == "ok" and row["file"] == rec.file and row["drive_v"] == rec.drive_v
+        assert row.keys() == alone.keys()
+        assert all(row[k] == alone[k] or row[k] != row[k] and alone[k] != alone[k] for k in row)

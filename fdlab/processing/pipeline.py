@@ -36,9 +36,10 @@ from fdlab.errors import FdlabInputError
 from fdlab.jsontext import dumps
 from fdlab.normalise import normalised_energy, normalised_friction
 from fdlab.processing.plausibility import apply_checks
-from fdlab.processing.record import ProcessParams, RecordArrays, process_batch
+from fdlab.processing.record import ProcessParams, process_batch
 from fdlab.processing.status import OK, rejected, status_counts
 from fdlab.processing.threshold import find_threshold, measured_optimum, scaled_friction
+from fdlab.record import RunRecord
 from fdlab.runfile import open_run
 from fdlab.runfile.results import SnippetWriter, write_results_table
 from fdlab.theory import ED_MAX, F_OPT, PHASE_OPT, THRESHOLD
@@ -110,11 +111,6 @@ def _nonfinite_reason(rec) -> str | None:
                             f"{found[0]} NaN/Inf sample(s); the first at index {found[1]} "
                             "(fdlab ingest refuses these; check how the run file was made)")
     return None
-
-
-def _meta(rec) -> dict:
-    return {"file": rec.file, "series": rec.series, "excitation_hz": rec.excitation_hz,
-            "direction": rec.direction, "drive_v": rec.drive_v, "sequence": rec.sequence}
 
 
 def process_run(
@@ -209,17 +205,17 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
         total = len(run)
         with h5py.File(tmp_h5, "w") as h5:
             snippets = SnippetWriter(h5.create_group("snippets"))
-            batch: list[tuple[str, str, RecordArrays | dict]] = []  # (name, file, work)
+            batch: list[tuple[str, str, RunRecord | dict]] = []  # (name, file, work)
 
             def flush() -> None:
                 nonlocal n_rows
-                todo = [w for _, _, w in batch if isinstance(w, RecordArrays)]
+                todo = [w for _, _, w in batch if isinstance(w, RunRecord)]
                 # an absurd record (samples of 1e308) overflows on its way to a status
                 # of nonfinite: no RuntimeWarning on the terminal for it
                 with np.errstate(all="ignore"):
                     done = iter(process_batch(todo, mass, params))
                 for name, file, work in batch:
-                    if isinstance(work, RecordArrays):
+                    if isinstance(work, RunRecord):
                         res = next(done)
                         rows.append(res.row)
                         drop_log.extend((file, d) for d in res.drops)
@@ -241,12 +237,8 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
                 reason = _nonfinite_reason(rec)
                 if reason is None and not params.keep_flagged:
                     reason = _flag_reason(rec)
-                if reason is not None:
-                    batch.append((rec.name, rec.file, {**_meta(rec), "status": reason}))
-                else:
-                    batch.append((rec.name, rec.file, RecordArrays(
-                        rec.force, rec.acceleration, rec.velocity, rec.displacement,
-                        rec.sample_rate, rec.t0, rec.excitation_hz, _meta(rec))))
+                batch.append((rec.name, rec.file, rec if reason is None
+                              else {**rec.meta, "status": reason}))
                 if len(batch) >= BATCH_RECORDS:
                     flush()
             flush()

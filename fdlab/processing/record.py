@@ -24,6 +24,7 @@ from fdlab.processing.quantities import blocks_quantities, displacement_drift
 from fdlab.processing.stats import mean, std1
 from fdlab.processing.status import OK, rejected
 from fdlab.processing.stickslip import classify_regimes_stacked, combine_blocks
+from fdlab.record import RunRecord
 
 
 @dataclass(frozen=True)
@@ -65,21 +66,6 @@ class RecordResult:
     drops: list[str]
 
 
-@dataclass(frozen=True)
-class RecordArrays:
-    """The inputs of :func:`process_arrays` for one record (SI arrays), for
-    :func:`process_batch`."""
-
-    force: np.ndarray
-    acceleration: np.ndarray
-    velocity: np.ndarray
-    displacement: np.ndarray | None
-    sample_rate: float
-    t0: float
-    excitation_hz: float
-    meta: dict | None = None
-
-
 def _rejected(row: dict, status: str, detail: str = "") -> RecordResult:
     """The result of a record rejected with ``status``; its drop-log line adds ``detail``."""
     row["status"] = status
@@ -100,12 +86,15 @@ def process_arrays(
 ) -> RecordResult:
     """Blocks, F0, E_d, phase, direct friction and regime of one record (SI arrays).
 
-    Returns a :class:`RecordResult` whose ``row`` holds ``meta`` plus the quantities and a
-    ``status`` (``ok`` or why the record was rejected), and whose ``drops`` lists every
-    block or record that was rejected, with its reason.
+    Returns a :class:`RecordResult` whose ``row`` holds the manifest fields (``meta``:
+    ``file``, ``series``, ``direction``, ``drive_v``, ``sequence``, as in
+    :attr:`fdlab.record.RunRecord.meta`) plus the quantities and a ``status`` (``ok`` or
+    why the record was rejected), and whose ``drops`` lists every block or record that
+    was rejected, with its reason.
     """
-    rec = RecordArrays(force, acceleration, velocity, displacement, sample_rate, t0,
-                       excitation_hz, meta)
+    rec = RunRecord(**{**(meta or {}), "force": force, "acceleration": acceleration,
+                       "velocity": velocity, "displacement": displacement,
+                       "sample_rate": sample_rate, "t0": t0, "excitation_hz": excitation_hz})
     return process_batch([rec], mass, params)[0]
 
 
@@ -113,7 +102,7 @@ def process_arrays(
 class _Pending:
     """A record between the per-block quantities and its regimes (:func:`process_batch`)."""
 
-    rec: RecordArrays
+    rec: RunRecord
     row: dict
     grid: SampleGrid
     halfwidth: int  # of the parabola at the force extremes (Eq. 20), samples
@@ -121,7 +110,7 @@ class _Pending:
     drops: list[str]
 
 
-def process_batch(records: list[RecordArrays], mass: float,
+def process_batch(records: list[RunRecord], mass: float,
                   params: ProcessParams | None = None) -> list[RecordResult]:
     """:func:`process_arrays` of several records, each exactly as alone.
 
@@ -171,10 +160,10 @@ def process_batch(records: list[RecordArrays], mass: float,
             for res in results]
 
 
-def _plan(rec: RecordArrays, params: ProcessParams) -> RecordResult | _Pending:
+def _plan(rec: RunRecord, params: ProcessParams) -> RecordResult | _Pending:
     """The blocks of one record (``kept`` lists them all, before the transient check), or
     the record rejected as too short."""
-    row = dict(rec.meta or {})
+    row = rec.meta
     row.update(_empty_quantities())
     force, excitation_hz, sample_rate = rec.force, rec.excitation_hz, rec.sample_rate
     detail = undersampled_detail(sample_rate, excitation_hz)

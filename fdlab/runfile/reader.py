@@ -19,7 +19,6 @@ import functools
 import math
 import os
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
@@ -29,6 +28,8 @@ from h5py import h5a, h5d, h5g, h5s, h5t
 from fdlab.campaign import DIRECTIONS
 from fdlab.checks import in_physical_range, require_physical
 from fdlab.errors import FdlabInputError
+from fdlab.record import RunRecord
+from fdlab.runfile.meta import CampaignMeta
 from fdlab.runfile.schema import H5_READ_ERRORS, format_version, merged_fields
 from fdlab.runfile.validate import record_problems
 from fdlab.units import ROLES
@@ -49,81 +50,6 @@ def _reading(where: str) -> Iterator[None]:
         text = str(exc).replace("Unable to synchronously ", "cannot ")
         raise FdlabInputError(f"{where}: cannot be read as a run file ({type(exc).__name__}: "
                               f"{text[:160]}); {_SEE_VALIDATE}") from None
-
-
-@dataclass(frozen=True)
-class CampaignInfo:
-    """Campaign metadata of a run file (group ``/campaign`` and root attributes)."""
-
-    sledge_mass_kg: float
-    source_folder: str
-    roles: dict[str, str]
-    fdlab_version: str
-    created_utc: str
-    format_version: str
-    strict: bool
-    n_records: int
-    refused: tuple[str, ...]
-    warnings: tuple[str, ...]
-    rig_toml: str
-    manifest_csv: str
-
-
-@dataclass(frozen=True)
-class RunRecord:
-    """One record of a run file, all arrays in SI.
-
-    Attributes
-    ----------
-    name : str
-        Group name = source file name.
-    file, sha256 : str
-        Source file name and SHA-256.
-    series, direction : str
-    excitation_hz, drive_v : float
-    sequence, manifest_index : int
-    sample_rate : float
-        Hz.
-    t0 : float
-        Time of the first sample, s (negative = pre-trigger).
-    force, acceleration, velocity : numpy.ndarray
-        N, m/s^2, m/s.
-    displacement : numpy.ndarray or None
-        m; None when the rig has no displacement channel.
-    overload, clipped : dict
-        role -> bool, per channel.
-    """
-
-    name: str
-    file: str
-    sha256: str
-    series: str
-    excitation_hz: float
-    drive_v: float
-    direction: str
-    sequence: int
-    manifest_index: int
-    sample_rate: float
-    t0: float
-    force: np.ndarray
-    acceleration: np.ndarray
-    velocity: np.ndarray
-    displacement: np.ndarray | None
-    overload: dict[str, bool]
-    clipped: dict[str, bool]
-
-    @property
-    def flagged(self) -> bool:
-        """True when any channel has the overload flag or was clipped."""
-        return any(self.overload.values()) or any(self.clipped.values())
-
-    @property
-    def n_samples(self) -> int:
-        return int(self.force.shape[0])
-
-    def time(self) -> np.ndarray:
-        """Sample instants in s: ``t0 + k / sample_rate``."""
-        return self.t0 + np.arange(self.n_samples) / self.sample_rate
 
 
 def _text(v) -> str:
@@ -221,13 +147,13 @@ class RunFile:
                 raise FdlabInputError(f"{path}: /records: no group of records; "
                                       f"{_SEE_VALIDATE}")
 
-    def _campaign(self, h5: h5py.File) -> CampaignInfo:
+    def _campaign(self, h5: h5py.File) -> CampaignMeta:
         a, c = h5.attrs, h5["campaign"].attrs
         mass = c["sledge_mass_kg"]
         mass = mass.item() if isinstance(mass, np.generic) else mass
         if not in_physical_range("sledge_mass_kg", mass):
             require_physical("sledge_mass_kg", mass, f"{self.path}: /campaign")
-        return CampaignInfo(
+        return CampaignMeta(
             sledge_mass_kg=float(mass),
             source_folder=_text(c["source_folder"]),
             roles={r: _text(c[f"role_{r}"]) for r in ROLES if _text(c.get(f"role_{r}", ""))},
@@ -452,10 +378,10 @@ def open_run(path: str | os.PathLike) -> Iterator[RunFile]:
     Yields
     ------
     RunFile
-        ``.campaign`` (:class:`CampaignInfo`: ``sledge_mass_kg``, roles, provenance,
+        ``.campaign`` (:class:`~fdlab.runfile.meta.CampaignMeta`: ``sledge_mass_kg``, roles, provenance,
         refusals), ``.record_names``, ``.read_record(name)`` and
         ``.iter_records(series=..., excitation_hz=..., include_flagged=...)`` yielding
-        :class:`RunRecord` one at a time.
+        :class:`~fdlab.record.RunRecord` one at a time.
 
     Raises
     ------

@@ -27,21 +27,10 @@ from fdlab.atomic import atomic_path, check_write_failures
 from fdlab.campaign import ManifestRow
 from fdlab.errors import FdlabError, FdlabInputError
 from fdlab.record import Channel, Record
+from fdlab.runfile.meta import CampaignMeta
 from fdlab.runfile.schema import attr_value, format_version
 from fdlab.runfile.validate import consistency_problems, schema_problems
 from fdlab.units import ROLES
-
-
-@dataclass(frozen=True)
-class CampaignMeta:
-    """What the run file records about the campaign (group ``/campaign``)."""
-
-    source_folder: str
-    sledge_mass_kg: float
-    roles: dict[str, str]
-    rig_toml: str
-    manifest_csv: str
-    strict: bool = False
 
 
 @dataclass(frozen=True)
@@ -249,6 +238,8 @@ def write_run(
     path : path-like
         The run file to create (replaced if it exists, only once complete and valid).
     campaign : CampaignMeta
+        What the ingest knows of the campaign (the fields the file adds itself, such as
+        ``n_records`` and ``refused``, are ignored).
     records : iterable of RecordEntry
         Consumed lazily, so a generator that reads one file at a time keeps memory
         bounded by one record.
