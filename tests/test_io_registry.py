@@ -69,7 +69,7 @@ def plugin(tmp_path, monkeypatch):
 def test_builtin_table_holds_the_siglab_readers_and_the_new_formats():
     f = formats()
     assert list(f)[:2] == ["vos", "siglab-txt"]
-    assert {"csv"} <= set(f)
+    assert list(f)[2:5] == ["uff58", "tdms", "csv"]
     assert f["vos"].extensions == (".vos", ".vna", ".vsa", ".mat")
     assert all(fmt.origin == "fdlab" for fmt in f.values())
 
@@ -124,7 +124,8 @@ def test_unknown_format_names_the_file_and_the_formats(tmp_path):
         read_record(p)
     msg = str(info.value)
     assert msg.startswith(f"{p}: not a record of any supported format") and "\n" not in msg
-    for name in ("vos (.vos", "siglab-txt (.txt)", "csv (.csv, .tsv)", "fdlab.readers"):
+    for name in ("vos (.vos", "siglab-txt (.txt)", "uff58 (.uff, .unv, .uf)", "tdms (.tdms)",
+                 "csv (.csv, .tsv)", "fdlab.readers"):
         assert name in msg
     with pytest.raises(FdlabInputError, match=r"r\.xyz: unknown format 'uff'; allowed values"):
         read_record(p, format="uff")

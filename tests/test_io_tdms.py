@@ -79,3 +79,30 @@ def test_bad_channel_properties_are_refused_naming_the_channel(tmp_path, props, 
     assert msg.startswith(f"{p}: ") and "\n" not in msg
     for w in words:
         assert w in msg, msg
+
+
+def test_campaign_mixing_siglab_and_tdms_is_ingested(tmp_path, rawdata):
+    from click.testing import CliRunner
+
+    from fdlab.cli import main
+
+    camp = rawdata.make_campaign(tmp_path / "c", formats=("vos5",), freqs=(13.0,))
+    si = [v * k for v, k in zip(rawdata.volts(14.0), rawdata.si_per_volt, strict=True)]
+    names = ("Force", "Accel", "LDV vel", "LDV disp")
+    units, back = ("N", "g", "mm/s", "um"), (1.0, 1 / 9.80665, 1e3, 1e6)
+    write(camp / "B14_002.tdms", [
+        ChannelObject("rig", n, x * b, properties=wave(u, inc=1 / rawdata.fs,
+                                                       start=rawdata.trig / rawdata.fs))
+        for n, x, u, b in zip(names, si, units, back, strict=True)])
+    with open(camp / "manifest.csv", "a") as fh:
+        fh.write("B14_002.tdms,B,14,0.07,up,2\n")
+    out = tmp_path / "run.h5"
+    res = CliRunner().invoke(main, ["ingest", str(camp), "-o", str(out), "--no-progress"])
+    assert res.exit_code == 0 and "2 records" in res.output, res.output
+    import h5py
+
+    with h5py.File(out) as f:
+        g = f["records/B14_002.tdms"]
+        assert g.attrs["record"]["trig_delay_samples"] == rawdata.trig
+        # x * b / b: within two ulps
+        np.testing.assert_allclose(g["acceleration"][()], si[1], rtol=1e-15)

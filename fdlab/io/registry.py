@@ -42,6 +42,7 @@ ENTRY_POINT_GROUP = "fdlab.readers"
 BUILTIN_MODULES: tuple[str, ...] = (
     "fdlab.io.mat_vos",
     "fdlab.io.siglab_txt",
+    "fdlab.io.uff58",
     "fdlab.io.tdms",
     "fdlab.io.csv_table",
 )

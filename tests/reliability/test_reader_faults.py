@@ -304,3 +304,42 @@ def test_damaged_tdms(tmp_path, content):
     path = tmp_path / "bad.tdms"
     path.write_bytes(content)
     _refused(path)
+
+
+def _uff_good(tmp_path) -> bytes:
+    import pyuff
+
+    path = tmp_path / "good.uff"
+    t = np.arange(64) / 1000.0
+    sets = [pyuff.prepare_58(
+        func_type=1, rsp_node=n, rsp_dir=3, ref_node=0, ref_dir=0, id1=label, data=np.sin(t * n),
+        x=t, abscissa_spacing=1, abscissa_spec_data_type=17, abscissa_axis_units_lab="s",
+        ordinate_spec_data_type=spec, ordinate_axis_units_lab=unit, orddenom_spec_data_type=0,
+        orddenom_axis_units_lab="", z_axis_spec_data_type=0, z_axis_axis_units_lab="",
+        num_pts=64, load_case_id=1, binary=0)
+        for n, label, unit, spec in ((1, "Force", "N", 13), (2, "Disp", "mm", 8))]
+    pyuff.UFF(str(path)).write_sets(sets, mode="overwrite")
+    return path.read_bytes()
+
+
+@pytest.mark.parametrize("frac", [0.02, 0.1, 0.3, 0.45, 0.6, 0.75, 0.99])
+def test_truncated_uff(tmp_path, frac):
+    # (a cut at exactly 1/2 leaves the first dataset whole: a valid one-channel file,
+    # refused by ingest only if a role is mapped to the lost channel)
+    raw = _uff_good(tmp_path)
+    path = tmp_path / "bad.uff"
+    path.write_bytes(raw[:int(len(raw) * frac)])
+    _refused(path)
+
+
+@pytest.mark.parametrize("old, new", [
+    (b"         1       NONE", b"         x       NONE"),  # function type not a number
+    (b"  1.00000e-03", b"  abcdefghijk"),         # abscissa increment not a number
+    (b"\n    -1\n", b"\n"),                       # the first dataset's end marker gone
+])
+def test_damaged_uff(tmp_path, old, new):
+    raw = _uff_good(tmp_path)
+    assert old in raw
+    path = tmp_path / "bad.uff"
+    path.write_bytes(raw.replace(old, new, 1))
+    _refused(path)
