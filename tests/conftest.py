@@ -85,6 +85,25 @@ def rawdata():
     )
 
 
+@pytest.fixture
+def io_refused():
+    """``check(path, *words)``: reading the record is refused in one line that starts with
+    the file and holds every word (issue 15's readers)."""
+    from fdlab.errors import FdlabInputError
+    from fdlab.io import read_record
+
+    def check(path, *words, **options) -> str:
+        with pytest.raises(FdlabInputError) as info:
+            read_record(path, **options)
+        msg = str(info.value)
+        assert msg.startswith(f"{path}: ") and "\n" not in msg, msg
+        for w in words:
+            assert w in msg, msg
+        return msg
+
+    return check
+
+
 # ---- reliability (issue 10): a small synthetic run file to mutate -------------------------
 
 RELIABILITY_SCENE = """

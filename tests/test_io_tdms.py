@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from nptdms import ChannelObject, GroupObject, TdmsWriter
 
-from fdlab.errors import FdlabInputError
 from fdlab.io import read_record, resolve
 
 FS = 5000.0
@@ -67,18 +66,13 @@ def test_same_channel_name_in_two_groups_is_labelled_group_slash_channel(tmp_pat
     (wave("N", inc=2 / FS), ["'Force'", "differs from the first channel"]),
     (wave("N", start=1.0), ["'Force'", "wf_start_offset", "start together"]),
 ])
-def test_bad_channel_properties_are_refused_naming_the_channel(tmp_path, props, words):
+def test_bad_channel_properties_are_refused_naming_the_channel(tmp_path, io_refused, props, words):
     force, disp = signals()
     p = write(tmp_path / "r.tdms", [
         ChannelObject("rig", "Disp", disp, properties=wave("mm")),
         ChannelObject("rig", "Force", force, properties=props),
     ])
-    with pytest.raises(FdlabInputError) as info:
-        read_record(p)
-    msg = str(info.value)
-    assert msg.startswith(f"{p}: ") and "\n" not in msg
-    for w in words:
-        assert w in msg, msg
+    io_refused(p, *words)
 
 
 def test_campaign_mixing_siglab_and_tdms_is_ingested(tmp_path, rawdata):

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 import pyuff
 
-from fdlab.errors import FdlabInputError
 from fdlab.io import read_record, resolve
 
 #: the abscissa increment is written E13.5 (6 significant digits, the UFF layout): 1/FS =
@@ -63,12 +62,7 @@ def test_datasets_are_joined_into_one_record_with_their_units(tmp_path):
     (dict(abscissa_axis_units_lab="Hz"), ["dataset 2", "'Hz' is not a time unit"]),
     (dict(x=np.arange(N) / FS + 1.0), ["dataset 2", "abscissa_min", "start together"]),
 ])
-def test_inconsistent_datasets_are_refused_naming_the_dataset(tmp_path, change, words):
+def test_inconsistent_datasets_are_refused_naming_the_dataset(tmp_path, io_refused, change, words):
     p = write(tmp_path / "r.uff", [dataset("Load", "N", 13, 1),
                                    dataset("Stroke", "mm", 8, 2, **change)])
-    with pytest.raises(FdlabInputError) as info:
-        read_record(p)
-    msg = str(info.value)
-    assert msg.startswith(f"{p}: ") and "\n" not in msg
-    for w in words:
-        assert w in msg, msg
+    io_refused(p, *words)
