@@ -113,6 +113,16 @@ class Excitation:
         return len(self.cos)
 
     @property
+    def harmonic_numbers(self) -> np.ndarray:
+        """The harmonic numbers ``n = 1, 2, ...`` of :attr:`cos` and :attr:`sin` (floats)."""
+        return self._n
+
+    @property
+    def harmonic_frequencies(self) -> np.ndarray:
+        """Radian frequencies ``n w0`` of the harmonics n = 1, 2, ... [rad/s]."""
+        return self._n * self.w0
+
+    @property
     def is_sine(self) -> bool:
         """True for a pure ``F0 sin(w0 t)`` (no mean, no cosine, no higher harmonics)."""
         return self.a0 == 0 and not np.any(self.cos) and not np.any(self.sin[1:]) and self.sin[0] > 0

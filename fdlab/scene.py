@@ -213,7 +213,7 @@ def build_law(spec: dict, F0: float, where: str = "friction") -> FrictionLaw:
     name = spec.pop("law", "coulomb")
     if not (isinstance(name, str) and name in LAWS):
         raise FdlabInputError(f"{where}: unknown law {name!r}; allowed values are {', '.join(LAWS)}")
-    force_key = "Fs" if "Fs" in {f.name for f in dataclasses.fields(LAWS[name])} else "Fd"
+    force_key = LAWS[name].level
     for key in list(spec):
         spec[key] = require_real(spec[key], where, key)
     if "fr" in spec:
@@ -221,13 +221,9 @@ def build_law(spec: dict, F0: float, where: str = "friction") -> FrictionLaw:
             raise FdlabInputError(f"{where}: give fr (= {force_key}/F0) or {force_key} in N, not both")
         fr = require_physical("friction_ratio", spec.pop("fr"), where, "fr")
         spec[force_key] = fr * F0
-        if name == "coulomb" and "gamma" in spec:
-            spec["Fd"] = spec.pop("gamma") * spec["Fs"]
-    elif name == "coulomb" and "gamma" in spec:
-        if "Fs" not in spec:
-            raise FdlabInputError(f"{where}: gamma needs fr or Fs")
-        spec["Fd"] = spec.pop("gamma") * spec["Fs"]
     if force_key not in spec:
+        if "gamma" in spec and "gamma" not in {p.name for p in LAWS[name].parameters()}:
+            raise FdlabInputError(f"{where}: gamma needs fr or {force_key}")
         raise FdlabInputError(f"{where}: law {name!r} needs fr (normalised) or {force_key} (N)")
     return make_law(name, **spec)
 

@@ -1,10 +1,6 @@
 """Friction laws of section 3 of the paper, one small object each, SI parameters.
 
-Sign convention (all of fdlab): the friction force ``F_r`` acts against the motion, so
-the equation of motion is ``m a = F_ex(t) - c v - k x - F_r`` and the energy dissipated
-per period is ``E_d = int F_r v dt >= 0`` (Eqs. 7, 18, 19).
-
-Two families:
+Each is one class on one of the two contracts of :mod:`fdlab.friction.base`:
 
 * **set-valued** laws (:class:`Coulomb`, :class:`Stribeck`, :class:`StribeckViscous`) have
   a stick phase in which ``F_r`` is whatever keeps the mass at rest, up to the static
@@ -12,63 +8,94 @@ Two families:
 * **smooth** laws (:class:`ViscousStick`, :class:`Arctan`, :class:`Switch`,
   :class:`LuGre`) give ``F_r`` as a function of the state; they are integrated by a stiff
   solver.
+
+The registry :data:`LAWS` lives in :mod:`fdlab.friction` (one line per law).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
 from fdlab.errors import FdlabInputError
+from fdlab.friction.base import Parameter, SetValuedLaw, SmoothLaw, param
+
+_FS = {"help": "Static friction force", "unit": "N", "low": 0.0, "force": True}
+_GAMMA = {"help": "Fd/Fs", "low": 0.0, "high": 1.0, "low_open": True}
+_VS = {"help": "Stribeck velocity", "unit": "m/s", "low": 0.0, "low_open": True}
+_DELTA = {"help": "Stribeck shape exponent", "low": 0.0, "low_open": True}
 
 
-def _require(cond: bool, law: str, name: str, value: float, what: str) -> None:
-    if not cond:
-        raise FdlabInputError(f"friction law {law!r}: parameter {name} = {value!r} {what}")
+# --------------------------------------------------------------------------- Stribeck curve
 
 
-@dataclass(frozen=True)
-class FrictionLaw:
-    """Base class: holds the parameter checks and the common description."""
+def _underflow_speed(delta: float) -> float:
+    """The normalised speed ``s`` beyond which ``exp(-s^delta)`` is 0 in floats
+    (``s^delta > 746``): there the curve is at ``gamma Fs`` and its slope 0, and
+    ``s^delta`` (which would overflow for a large delta) is not formed."""
+    try:
+        return math.exp(math.log(746.0) / delta)
+    except OverflowError:
+        return math.inf
 
-    name: ClassVar[str] = ""
-    set_valued: ClassVar[bool] = False
-    #: True for a law whose slip force is a constant (closed-form slip phases).
-    constant_slip: ClassVar[bool] = False
-    #: number of internal friction states (LuGre: 1).
-    n_states: ClassVar[int] = 0
 
-    @property
-    def monotone(self) -> bool:
-        """True when the friction force never decreases with the velocity (a monotone
-        graph, like Coulomb with Fs = Fd). Then the difference of two motions of the
-        same scene loses energy, so there is one periodic solution whatever the start."""
-        return False
+class _StribeckCurve:
+    """The Stribeck curve ``g(v) = Fs [gamma + (1 - gamma) exp(-|v / v_s|^delta)]`` of
+    Eq. 16 and its slope, shared by :class:`Stribeck` and :class:`LuGre` (one
+    derivation)."""
 
-    @property
-    def static_force(self) -> float:
-        """The largest friction force, used for f_r = Fs / F0 (Eq. 2, Fig. 4)."""
-        raise NotImplementedError
+    Fs: float
+    gamma: float
+    vs: float
+    delta: float
 
-    def describe(self) -> dict[str, float | str]:
-        """Parameters as a flat dictionary, with the law's name."""
-        out: dict[str, float | str] = {"law": self.name}
-        out.update({f.name: getattr(self, f.name) for f in fields(self)})
-        return out
+    def _init_curve(self) -> None:
+        object.__setattr__(self, "_s_cut", _underflow_speed(self.delta))
 
-    def scaled(self, factor: float) -> FrictionLaw:
-        """The same law with every force parameter multiplied by ``factor``."""
-        raise NotImplementedError
+    def stribeck_curve(self, speed):
+        """g(|v|) of Eq. 16 (vectorised)."""
+        s = np.abs(speed) / self.vs
+        with np.errstate(over="ignore"):
+            return self.Fs * (self.gamma + (1.0 - self.gamma) * np.exp(-(s**self.delta)))
+
+    def stribeck_slope(self, speed):
+        """dg/d|v| (vectorised)."""
+        s = np.abs(speed) / self.vs
+        at_rest = -self.Fs * (1.0 - self.gamma) / self.vs if self.delta == 1.0 else 0.0
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            slope = np.where(s > 0, -self.Fs * (1.0 - self.gamma) * self.delta
+                             * s ** (self.delta - 1.0) * np.exp(-(s**self.delta)) / self.vs, at_rest)
+        return np.where(s < self._s_cut, slope, 0.0)
+
+    def stribeck_curve_at(self, speed: float) -> float:
+        """g for one speed >= 0 (plain floats)."""
+        s = speed / self.vs
+        if s >= self._s_cut:
+            return self.Fs * self.gamma
+        e = math.exp(-(s if self.delta == 1.0 else s**self.delta))
+        return self.Fs * (self.gamma + (1.0 - self.gamma) * e)
+
+    def stribeck_slope_at(self, speed: float) -> float:
+        """dg/d|v| for one speed >= 0 (plain floats)."""
+        s = speed / self.vs
+        if s >= self._s_cut:
+            return 0.0
+        if self.delta == 1.0:
+            return -self.Fs * (1.0 - self.gamma) * math.exp(-s) / self.vs
+        if s > 0:
+            return (-self.Fs * (1.0 - self.gamma) * self.delta * s ** (self.delta - 1.0)
+                    * math.exp(-(s**self.delta)) / self.vs)
+        return 0.0
 
 
 # --------------------------------------------------------------------------- set-valued
 
 
 @dataclass(frozen=True)
-class Coulomb(FrictionLaw):
+class Coulomb(SetValuedLaw):
     """Coulomb friction, set-valued (Eq. 1), with optional static > dynamic force.
 
     Parameters
@@ -78,28 +105,39 @@ class Coulomb(FrictionLaw):
         ``[-Fs, Fs]``.
     Fd : float, optional
         Dynamic (sliding) friction force [N], ``0 <= Fd <= Fs``; defaults to ``Fs``
-        (classical Coulomb friction).
+        (classical Coulomb friction). ``gamma = Fd / Fs`` may be given instead
+        (:meth:`from_params`).
     """
 
-    Fs: float
-    Fd: float | None = None
+    Fs: float = param(**_FS)
+    Fd: float | None = param(None, help="Dynamic friction force (default Fs)", unit="N",
+                             low=0.0, force=True)
 
     name: ClassVar[str] = "coulomb"
-    set_valued: ClassVar[bool] = True
+    summary: ClassVar[str] = "set-valued Coulomb friction, Eq. 1 (exact stick)"
     constant_slip: ClassVar[bool] = True
+    extra_parameters: ClassVar[tuple[Parameter, ...]] = (
+        Parameter("gamma", "Fd/Fs", low=0.0, high=1.0, default=1.0),)
 
     def __post_init__(self) -> None:
-        _require(np.isfinite(self.Fs) and self.Fs >= 0, self.name, "Fs", self.Fs, "must be >= 0")
+        super().__post_init__()
         if self.Fd is None:
             object.__setattr__(self, "Fd", float(self.Fs))
-        _require(
-            np.isfinite(self.Fd) and 0 <= self.Fd <= self.Fs * (1 + 1e-15),
-            self.name, "Fd", self.Fd, f"must lie in [0, Fs = {self.Fs}]",
-        )
+        if not self.Fd <= self.Fs * (1 + 1e-15):
+            raise FdlabInputError(f"friction law {self.name!r}: parameter Fd = {self.Fd!r} "
+                                  f"must lie in [0, Fs = {self.Fs}]")
 
-    @property
-    def static_force(self) -> float:
-        return float(self.Fs)
+    @classmethod
+    def from_params(cls, params: dict[str, float]) -> Coulomb:
+        """``gamma`` (Fd/Fs) is accepted instead of ``Fd``."""
+        params = dict(params)
+        if "gamma" in params:
+            if "Fd" in params:
+                raise FdlabInputError(f"friction law {cls.name!r}: give gamma or Fd, not both")
+            gamma = cls.extra_parameters[0].check(params.pop("gamma"), f"friction law {cls.name!r}",
+                                                  "parameter gamma")
+            params["Fd"] = gamma * params["Fs"]
+        return cls(**params)
 
     @property
     def monotone(self) -> bool:
@@ -110,12 +148,10 @@ class Coulomb(FrictionLaw):
         """Ratio Fd / Fs (1 for classical Coulomb friction)."""
         return float(self.Fd / self.Fs) if self.Fs > 0 else 1.0
 
-    def slip_force(self, speed: np.ndarray | float) -> np.ndarray | float:
-        """Magnitude of the friction force while sliding at ``speed = |v| > 0``."""
+    def slip_force(self, speed):
         return self.Fd + 0.0 * np.asarray(speed) if np.ndim(speed) else float(self.Fd)
 
-    def slip_force_dv(self, speed: np.ndarray | float) -> np.ndarray | float:
-        """Derivative of :meth:`slip_force` with respect to the speed."""
+    def slip_force_dv(self, speed):
         return 0.0 * np.asarray(speed) if np.ndim(speed) else 0.0
 
     def slip_force_at(self, speed: float) -> float:
@@ -124,16 +160,9 @@ class Coulomb(FrictionLaw):
     def slip_force_dv_at(self, speed: float) -> float:
         return 0.0
 
-    @property
-    def viscous(self) -> float:
-        return 0.0
-
-    def scaled(self, factor: float) -> Coulomb:
-        return Coulomb(Fs=self.Fs * factor, Fd=self.Fd * factor)
-
 
 @dataclass(frozen=True)
-class Stribeck(FrictionLaw):
+class Stribeck(_StribeckCurve, SetValuedLaw):
     """Stribeck friction with exact stick (Eqs. 15-16).
 
     While sliding ``F_r = g(v) sgn(v)`` with
@@ -153,70 +182,40 @@ class Stribeck(FrictionLaw):
         Shape exponent of the Stribeck curve, > 0 (default 1, the paper's value).
     """
 
-    Fs: float
-    gamma: float = 0.7
-    vs: float = 0.01
-    delta: float = 1.0
+    Fs: float = param(**_FS)
+    gamma: float = param(0.7, **_GAMMA)
+    vs: float = param(0.01, **_VS)
+    delta: float = param(1.0, **_DELTA)
 
     name: ClassVar[str] = "stribeck"
-    set_valued: ClassVar[bool] = True
+    summary: ClassVar[str] = "Stribeck curve with exact stick, Eqs. 15-16"
+    stiff_parameters: ClassVar[tuple[str, ...]] = ("vs", "delta")
 
     def __post_init__(self) -> None:
-        _require(np.isfinite(self.Fs) and self.Fs >= 0, self.name, "Fs", self.Fs, "must be >= 0")
-        _require(0 < self.gamma <= 1, self.name, "gamma", self.gamma, "must lie in (0, 1]")
-        _require(np.isfinite(self.vs) and self.vs > 0, self.name, "vs", self.vs, "must be > 0 m/s")
-        _require(np.isfinite(self.delta) and self.delta > 0, self.name, "delta", self.delta, "must be > 0")
+        super().__post_init__()
+        self._init_curve()
 
     @property
-    def static_force(self) -> float:
-        return float(self.Fs)
+    def velocity_scale(self) -> float:
+        return float(self.vs)
 
     @property
-    def viscous(self) -> float:
-        """Viscous coefficient d of Eq. 17 (0 for the plain Stribeck law)."""
-        return 0.0
+    def exponential_slip(self) -> tuple[float, float, float] | None:
+        if self.delta != 1.0:
+            return None
+        return self.Fs * self.gamma, self.Fs * (1.0 - self.gamma), 1.0 / self.vs
 
-    def stribeck_curve(self, speed: np.ndarray | float) -> np.ndarray | float:
-        """g(|v|) of Eq. 16."""
-        s = np.abs(speed) / self.vs
-        return self.Fs * (self.gamma + (1.0 - self.gamma) * np.exp(-(s**self.delta)))
-
-    def slip_force(self, speed: np.ndarray | float) -> np.ndarray | float:
-        """Magnitude of the friction force while sliding at ``speed = |v| > 0``."""
+    def slip_force(self, speed):
         return self.stribeck_curve(speed) + self.viscous * np.abs(speed)
 
     def slip_force_at(self, speed: float) -> float:
-        """:meth:`slip_force` for one speed (plain floats)."""
-        s = speed / self.vs
-        e = math.exp(-(s if self.delta == 1.0 else s**self.delta))
-        return self.Fs * (self.gamma + (1.0 - self.gamma) * e) + self.viscous * speed
+        return self.stribeck_curve_at(speed) + self.viscous * speed
 
     def slip_force_dv_at(self, speed: float) -> float:
-        """:meth:`slip_force_dv` for one speed (plain floats)."""
-        s = speed / self.vs
-        if self.delta == 1.0:
-            dg = -self.Fs * (1.0 - self.gamma) * math.exp(-s) / self.vs
-        elif s > 0:
-            dg = (-self.Fs * (1.0 - self.gamma) * self.delta * s ** (self.delta - 1.0)
-                  * math.exp(-(s**self.delta)) / self.vs)
-        else:
-            dg = 0.0
-        return dg + self.viscous
+        return self.stribeck_slope_at(speed) + self.viscous
 
-    def slip_force_dv(self, speed: np.ndarray | float) -> np.ndarray | float:
-        """Derivative of :meth:`slip_force` with respect to the speed."""
-        s = np.abs(speed) / self.vs
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dg = np.where(
-                s > 0,
-                -self.Fs * (1.0 - self.gamma) * self.delta * s ** (self.delta - 1.0)
-                * np.exp(-(s**self.delta)) / self.vs,
-                -self.Fs * (1.0 - self.gamma) / self.vs if self.delta == 1.0 else 0.0,
-            )
-        return dg + self.viscous
-
-    def scaled(self, factor: float) -> Stribeck:
-        return Stribeck(Fs=self.Fs * factor, gamma=self.gamma, vs=self.vs, delta=self.delta)
+    def slip_force_dv(self, speed):
+        return self.stribeck_slope(speed) + self.viscous
 
 
 @dataclass(frozen=True)
@@ -226,28 +225,23 @@ class StribeckViscous(Stribeck):
     Parameters as :class:`Stribeck`, and ``d`` [N s/m] >= 0 (default 0.01).
     """
 
-    d: float = 0.01
+    d: float = param(0.01, help="Viscous coefficient of Eq. 17", unit="N s/m", low=0.0,
+                     force=True)
 
     name: ClassVar[str] = "stribeck-viscous"
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        _require(np.isfinite(self.d) and self.d >= 0, self.name, "d", self.d, "must be >= 0 N s/m")
+    summary: ClassVar[str] = "Stribeck curve plus viscous friction, Eq. 17"
+    stiff_parameters: ClassVar[tuple[str, ...]] = ("vs", "delta", "d")
 
     @property
     def viscous(self) -> float:
         return float(self.d)
-
-    def scaled(self, factor: float) -> StribeckViscous:
-        return StribeckViscous(Fs=self.Fs * factor, gamma=self.gamma, vs=self.vs,
-                               delta=self.delta, d=self.d * factor)
 
 
 # --------------------------------------------------------------------------- smooth
 
 
 @dataclass(frozen=True)
-class ViscousStick(FrictionLaw):
+class ViscousStick(SmoothLaw):
     """Viscous-regularised stick (Eq. 11): ``Fd sgn(v)`` for ``|v| > eta``, ``Fd v/eta`` inside.
 
     Parameters
@@ -259,24 +253,23 @@ class ViscousStick(FrictionLaw):
         0.001 v0 for the paper scene).
     """
 
-    Fd: float
-    eta: float = 1e-3
+    Fd: float = param(help="Friction force", unit="N", low=0.0, force=True)
+    eta: float = param(1e-3, help="Zero-velocity band", unit="m/s", low=0.0, low_open=True)
 
     name: ClassVar[str] = "viscous"
+    summary: ClassVar[str] = "viscous-regularised stick, Eq. 11"
+    level: ClassVar[str] = "Fd"
+    stiff_parameters: ClassVar[tuple[str, ...]] = ("eta",)
 
     @property
     def monotone(self) -> bool:
         return True
 
-    def __post_init__(self) -> None:
-        _require(np.isfinite(self.Fd) and self.Fd >= 0, self.name, "Fd", self.Fd, "must be >= 0")
-        _require(np.isfinite(self.eta) and self.eta > 0, self.name, "eta", self.eta, "must be > 0 m/s")
-
     @property
-    def static_force(self) -> float:
-        return float(self.Fd)
+    def stick_band(self) -> float:
+        return float(self.eta)
 
-    def force(self, v: np.ndarray | float, applied: np.ndarray | float = 0.0):
+    def force(self, v, applied=0.0, z=None):
         """Friction force for velocity ``v`` (``applied`` is unused by this law)."""
         return self.Fd * np.clip(np.asarray(v) / self.eta, -1.0, 1.0)
 
@@ -284,16 +277,15 @@ class ViscousStick(FrictionLaw):
         """d F_r / d v."""
         return np.where(np.abs(v) <= self.eta, self.Fd / self.eta, 0.0)
 
-    def force_da(self, v, applied=0.0):
-        """d F_r / d applied (0 for this law)."""
-        return 0.0 * np.asarray(v)
+    def rhs(self, v, applied, z):
+        return float(self.force(v)), ()
 
-    def scaled(self, factor: float) -> ViscousStick:
-        return ViscousStick(Fd=self.Fd * factor, eta=self.eta)
+    def jac(self, v, applied, z):
+        return float(self.force(v)), float(self.force_dv(v)), 0.0, (), (), ()
 
 
 @dataclass(frozen=True)
-class Arctan(FrictionLaw):
+class Arctan(SmoothLaw):
     """Arctan regularisation (Eq. 12): ``F_r = Fd (2/pi) arctan(eps v)``.
 
     Parameters
@@ -304,24 +296,19 @@ class Arctan(FrictionLaw):
         Steepness [s/m], > 0 (default 1e3; the paper: 1 to 1000).
     """
 
-    Fd: float
-    eps: float = 1e3
+    Fd: float = param(help="Friction force", unit="N", low=0.0, force=True)
+    eps: float = param(1e3, help="Arctan steepness", unit="s/m", low=0.0, low_open=True)
 
     name: ClassVar[str] = "arctan"
+    summary: ClassVar[str] = "arctan regularisation, Eq. 12"
+    level: ClassVar[str] = "Fd"
+    stiff_parameters: ClassVar[tuple[str, ...]] = ("eps",)
 
     @property
     def monotone(self) -> bool:
         return True
 
-    def __post_init__(self) -> None:
-        _require(np.isfinite(self.Fd) and self.Fd >= 0, self.name, "Fd", self.Fd, "must be >= 0")
-        _require(np.isfinite(self.eps) and self.eps > 0, self.name, "eps", self.eps, "must be > 0 s/m")
-
-    @property
-    def static_force(self) -> float:
-        return float(self.Fd)
-
-    def force(self, v, applied=0.0):
+    def force(self, v, applied=0.0, z=None):
         """Friction force for velocity ``v``."""
         return self.Fd * (2.0 / np.pi) * np.arctan(self.eps * np.asarray(v))
 
@@ -330,18 +317,25 @@ class Arctan(FrictionLaw):
         ev = self.eps * np.asarray(v)
         return self.Fd * (2.0 / np.pi) * self.eps / (1.0 + ev * ev)
 
-    def force_da(self, v, applied=0.0):
-        """d F_r / d applied (0 for this law)."""
-        return 0.0 * np.asarray(v)
+    def rhs(self, v, applied, z):
+        return float(self.force(v)), ()
 
-    def scaled(self, factor: float) -> Arctan:
-        return Arctan(Fd=self.Fd * factor, eps=self.eps)
+    def jac(self, v, applied, z):
+        return float(self.force(v)), float(self.force_dv(v)), 0.0, (), (), ()
 
 
 @dataclass(frozen=True)
-class Switch(FrictionLaw):
+class Switch(SmoothLaw):
     """Switch model (Eq. 13, Leine et al.): in the band ``|v| <= eta`` the friction force
     balances the applied force up to ``Fd``, plus ``alpha v``; outside it is ``Fd sgn(v)``.
+
+    Integrated by BDF at rtol 1e-10 (measured, ``scripts/work_precision.py``: LSODA
+    chatters inside the band, where the force jumps; BDF at 1e-10 has Radau's error at
+    1e-9 or less in 0.5-0.7 of its time, and at 1e-9 twice the error of 1e-10, 5e-8
+    against 2e-8 in e_d, for 0.75 of the time). At rest inside the band the state is
+    frozen (v' = 0 exactly), so the error estimate is zero and a step could grow over the
+    short break-away window near the force peak (e_d = 0 or half of it at f_r >= 0.85):
+    the steps are capped at the event grid of the set-valued laws (:attr:`cap_step`).
 
     Parameters
     ----------
@@ -353,22 +347,27 @@ class Switch(FrictionLaw):
         Stabilising coefficient [N s/m], > 0 (default and the paper: 10).
     """
 
-    Fd: float
-    eta: float = 1e-3
-    alpha: float = 10.0
+    Fd: float = param(help="Friction force", unit="N", low=0.0, force=True)
+    eta: float = param(1e-3, help="Zero-velocity band", unit="m/s", low=0.0, low_open=True)
+    alpha: float = param(10.0, help="Switch-model coefficient", unit="N s/m", low=0.0,
+                         low_open=True, force=True)
 
     name: ClassVar[str] = "switch"
-
-    def __post_init__(self) -> None:
-        _require(np.isfinite(self.Fd) and self.Fd >= 0, self.name, "Fd", self.Fd, "must be >= 0")
-        _require(np.isfinite(self.eta) and self.eta > 0, self.name, "eta", self.eta, "must be > 0 m/s")
-        _require(np.isfinite(self.alpha) and self.alpha > 0, self.name, "alpha", self.alpha, "must be > 0 N s/m")
+    summary: ClassVar[str] = "switch model, Eq. 13"
+    level: ClassVar[str] = "Fd"
+    stiff_parameters: ClassVar[tuple[str, ...]] = ("eta", "alpha")
+    solver: ClassVar[str] = "BDF"
+    solver_rtol: ClassVar[dict[str, float]] = {"BDF": 1e-10}
+    refused_solvers: ClassVar[dict[str, str]] = {
+        "LSODA": "its force jumps inside the zero-velocity band and LSODA chatters there "
+                 "without end"}
+    cap_step: ClassVar[bool] = True
 
     @property
-    def static_force(self) -> float:
-        return float(self.Fd)
+    def stick_band(self) -> float:
+        return float(self.eta)
 
-    def force(self, v, applied=0.0):
+    def force(self, v, applied=0.0, z=None):
         """Friction force for velocity ``v`` and applied (non-friction) force ``applied``."""
         v = np.asarray(v, dtype=float)
         applied = np.asarray(applied, dtype=float)
@@ -383,17 +382,29 @@ class Switch(FrictionLaw):
         """d F_r / d applied."""
         return np.where((np.abs(v) <= self.eta) & (np.abs(applied) < self.Fd), 1.0, 0.0)
 
-    def scaled(self, factor: float) -> Switch:
-        return Switch(Fd=self.Fd * factor, eta=self.eta, alpha=self.alpha * factor)
+    def rhs(self, v, applied, z):
+        return float(self.force(v, applied)), ()
+
+    def jac(self, v, applied, z):
+        return (float(self.force(v, applied)), float(self.force_dv(v, applied)),
+                float(self.force_da(v, applied)), (), (), ())
+
+
+#: LuGre: above this bristle stiffness ratio sigma0 / (m w0^2) the lightly damped bristle
+#: oscillation makes LSODA crawl (measured on the paper scene: sigma0 = 1e5 -> LSODA 5x
+#: faster than Radau; sigma0 = 1e6 at f_r = 0.2 -> LSODA 924 s, Radau 1.6 s; 2e5 and 5e5
+#: are fine with LSODA), so Radau is used above it.
+LUGRE_LSODA_MAX_STIFFNESS = 5e5
 
 
 @dataclass(frozen=True)
-class LuGre(FrictionLaw):
+class LuGre(_StribeckCurve, SmoothLaw):
     """LuGre friction (Canudas de Wit et al. 1995) over the Stribeck curve of Eq. 16.
 
     Beyond the paper (its section 6 names it as the likely explanation of the plateau at
     0.6 < f_r < 0.8). Internal bristle state ``z``:
     ``dz/dt = v - sigma0 |v| z / g(v)``, ``F_r = sigma0 z + sigma1 dz/dt + sigma2 v``.
+    The bristle deflection's scale is ``Fs / sigma0`` (:meth:`state_scales`).
 
     Parameters
     ----------
@@ -407,34 +418,41 @@ class LuGre(FrictionLaw):
         Viscous friction [N s/m], >= 0 (default 0).
     """
 
-    Fs: float
-    gamma: float = 1.0
-    vs: float = 0.01
-    delta: float = 1.0
-    sigma0: float = 1e5
-    sigma1: float = 300.0
-    sigma2: float = 0.0
+    Fs: float = param(**{**_FS, "low_open": True})
+    gamma: float = param(1.0, **_GAMMA)
+    vs: float = param(0.01, **_VS)
+    delta: float = param(1.0, **_DELTA)
+    sigma0: float = param(1e5, help="LuGre bristle stiffness", unit="N/m", low=0.0,
+                          low_open=True, force=True)
+    sigma1: float = param(300.0, help="LuGre bristle damping", unit="N s/m", low=0.0,
+                          force=True)
+    sigma2: float = param(0.0, help="LuGre viscous term", unit="N s/m", low=0.0, force=True)
 
     name: ClassVar[str] = "lugre"
+    summary: ClassVar[str] = "LuGre bristle model over the Stribeck curve"
     n_states: ClassVar[int] = 1
+    state_names: ClassVar[tuple[str, ...]] = ("z",)
+    stiff_parameters: ClassVar[tuple[str, ...]] = ("sigma0", "sigma1", "vs")
 
     def __post_init__(self) -> None:
-        _require(np.isfinite(self.Fs) and self.Fs > 0, self.name, "Fs", self.Fs, "must be > 0")
-        _require(0 < self.gamma <= 1, self.name, "gamma", self.gamma, "must lie in (0, 1]")
-        _require(np.isfinite(self.vs) and self.vs > 0, self.name, "vs", self.vs, "must be > 0 m/s")
-        _require(np.isfinite(self.delta) and self.delta > 0, self.name, "delta", self.delta, "must be > 0")
-        _require(np.isfinite(self.sigma0) and self.sigma0 > 0, self.name, "sigma0", self.sigma0, "must be > 0 N/m")
-        _require(np.isfinite(self.sigma1) and self.sigma1 >= 0, self.name, "sigma1", self.sigma1, "must be >= 0 N s/m")
-        _require(np.isfinite(self.sigma2) and self.sigma2 >= 0, self.name, "sigma2", self.sigma2, "must be >= 0 N s/m")
+        super().__post_init__()
+        self._init_curve()
 
-    @property
-    def static_force(self) -> float:
-        return float(self.Fs)
+    def state_scales(self, scene, factor: float = 1.0) -> tuple[float, ...]:
+        """The bristle deflection at the static force, ``Fs / sigma0`` (the one place
+        it is written), times ``factor``."""
+        return (factor * self.Fs / self.sigma0,)
 
-    def stribeck_curve(self, speed):
-        """g(|v|) of Eq. 16."""
-        s = np.abs(speed) / self.vs
-        return self.Fs * (self.gamma + (1.0 - self.gamma) * np.exp(-(s**self.delta)))
+    def default_method(self, scene=None) -> str:
+        """LSODA, Radau above :data:`LUGRE_LSODA_MAX_STIFFNESS` = sigma0 / (m w0^2)."""
+        if scene is not None and self.sigma0 / (scene.m * scene.w0**2) > LUGRE_LSODA_MAX_STIFFNESS:
+            return "Radau"
+        return self.solver
+
+    @classmethod
+    def solver_help(cls) -> str:
+        return (f"{super().solver_help()}, Radau above sigma0/(m w0^2) = "
+                f"{LUGRE_LSODA_MAX_STIFFNESS:g}")
 
     def bristle_rate(self, v, z):
         """dz/dt."""
@@ -444,39 +462,24 @@ class LuGre(FrictionLaw):
         """Friction force for velocity ``v`` and bristle state ``z``."""
         return self.sigma0 * z + self.sigma1 * self.bristle_rate(v, z) + self.sigma2 * v
 
-    def scaled(self, factor: float) -> LuGre:
-        return LuGre(Fs=self.Fs * factor, gamma=self.gamma, vs=self.vs, delta=self.delta,
-                     sigma0=self.sigma0 * factor, sigma1=self.sigma1 * factor,
-                     sigma2=self.sigma2 * factor)
+    def force(self, v, applied=0.0, z=None):
+        """Friction force for velocity ``v`` and states ``z = [bristle state]``."""
+        return self.force_state(v, z[0])
 
+    def rhs(self, v, applied, z):
+        zz = z[0]
+        zd = self.bristle_rate(v, zz)
+        return self.sigma0 * zz + self.sigma1 * zd + self.sigma2 * v, (zd,)
 
-#: Law names as used on the command line and in scene files, in one place.
-LAWS: dict[str, type[FrictionLaw]] = {
-    cls.name: cls
-    for cls in (Coulomb, ViscousStick, Arctan, Switch, Stribeck, StribeckViscous, LuGre)
-}
-
-
-def make_law(name: str, **params: float) -> FrictionLaw:
-    """Build a friction law by its name (see :data:`LAWS`) from SI parameters.
-
-    Unknown names and parameters give an :class:`~fdlab.errors.FdlabInputError` that
-    lists the allowed values.
-    """
-    try:
-        cls = LAWS[name]
-    except KeyError:
-        raise FdlabInputError(
-            f"unknown friction law {name!r}: allowed values are {', '.join(LAWS)}"
-        ) from None
-    allowed = {f.name for f in fields(cls)}
-    unknown = sorted(set(params) - allowed)
-    if unknown:
-        raise FdlabInputError(
-            f"friction law {name!r} takes no parameter {', '.join(unknown)}: "
-            f"allowed parameters are {', '.join(sorted(allowed))}"
-        )
-    try:
-        return cls(**params)
-    except TypeError as exc:
-        raise FdlabInputError(f"friction law {name!r}: {exc}") from None
+    def jac(self, v, applied, z):
+        zz = z[0]
+        g = float(self.stribeck_curve(v))
+        speed = abs(v)
+        sgn = np.sign(v)
+        dg = float(self.stribeck_slope(speed))
+        d_ratio = sgn / g - speed * dg * sgn / g**2
+        dzd_dv = 1.0 - self.sigma0 * zz * d_ratio
+        dzd_dz = -self.sigma0 * speed / g
+        dfr_dv = self.sigma1 * dzd_dv + self.sigma2
+        dfr_dz = self.sigma0 + self.sigma1 * dzd_dz
+        return (self.force_state(v, zz), dfr_dv, 0.0, (dfr_dz,), (dzd_dv,), ((dzd_dz,),))

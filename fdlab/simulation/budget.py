@@ -30,14 +30,6 @@ MAX_RHS_PER_PERIOD = 100_000
 #: Accepted DOP853 steps of the numerical slip phases per period of the excitation.
 MAX_STEPS_PER_PERIOD = 20_000
 
-#: The parameters that make each law stiff, named in the message (with the scene's k, c).
-STIFF_PARAMETERS: dict[str, tuple[str, ...]] = {
-    "viscous": ("eta",), "arctan": ("eps",), "switch": ("eta", "alpha"),
-    "lugre": ("sigma0", "sigma1", "vs"), "stribeck": ("vs", "delta"),
-    "stribeck-viscous": ("vs", "delta", "d"), "coulomb": (),
-}
-
-
 class TooStiffError(FdlabConvergenceError):
     """An integration ran out of its work budget: the scene is too stiff. Not retried
     on another shooting path (the half period, the other start): it would be as stiff."""
@@ -53,7 +45,7 @@ def too_stiff(scene, budget: int, unit: str, how: str, why: str | None = None) -
     (or, with ``why``, failed for that reason: the step size underflowed)."""
     law = scene.law
     params = law.describe()
-    named = [f"{p} = {params[p]:g}" for p in STIFF_PARAMETERS.get(law.name, ()) if p in params]
+    named = [f"{p} = {params[p]:g}" for p in law.stiff_parameters if p in params]
     for name in ("k", "c"):
         value = getattr(scene, name)
         if value is not None:
@@ -66,5 +58,5 @@ def too_stiff(scene, budget: int, unit: str, how: str, why: str | None = None) -
         f"{scene.m * scene.w0**2:.3g} N/m) or loosen --rtol")
 
 
-__all__ = ["MAX_RHS_PER_PERIOD", "MAX_STEPS_PER_PERIOD", "STIFF_PARAMETERS", "TooStiffError",
+__all__ = ["MAX_RHS_PER_PERIOD", "MAX_STEPS_PER_PERIOD", "TooStiffError",
            "periods", "too_stiff"]

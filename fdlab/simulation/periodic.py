@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike
 
 from fdlab.checks import require_physical
 from fdlab.errors import FdlabConvergenceError, FdlabInputError
+from fdlab.friction.base import SMOOTH_METHODS, STICK_A, STICK_V  # noqa: F401 (re-exported)
 from fdlab.harmonics import crossing_lag
 from fdlab.normalise import normalised_energy
 from fdlab.simulation import event_driven, smooth
@@ -177,7 +178,7 @@ class PeriodicSolution:
         else:
             y = self._dense(tau.ravel())
             x, v = y[0].reshape(tau.shape), y[1].reshape(tau.shape)
-            z = y[2].reshape(tau.shape) if y.shape[0] > 2 else None
+            z = y[2:].reshape((y.shape[0] - 2, *tau.shape))
             fr = smooth.friction_force(sc, tau, x, v, z)
         F = sc.excitation.force(t)
         a = (F - sc.damping * v - sc.stiffness * x - fr) / sc.m
@@ -288,8 +289,7 @@ def _start_state(scene, start) -> np.ndarray:
 def _frictionless_start(scene) -> np.ndarray:
     """The frictionless free-mass steady state at t = 0 (a start on the sliding branch)."""
     exc = scene.excitation
-    n = exc._n
-    v = -float(np.sum(exc.sin / (scene.m * n * exc.w0)))
+    v = -float(np.sum(exc.sin / (scene.m * exc.harmonic_numbers * exc.w0)))
     z = np.zeros(2 + scene.law.n_states)
     z[1] = v
     return z
@@ -301,10 +301,7 @@ def _shoot_indices(scene) -> np.ndarray:
 
 
 def _scales(scene) -> np.ndarray:
-    s = [scene.v0 / scene.w0, scene.v0]
-    if scene.law.n_states:
-        s.append(scene.law.Fs / scene.law.sigma0)
-    return np.array(s)
+    return smooth.state_scales(scene)
 
 
 def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True, guess=None):
@@ -416,7 +413,7 @@ def _finish(scene, res, y0, rtol, method, tol) -> PeriodicSolution:
             # x(t + T/2) = x(0) + x(T/2) - x(t): energies and stick time double, no drift
             E, W, C, frac, drift = 2 * E, 2 * W, 2 * C, 2 * frac, 0.0
             mirror = y0[0] + x1
-        used = "event-driven (closed-form slip)" if scene.law.constant_slip else "event-driven (DOP853 slip)"
+        used = scene.law.method_name
     else:
         sol = smooth.integrate_smooth(scene, 0.0, y0, T, rtol=rtol, method=method, energies=True, dense=True)
         yend = sol.y[:, -1]
@@ -499,25 +496,17 @@ def _check_energy(sol: PeriodicSolution, rtol: float) -> None:
                        "scene is outside what the simulator resolves or needs a tighter rtol")
 
 
-#: A smooth law counts as sticking where |v| <= min(band, STICK_V * v0) and
-#: |a| <= STICK_A * F0 / m: velocity at zero while the acceleration is zero, the paper's
-#: criterion (section 4.2). Continuous sliding crosses v = 0 with |a| >= (|F| - Fd)/m.
-#: 1 % of v0 is what a measurement resolves as "at rest"; the creep of a regularised
-#: stick (eps v ~ 1) and LuGre's pre-sliding (v ~ F0 w0 / sigma0) stay below it.
-STICK_V, STICK_A = 1e-2, 1e-2
-
-
 def stick_velocity(scene) -> float:
-    """Velocity below which a smooth law may count as sticking."""
-    return float(min(getattr(scene.law, "eta", np.inf), STICK_V * scene.v0))
+    """Velocity below which a smooth law may count as sticking (the law's
+    :meth:`~fdlab.friction.SmoothLaw.stick_velocity`)."""
+    return scene.law.stick_velocity(scene)
 
 
 def _smooth_stick_fraction(scene, dense) -> float:
     t = (np.arange(8192) + 0.5) * scene.period / 8192
     y = dense(t)
     x, v = y[0], y[1]
-    z = y[2] if y.shape[0] > 2 else None
-    fr = smooth.friction_force(scene, t, x, v, z)
+    fr = smooth.friction_force(scene, t, x, v, y[2:])
     a = (scene.excitation.force(t) - scene.damping * v - scene.stiffness * x - fr) / scene.m
     stuck = (np.abs(v) <= stick_velocity(scene)) & (np.abs(a) <= STICK_A * scene.F0 / scene.m)
     return float(np.mean(stuck))
@@ -583,14 +572,16 @@ def find_periodic_solution(
     if set_valued and method is not None:
         raise FdlabInputError(f"method {method!r} applies to smooth laws only; {scene.law.name} is integrated event-driven")
     if method is None and not set_valued:
-        method = smooth.default_method(scene.law, scene)
-    if method == "LSODA" and scene.law.name == "switch":
+        method = scene.law.default_method(scene)
+    why = None if set_valued else scene.law.refused_solvers.get(method)
+    if why:
+        others = [m for m in SMOOTH_METHODS if m not in scene.law.refused_solvers]
         raise FdlabInputError(
-            "method 'LSODA' cannot integrate the switch model: its force jumps inside the "
-            "zero-velocity band and LSODA chatters there without end; use BDF (the default) or Radau"
+            f"method {method!r} cannot integrate the {scene.law.name} model: {why}; use "
+            f"{scene.law.solver} (the default) or {', '.join(m for m in others if m != scene.law.solver)}"
         )
     if rtol is None:
-        rtol = 1e-12 if set_valued else smooth.default_rtol(scene.law, method)
+        rtol = scene.law.default_rtol(method)
     rtol = require_physical("rtol", rtol, "solver options")
     # the period map is only as exact as its integrator: closed-form slip phases are exact
     # to rounding; numerical slip phases (DOP853) and smooth laws (Radau) carry an error

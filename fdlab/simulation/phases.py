@@ -135,7 +135,7 @@ class LinearSlip:
                  x0: float, v0: float, force: float):
         self.exc, self.t0, self.m, self.force, self.x0 = exc, t0, m, force, x0
         self.kk, self.cc = k / m, c / m
-        om = exc._n * exc.w0
+        om = exc.harmonic_frequencies
         den = self.kk - om**2 + 1j * om * self.cc
         if np.any(np.abs(den) <= 1e-12 * np.maximum(om**2, self.kk)):
             raise FdlabInputError(
@@ -223,7 +223,7 @@ class LinearSlip:
 def closed_form_slip(scene, t0: float, x0: float, v0: float, direction: int):
     """The closed-form slip trajectory for a constant slip force, or None if there is none."""
     law = scene.law
-    if not getattr(law, "constant_slip", False):
+    if not law.constant_slip:
         return None
     force = direction * float(law.slip_force_at(0.0))
     if scene.free_mass:
@@ -250,11 +250,11 @@ def _slip_rhs(law, exc, m: float, k: float, c: float, s: float, X: float, V: flo
         def force_at(t):  # noqa: F811 - the one-harmonic fast path
             return F0 * math.sin(w * t)
 
-    if getattr(law, "delta", None) == 1.0:
-        Fd = law.Fs * law.gamma
-        dF = law.Fs * (1.0 - law.gamma)
-        inv_vs = 1.0 / law.vs
-        f_rest = law.Fs
+    exponential = law.exponential_slip
+    if exponential is not None:
+        # the slip force Fd + dF exp(-speed/vs) + d speed (Stribeck with delta = 1) inline
+        Fd, dF, inv_vs = exponential
+        f_rest = law.static_force
 
         def rhs(t, y):
             v = y[1] * V
@@ -364,7 +364,7 @@ class NumericSlip:
             raise FdlabConvergenceError(
                 f"slip phase from t = {self.t0:.6g} s: DOP853 failed before t = {t:.6g} s "
                 f"(return code {r.get_return_code()}); the friction law's velocity scale may be "
-                f"far below the motion's (v_s / v0 = {getattr(self.scene.law, 'vs', float('nan')) / self.scene.v0:.3g})"
+                f"far below the motion's (v_s / v0 = {self.scene.law.velocity_scale / self.scene.v0:.3g})"
             )
         return self._unscale(r.y)
 

@@ -35,7 +35,7 @@ from __future__ import annotations
 import datetime as _dt
 import math
 import re
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -306,7 +306,7 @@ def _series(path: Path, doc: dict) -> tuple[Series, ...]:
             raise _fail(path, where, "fr: give the static friction force Fs in N")
         spec = {**friction, **entry}
         law_name = spec.get("law", "coulomb")
-        if isinstance(law_name, str) and law_name in LAWS and "Fs" not in {f.name for f in fields(LAWS[law_name])}:
+        if isinstance(law_name, str) and law_name in LAWS and LAWS[law_name].level != "Fs":
             spec["Fd"] = spec.pop("Fs")  # laws with Fs = Fd name their force Fd
         try:
             law = build_law(spec, math.nan, where=f"{path}: {where}")
