@@ -134,11 +134,13 @@ def test_short_record_and_flagged_record_are_rejected_with_reason():
     x = np.sin(2 * np.pi * f * t)
     res = process_arrays(x, x, x, None, fs, 0.0, f, 1.0, meta={"file": "short.vos"})
     assert res.row["status"].startswith("rejected: too short: 9 whole periods < 25")
-    assert res.drops == [res.row["status"]] and res.snippet is None
-    rec = SimpleNamespace(overload={"force": False, "velocity": True},
+    assert [d.reason for d in res.drops] == [res.row["status"]] and res.snippet is None
+    assert (res.drops[0].code, res.drops[0].detail) == ("too short", "9 whole periods < 25 per block")
+    rec = SimpleNamespace(file="f.vos", overload={"force": False, "velocity": True},
                           clipped={"force": True, "velocity": False})
-    reason = _flag_reason(rec)
-    assert reason.startswith("rejected: overload/clipping: on force, velocity")
+    drop = _flag_reason(rec)
+    assert drop.reason.startswith("rejected: overload/clipping: on force, velocity")
+    assert (drop.file, drop.code) == ("f.vos", "overload/clipping")
     assert _flag_reason(SimpleNamespace(overload={"force": False}, clipped={"force": False})) is None
 
 

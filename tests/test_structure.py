@@ -136,3 +136,39 @@ def test_reader_records_go_to_the_processing_as_they_are(tmp_path):
         assert row["status"] == "ok" and row["file"] == rec.file and row["drive_v"] == rec.drive_v
         assert row.keys() == alone.keys()
         assert all(row[k] == alone[k] or row[k] != row[k] and alone[k] != alone[k] for k in row)
+
+
+def test_drop_log_entries_carry_code_and_detail():
+    """A block whose force amplitude grows is dropped with the block code ``transient`` and
+    the change in the detail; a record whose every block grows is rejected as ``no steady
+    block`` after its block entries; unknown codes are refused."""
+    import numpy as np
+    import pytest
+
+    from fdlab.processing.record import process_arrays
+    from fdlab.processing.status import Drop
+
+    fs, f = 2560.0, 16.0
+    t = np.arange(int(60 * fs / f)) / fs  # 60 periods: two blocks of 25
+    w = 2 * np.pi * f
+
+    def run(amplitude):
+        x = amplitude * np.sin(w * t)
+        return process_arrays(x, -w * w * x, w * amplitude * np.cos(w * t), None, fs, 0.0, f,
+                              1.0, meta={"file": "g.vos"})
+
+    # +50 % over the first 30 periods, then constant: the first block grows, the last not
+    res = run(np.minimum(1.0 + 0.5 * t * f / 30, 1.5))
+    blocks = [d for d in res.drops if d.block is not None]
+    assert [(d.file, d.code, d.block) for d in blocks] == [("g.vos", "transient", 0)]
+    assert blocks[0].reason == f"block 0: transient: {blocks[0].detail}"
+    assert blocks[0].detail.startswith("force amplitude changes by +") and res.row["n_blocks"] == 1
+    # growing all the time: both blocks dropped, then the record
+    res = run(1.0 + t * f / 30)
+    assert [(d.code, d.block) for d in res.drops] == [("transient", 0), ("transient", 1),
+                                                      ("no steady block", None)]
+    assert res.row["status"] == res.drops[-1].status == "rejected: no steady block"
+    with pytest.raises(KeyError):
+        Drop("g.vos", "transient")  # a block code for a whole record
+    with pytest.raises(KeyError):
+        Drop("g.vos", "too short", block=0)  # a record code for a block

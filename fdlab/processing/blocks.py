@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -77,22 +77,6 @@ class Block:
         lo = max(0, math.ceil((self.t_start - t0) * sample_rate - 1e-9))
         hi = min(n, math.floor((self.t_end - t0) * sample_rate + 1e-9) + 1)
         return lo, hi
-
-
-@dataclass
-class DropLog:
-    """Why blocks or records were rejected, in the order it happened (cf. MNE's drop_log)."""
-
-    entries: list[tuple[str, str]] = field(default_factory=list)
-
-    def add(self, what: str, reason: str) -> None:
-        self.entries.append((what, reason))
-
-    def reasons(self) -> list[str]:
-        return [reason for _, reason in self.entries]
-
-    def __len__(self) -> int:
-        return len(self.entries)
 
 
 def _around(grid: SampleGrid, block: Block) -> tuple[slice, SampleGrid]:

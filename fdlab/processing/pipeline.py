@@ -37,7 +37,7 @@ from fdlab.jsontext import dumps
 from fdlab.normalise import normalised_energy, normalised_friction
 from fdlab.processing.plausibility import apply_checks
 from fdlab.processing.record import ProcessParams, process_batch
-from fdlab.processing.status import OK, rejected, status_counts
+from fdlab.processing.status import OK, Drop, status_counts
 from fdlab.processing.threshold import find_threshold, measured_optimum, scaled_friction
 from fdlab.record import RunRecord
 from fdlab.runfile import open_run
@@ -64,7 +64,8 @@ class ProcessResult:
     out_dir: Path
     records: pd.DataFrame
     summary: dict
-    drop_log: list[tuple[str, str]] = field(default_factory=list)
+    #: every rejected record and dropped block, in the order it happened
+    drop_log: list[Drop] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
 
 
@@ -90,26 +91,26 @@ def file_sha256(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
     return h.hexdigest()
 
 
-def _flag_reason(rec) -> str | None:
+def _flag_reason(rec: RunRecord) -> Drop | None:
     """Why a record with overload or clipping on a channel the quantities use is rejected
     (the displacement enters no quantity: a flag there does not reject the record)."""
     bad = [r for r in REQUIRED_ROLES if rec.overload.get(r) or rec.clipped.get(r)]
     if not bad:
         return None
-    return rejected("overload/clipping", detail="on " + ", ".join(sorted(set(bad)))
-                    + " (process with keep_flagged to use it anyway)")
+    return Drop(rec.file, "overload/clipping", "on " + ", ".join(sorted(set(bad)))
+                + " (process with keep_flagged to use it anyway)")
 
 
-def _nonfinite_reason(rec) -> str | None:
+def _nonfinite_reason(rec: RunRecord) -> Drop | None:
     """Why a record with NaN or Inf samples is rejected (ingest refuses such files, so a
     run file that has them was written or edited by something else)."""
     for role in ("force", "acceleration", "velocity", "displacement"):
         x = getattr(rec, role)
         found = None if x is None else nonfinite_samples(x)
         if found is not None:
-            return rejected("nonfinite_samples", role,
-                            f"{found[0]} NaN/Inf sample(s); the first at index {found[1]} "
-                            "(fdlab ingest refuses these; check how the run file was made)")
+            return Drop(rec.file, "nonfinite_samples", qualifier=role,
+                        detail=f"{found[0]} NaN/Inf sample(s); the first at index {found[1]} "
+                               "(fdlab ingest refuses these; check how the run file was made)")
     return None
 
 
@@ -194,37 +195,38 @@ TABLE_CHUNK_ROWS = 4096
 
 
 def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
-                     progress) -> tuple[pd.DataFrame, dict, list[tuple[str, str]]]:
+                     progress) -> tuple[pd.DataFrame, dict, list[Drop]]:
     """Stream the records through process_batch; write results.h5; the table and summary."""
     rows: list[dict] = []  # the newest rows, as dicts (up to TABLE_CHUNK_ROWS)
     chunks: list[pd.DataFrame] = []  # the older rows, as tables (~0.4 KB per row, not ~3)
     n_rows = 0
-    drop_log: list[tuple[str, str]] = []
+    drop_log: list[Drop] = []
     with open_run(run_path) as run, atomic_path(out / "results.h5") as tmp_h5:
         mass = run.campaign.sledge_mass_kg
         total = len(run)
         with h5py.File(tmp_h5, "w") as h5:
             snippets = SnippetWriter(h5.create_group("snippets"))
-            batch: list[tuple[str, str, RunRecord | dict]] = []  # (name, file, work)
+            # a record to process, or the row and drop-log entry of one rejected as read
+            batch: list[RunRecord | tuple[dict, Drop]] = []
 
             def flush() -> None:
                 nonlocal n_rows
-                todo = [w for _, _, w in batch if isinstance(w, RunRecord)]
+                todo = [w for w in batch if isinstance(w, RunRecord)]
                 # an absurd record (samples of 1e308) overflows on its way to a status
                 # of nonfinite: no RuntimeWarning on the terminal for it
                 with np.errstate(all="ignore"):
                     done = iter(process_batch(todo, mass, params))
-                for name, file, work in batch:
+                for work in batch:
                     if isinstance(work, RunRecord):
                         res = next(done)
                         rows.append(res.row)
-                        drop_log.extend((file, d) for d in res.drops)
+                        drop_log.extend(res.drops)
                         if res.snippet is not None:
                             with np.errstate(all="ignore"):  # float32 of 1e300: inf
-                                snippets.add(name, res.snippet)
+                                snippets.add(work.name, res.snippet)
                     else:
-                        rows.append(work)
-                        drop_log.append((file, work["status"]))
+                        rows.append(work[0])
+                        drop_log.append(work[1])
                     n_rows += 1
                     if progress is not None:
                         progress(n_rows, total)
@@ -234,11 +236,10 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
                     rows.clear()
 
             for rec in run.iter_records():
-                reason = _nonfinite_reason(rec)
-                if reason is None and not params.keep_flagged:
-                    reason = _flag_reason(rec)
-                batch.append((rec.name, rec.file, rec if reason is None
-                              else {**rec.meta, "status": reason}))
+                drop = _nonfinite_reason(rec)
+                if drop is None and not params.keep_flagged:
+                    drop = _flag_reason(rec)
+                batch.append(rec if drop is None else ({**rec.meta, "status": drop.reason}, drop))
                 if len(batch) >= BATCH_RECORDS:
                     flush()
             flush()
@@ -328,7 +329,7 @@ def _summarise(table: pd.DataFrame, mass: float, run_path: Path, sha: str,
         "n_rejected": int(len(table) - n_ok),
         "status_counts": status_counts(table["status"]),
         "regimes": {r: int((table["regime"] == r).sum()) for r in ("stick", "stick-slip", "continuous")},
-        "drop_log": [{"file": f, "reason": r} for f, r in drop_log],
+        "drop_log": [d.to_dict() for d in drop_log],
         "sweeps": sweeps,
     }
 

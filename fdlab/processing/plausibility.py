@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fdlab.processing.status import FINITE_WHEN_OK, OK, rejected
+from fdlab.processing.status import FINITE_WHEN_OK, OK, Drop
 
 if TYPE_CHECKING:  # pandas only for the annotations: record.py imports this module
     import pandas as pd
@@ -77,8 +77,8 @@ def _col(table: pd.DataFrame, name: str) -> np.ndarray:
     return table[name].to_numpy(dtype=float) if name in table else np.full(len(table), np.nan)
 
 
-def check_records(table: pd.DataFrame, mass: float) -> list[tuple[int, str, str]]:
-    """(row position, status, drop-log detail) of each ``ok`` row that a check rejects.
+def check_records(table: pd.DataFrame, mass: float) -> list[tuple[int, Drop]]:
+    """(row position, drop-log entry) of each ``ok`` row that a check rejects.
 
     The first failing check names the status, in the order: a dead channel
     (``no_signal``, the cause of an infinite e_d), ``nonfinite``, a weak channel
@@ -104,14 +104,16 @@ def check_records(table: pd.DataFrame, mass: float) -> list[tuple[int, str, str]
     """
     status = table["status"].to_numpy(dtype=object)
     ok = status == OK
-    out: list[tuple[int, str, str]] = []
+    out: list[tuple[int, Drop]] = []
     if not ok.any():
         return out
     bad = np.zeros(len(table), dtype=bool)
 
+    files = table["file"].to_numpy(dtype=object) if "file" in table else [""] * len(table)
+
     def reject(mask: np.ndarray, code: str, qualifier: str, detail) -> None:
         for i in np.flatnonzero(mask & ok & ~bad):
-            out.append((int(i), rejected(code, qualifier), detail(int(i))))
+            out.append((int(i), Drop(str(files[i]), code, detail(int(i)), qualifier)))
         bad[:] |= mask & ok
 
     w = 2.0 * np.pi * _col(table, "excitation_hz")
@@ -165,21 +167,20 @@ def check_records(table: pd.DataFrame, mass: float) -> list[tuple[int, str, str]
     return sorted(out)
 
 
-def apply_checks(table: pd.DataFrame, mass: float) -> list[tuple[str, str]]:
+def apply_checks(table: pd.DataFrame, mass: float) -> list[Drop]:
     """Run :func:`check_records` on ``table`` in place: the rejected rows get their status
-    and NaN e_d and f_r_direct (as every rejected row); returns their drop-log entries
-    ``(file, status: detail)``."""
+    (without the detail) and NaN e_d and f_r_direct (as every rejected row); returns their
+    drop-log entries."""
     found = check_records(table, mass)
     if not found:
         return []
-    rows = [i for i, _, _ in found]
+    rows = [i for i, _ in found]
     col = table.columns.get_loc
-    table.iloc[rows, col("status")] = [s for _, s, _ in found]
+    table.iloc[rows, col("status")] = [d.status for _, d in found]
     for c in ("e_d", "f_r_direct"):
         if c in table:
             table.iloc[rows, col(c)] = np.nan
-    files = table["file"].to_numpy(dtype=object) if "file" in table else [""] * len(table)
-    return [(str(files[i]), f"{s}: {d}") for i, s, d in found]
+    return [d for _, d in found]
 
 
 __all__ = ["MIN_SAMPLES_PER_PERIOD", "apply_checks", "check_records", "undersampled_detail"]

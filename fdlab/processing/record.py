@@ -22,7 +22,7 @@ from fdlab.processing.blocks import (
 from fdlab.processing.plausibility import undersampled_detail
 from fdlab.processing.quantities import blocks_quantities, displacement_drift
 from fdlab.processing.stats import mean, std1
-from fdlab.processing.status import OK, rejected
+from fdlab.processing.status import OK, Drop
 from fdlab.processing.stickslip import classify_regimes_stacked, combine_blocks
 from fdlab.record import RunRecord
 
@@ -63,13 +63,15 @@ class RecordResult:
 
     row: dict
     snippet: dict[str, np.ndarray] | None
-    drops: list[str]
+    drops: list[Drop]
 
 
-def _rejected(row: dict, status: str, detail: str = "") -> RecordResult:
-    """The result of a record rejected with ``status``; its drop-log line adds ``detail``."""
-    row["status"] = status
-    return RecordResult(row, None, [status + (f": {detail}" if detail else "")])
+def _rejected(row: dict, drop: Drop, *, with_detail: bool = False,
+              earlier: list[Drop] = ()) -> RecordResult:
+    """The result of a record rejected by ``drop`` (its status with the detail or without),
+    after the blocks dropped ``earlier``."""
+    row["status"] = drop.reason if with_detail else drop.status
+    return RecordResult(row, None, [*earlier, drop])
 
 
 def process_arrays(
@@ -90,7 +92,7 @@ def process_arrays(
     ``file``, ``series``, ``direction``, ``drive_v``, ``sequence``, as in
     :attr:`fdlab.record.RunRecord.meta`) plus the quantities and a ``status`` (``ok`` or
     why the record was rejected), and whose ``drops`` lists every block or record that
-    was rejected, with its reason.
+    was rejected, each a :class:`~fdlab.processing.status.Drop` (code and detail).
     """
     rec = RunRecord(**{**(meta or {}), "force": force, "acceleration": acceleration,
                        "velocity": velocity, "displacement": displacement,
@@ -107,7 +109,7 @@ class _Pending:
     grid: SampleGrid
     halfwidth: int  # of the parabola at the force extremes (Eq. 20), samples
     kept: list  # [block, BlockQuantities or None, RegimeResult or None]
-    drops: list[str]
+    drops: list[Drop]
 
 
 def process_batch(records: list[RunRecord], mass: float,
@@ -134,8 +136,9 @@ def process_batch(records: list[RunRecord], mass: float,
             if half >= 1:
                 a, b = mean(q.F0_periods[:half]), mean(q.F0_periods[-half:])
                 if abs(b - a) > params.steady_tol * max(abs(a), abs(b)):
-                    res.drops.append(f"block {block.index}: transient: force amplitude "
-                                     f"changes by {100 * (b / a - 1):+.1f} % within the block")
+                    res.drops.append(Drop(res.rec.file, "transient", block=block.index,
+                                          detail=f"force amplitude changes by "
+                                                 f"{100 * (b / a - 1):+.1f} % within the block"))
                     continue
             kept.append([block, q, None])
         res.kept = kept
@@ -168,14 +171,14 @@ def _plan(rec: RunRecord, params: ProcessParams) -> RecordResult | _Pending:
     force, excitation_hz, sample_rate = rec.force, rec.excitation_hz, rec.sample_rate
     detail = undersampled_detail(sample_rate, excitation_hz)
     if detail is not None:  # before anything divides by the period or counts periods
-        return _rejected(row, rejected("undersampled"), detail)
+        return _rejected(row, Drop(rec.file, "undersampled", detail))
     grid = SampleGrid(len(force), float(sample_rate), float(rec.t0))
     P = sample_rate / excitation_hz
     row["samples_per_period"] = P
     n_whole = whole_periods(grid, excitation_hz)
     if n_whole < params.periods_per_block:
-        return _rejected(row, rejected("too short", detail=f"{n_whole} whole periods < "
-                                       f"{params.periods_per_block} per block"))
+        return _rejected(row, Drop(rec.file, "too short", f"{n_whole} whole periods < "
+                                   f"{params.periods_per_block} per block"), with_detail=True)
     t_up = upward_zero_crossing(force, grid, excitation_hz)
     blocks = plan_blocks(grid, excitation_hz, params.periods_per_block, align_time=t_up)
     halfwidth = int(round(P * params.peak_window_deg / 360.0)) if params.peak_window_deg > 0 else 0
@@ -186,8 +189,7 @@ def _finish(pending: _Pending, mass: float, params: ProcessParams) -> RecordResu
     """The row and snippet of a record whose kept blocks have their regimes."""
     rec, row, kept = pending.rec, pending.row, pending.kept
     if not kept:
-        status = rejected("no steady block")
-        return RecordResult({**row, "status": status}, None, pending.drops + [status])
+        return _rejected(row, Drop(rec.file, "no steady block"), earlier=pending.drops)
     Ed_periods = np.concatenate([q.Ed_periods for _, q, _ in kept])
     F0_periods = np.concatenate([q.F0_periods for _, q, _ in kept])
     reg = combine_blocks([r for _, _, r in kept])

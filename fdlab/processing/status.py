@@ -7,11 +7,18 @@ detail (``rejected: too short: 9 whole periods < 25 per block``). The code is fi
 that a script can count on; the details with numbers also go to the drop log
 (threshold.json, threshold.md). :func:`status_code` recovers the code of a status.
 
+The drop log (cf. MNE's ``Epochs.drop_log``) lists every rejected record and every block
+dropped from a kept record as a :class:`Drop`: the file, a fixed code
+(:data:`STATUS_CODES` for a record, :data:`BLOCK_CODES` for a block), the qualifier and
+a free detail string with the numbers.
+
 Only an ``ok`` record takes part in a sweep's threshold and maximum, and an ``ok`` record
 has finite F0, E_d and e_d (:data:`FINITE_WHEN_OK`).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 #: status of a record that was processed and passed every check
 OK = "ok"
@@ -37,6 +44,13 @@ STATUS_CODES: dict[str, str] = {
                             "inverted (check the sign of its EU value)",
     "nonfinite": "the result named after the colon is NaN or Inf (e.g. an EU value so large "
                  "that F0 overflows)",
+}
+
+#: code -> what it means, for a block dropped from a record that is kept (its other blocks
+#: give the record's quantities); only in the drop log, never a record's status
+BLOCK_CODES: dict[str, str] = {
+    "transient": "the force amplitude changes within the block by more than steady_tol "
+                 "(between the means of its first and second half periods)",
 }
 
 #: why a processed record's regime is ``undecided`` (column ``regime_reason``): code ->
@@ -70,6 +84,57 @@ def rejected(code: str, qualifier: str = "", detail: str = "") -> str:
     return text + (f": {detail}" if detail else "")
 
 
+@dataclass(frozen=True)
+class Drop:
+    """One entry of the drop log: a rejected record, or a block dropped from a record.
+
+    Attributes
+    ----------
+    file : str
+        The record's file.
+    code : str
+        Fixed text: a key of :data:`STATUS_CODES` (a record) or of :data:`BLOCK_CODES`
+        (a block).
+    detail : str
+        Free text with the numbers (``9 whole periods < 25 per block``), or ``""``.
+    qualifier : str
+        The channel or quantity concerned (``force`` of ``no_signal:force``), or ``""``.
+    block : int or None
+        The block's index; None for the whole record.
+    """
+
+    file: str
+    code: str
+    detail: str = ""
+    qualifier: str = ""
+    block: int | None = None
+
+    def __post_init__(self) -> None:
+        codes = STATUS_CODES if self.block is None else BLOCK_CODES
+        if self.code not in codes or self.code == OK:
+            raise KeyError(f"unknown {'status' if self.block is None else 'block'} code "
+                           f"{self.code!r}")
+
+    @property
+    def status(self) -> str:
+        """The record's status without the detail: ``rejected: CODE[:qualifier]``."""
+        return rejected(self.code, self.qualifier)
+
+    @property
+    def reason(self) -> str:
+        """The drop-log line: ``rejected: CODE[:qualifier][: detail]`` for a record,
+        ``block N: CODE[: detail]`` for a block."""
+        if self.block is None:
+            return rejected(self.code, self.qualifier, self.detail)
+        return f"block {self.block}: {self.code}" + (f": {self.detail}" if self.detail else "")
+
+    def to_dict(self) -> dict:
+        """The entry of ``drop_log`` in threshold.json: file, reason, code, qualifier,
+        detail, block (null for a record)."""
+        return {"file": self.file, "reason": self.reason, "code": self.code,
+                "qualifier": self.qualifier, "detail": self.detail, "block": self.block}
+
+
 def status_code(status: str) -> str:
     """The code of a status (``ok``, ``no_signal``, ``too short``, ...); ``""`` when the
     status is not one of :data:`STATUS_CODES` (e.g. a table written by an older fdlab)."""
@@ -94,5 +159,5 @@ def status_counts(statuses) -> dict[str, int]:
     return {c: counts[c] for c in order if c in counts}
 
 
-__all__ = ["FINITE_WHEN_OK", "OK", "REJECTED", "STATUS_CODES", "UNDECIDED_REASONS", "rejected",
-           "status_code", "status_counts", "undecided"]
+__all__ = ["BLOCK_CODES", "FINITE_WHEN_OK", "OK", "REJECTED", "STATUS_CODES", "UNDECIDED_REASONS",
+           "Drop", "rejected", "status_code", "status_counts", "undecided"]

@@ -18,7 +18,7 @@ import pandas as pd
 import pytest
 
 from fdlab.processing.plausibility import check_records
-from fdlab.processing.status import FINITE_WHEN_OK, status_code
+from fdlab.processing.status import FINITE_WHEN_OK, Drop, status_code
 from fdlab.processing.threshold import measured_optimum
 from fdlab.theory import ED_MAX, F_OPT
 
@@ -90,6 +90,12 @@ def test_a_record_that_is_no_measurement_is_rejected_with_its_code(
     assert summary["status_counts"] == {"ok": 7, status_code(expected): 1}
     assert any(d["file"] == name and d["reason"].startswith(expected)
                for d in summary["drop_log"])
+    # its drop-log entry: the fixed code, the qualifier and the detail with the numbers,
+    # and the reason line made of them
+    entry = next(d for d in summary["drop_log"] if d["file"] == name and d["block"] is None)
+    assert entry["code"] == status_code(expected) and entry["detail"]
+    assert entry["reason"] == Drop(name, entry["code"], entry["detail"], entry["qualifier"]).reason
+    assert expected == Drop(name, entry["code"], qualifier=entry["qualifier"]).status
     # the rejected record is out of its sweep: the sweep counts the three others, and its
     # maximum is the one of those three (as the baseline's records give them)
     direction = table.loc[name, "direction"]
@@ -158,7 +164,7 @@ def test_check_records_thresholds(over, expected):
     the run's median force)."""
     table = pd.DataFrame([_row(), _row(), _row(), _row(**over)])
     found = check_records(table, mass=1.32)
-    assert [(i, s) for i, s, _ in found] == ([] if expected is None else [(3, expected)])
+    assert [(i, d.status) for i, d in found] == ([] if expected is None else [(3, expected)])
 
 
 def test_status_codes_are_one_table():
