@@ -28,16 +28,38 @@ def _run_process(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
             bar.length = total
             bar.update(1)
 
+        command = _command(run_file, out_dir, pdf, periods, keep_flagged, no_plots)
         return process_run(run_file, out_dir, params, progress=progress,
-                           extra=None if no_plots else _plots(pdf))
+                           extra=_outputs(pdf, plots=not no_plots, command=command))
 
 
-def _plots(pdf: bool):
-    """The plots of a processed run, drawn into its output set (``process_run(extra=)``)."""
+def _command(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
+             keep_flagged: bool, no_plots: bool) -> str:
+    """The ``fdlab process`` command line that makes this output (report.html's provenance;
+    ``fdlab demo`` runs the same)."""
+    import shlex
+
+    args = ["fdlab", "process", str(run_file)]
+    args += ["-o", str(out_dir)] if out_dir is not None else []
+    args += ["--pdf"] if pdf else []
+    args += ["--periods-per-block", str(periods)] if periods != PERIODS_PER_BLOCK else []
+    args += ["--keep-flagged"] if keep_flagged else []
+    args += ["--no-plots"] if no_plots else []
+    return shlex.join(args)
+
+
+def _outputs(pdf: bool, plots: bool, command: str):
+    """The plots (unless ``plots`` is false) and ``report.html`` of a processed run, drawn
+    into its output set (``process_run(extra=)``); the report embeds the plots."""
     def draw(folder: Path, result) -> list[Path]:
-        from fdlab.plots.process_plots import make_all_plots
+        from fdlab.report.html import write_report
 
-        return make_all_plots(folder, result.records, folder / "results.h5", pdf=pdf)
+        files: list[Path] = []
+        if plots:
+            from fdlab.plots.process_plots import make_all_plots
+
+            files = make_all_plots(folder, result.records, folder / "results.h5", pdf=pdf)
+        return [*files, write_report(folder, result.summary, result.records, files, command)]
 
     return draw
 
@@ -48,6 +70,8 @@ def _print_result(result) -> None:
     for line in summary_lines(result.summary):
         click.echo(line)
     click.echo(f"report: {result.out_dir / 'threshold.md'}")
+    if any(p.name == "report.html" for p in result.files):
+        click.echo(f"html:   {result.out_dir / 'report.html'} (tables, plots, provenance)")
     click.echo(f"table:  {result.out_dir / 'records.csv'} (and results.h5)")
     plots = [p for p in result.files if p.parent.name == "plots"]
     if plots:

@@ -15,6 +15,7 @@ from pathlib import Path
 from fdlab.errors import FdlabInputError
 from fdlab.jsontext import nan_for_null
 from fdlab.processing.status import STATUS_CODES
+from fdlab.report.numbers import fmt, fmt_range
 
 
 def load_summary(out_dir: str | os.PathLike) -> dict:
@@ -79,12 +80,8 @@ def friction_gap(sw: dict) -> float | None:
     return a / b - 1.0
 
 
-def _f(x, fmt: str = ".4g") -> str:
-    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
-
-
 def _pct(x) -> str:
-    return "-" if x is None or not math.isfinite(x) else f"{x:+.1f} %"
+    return fmt(x, "error_pct", unit=True)
 
 
 def _title(sw: dict) -> str:
@@ -121,13 +118,16 @@ def summary_lines(summary: dict) -> list[str]:
         if sw["status"] != "transition":
             lines.append(head + sw["status"] + " - f_r left unscaled")
             continue
-        line = (head + f"threshold between {_f(sw['drive_low'])} and {_f(sw['drive_high'])} V "
-                f"(F0 {_f(sw['F0_low'])}-{_f(sw['F0_high'])} N), F0|thr = {_f(sw['F0_threshold'])} N, "
-                f"friction {_f(sw['friction_N'])} N (direct {_f(sw['friction_N_direct_median'])} N)")
+        line = (head + f"threshold between {fmt(sw['drive_low'], 'drive_v')} and "
+                f"{fmt(sw['drive_high'], 'drive_v')} V "
+                f"(F0 {fmt_range(sw['F0_low'], sw['F0_high'], 'F0_N')} N), "
+                f"F0|thr = {fmt(sw['F0_threshold'], 'F0_N')} N, "
+                f"friction {fmt(sw['friction_N'], 'friction_N')} N "
+                f"(direct {fmt(sw['friction_N_direct_median'], 'friction_N')} N)")
         opt = sw.get("optimum")
         if opt:
-            line += (f"; e_d max {_f(opt['e_d_max'], '.3f')} ({_pct(opt['e_d_max_error_pct'])} vs 4/pi)"
-                     f" at f_r {_f(opt['f_r_opt'], '.3f')} ({_pct(opt['f_r_opt_error_pct'])} vs sqrt(2)/pi)")
+            line += (f"; e_d max {fmt(opt['e_d_max'], 'e_d')} ({_pct(opt['e_d_max_error_pct'])} vs 4/pi)"
+                     f" at f_r {fmt(opt['f_r_opt'], 'f_r')} ({_pct(opt['f_r_opt_error_pct'])} vs sqrt(2)/pi)")
         lines.append(line)
     return lines
 
@@ -141,7 +141,7 @@ def render_markdown(summary: dict) -> str:
         f"Input `{summary['input']['path']}` (SHA-256 `{summary['input']['sha256']}`), "
         f"fdlab {summary['fdlab_version']}, {summary['created_utc']}.",
         f"Sledge mass {p['sledge_mass_kg']:g} kg; {p['periods_per_block']} periods per block; "
-        f"f_r|threshold = {p['threshold_fr']:.6f} (Eq. 6).",
+        f"f_r|threshold = {fmt(p['threshold_fr'], 'threshold_fr')} (Eq. 6).",
         "",
         *summary_lines(summary)[:1],
         "",
@@ -156,11 +156,11 @@ def render_markdown(summary: dict) -> str:
     for sw in summary["sweeps"]:
         opt = sw.get("optimum") or {}
         out.append(
-            f"| {_title(sw)} | {sw['status']} | {_f(sw['drive_low'])} - {_f(sw['drive_high'])} "
-            f"| {_f(sw['F0_low'])} - {_f(sw['F0_high'])} | {_f(sw['F0_threshold'])} "
-            f"| {_f(sw['friction_N'])} | {_f(sw['friction_N_direct_median'])} "
-            f"| {_f(opt.get('e_d_max'), '.3f')} | {_pct(opt.get('e_d_max_error_pct', math.nan))} "
-            f"| {_f(opt.get('f_r_opt'), '.3f')} | {_pct(opt.get('f_r_opt_error_pct', math.nan))} |"
+            f"| {_title(sw)} | {sw['status']} | {fmt_range(sw['drive_low'], sw['drive_high'], 'drive_v')} "
+            f"| {fmt_range(sw['F0_low'], sw['F0_high'], 'F0_N')} | {fmt(sw['F0_threshold'], 'F0_N')} "
+            f"| {fmt(sw['friction_N'], 'friction_N')} | {fmt(sw['friction_N_direct_median'], 'friction_N')} "
+            f"| {fmt(opt.get('e_d_max'), 'e_d')} | {_pct(opt.get('e_d_max_error_pct', math.nan))} "
+            f"| {fmt(opt.get('f_r_opt'), 'f_r')} | {_pct(opt.get('f_r_opt_error_pct', math.nan))} |"
         )
     for sw in summary["sweeps"]:
         out += ["", f"## {_title(sw)}", ""]
@@ -174,26 +174,29 @@ def render_markdown(summary: dict) -> str:
                    f"{sw['misclassified']}.")
         gap = friction_gap(sw)
         if gap is not None and abs(gap) > FRICTION_GAP_WARN:
-            out.append(f"**Note:** the Eq. 21 friction force ({_f(sw['friction_N'])} N) differs by "
+            out.append(f"**Note:** the Eq. 21 friction force ({fmt(sw['friction_N'], 'friction_N')} N) differs by "
                        f"{gap * 100:+.1f} % from the friction read directly from F_r while sliding "
-                       f"({_f(sw['friction_N_direct_median'])} N). Eq. 6 holds for a sinusoidal force; "
+                       f"({fmt(sw['friction_N_direct_median'], 'friction_N')} N). Eq. 6 holds for a sinusoidal force; "
                        "a force that is not a sine (shaker armature, back-EMF) moves the real "
                        "stick-slip threshold, and every f_r of this sweep carries that scale error "
                        "(`f_r_direct` in records.csv is the cross-check).")
         opt = sw.get("optimum")
         if opt:
-            out.append(f"Maximum e_d {opt['e_d_max']:.4f} at f_r {opt['f_r_opt']:.4f} ({opt['method']}); "
-                       f"theory {opt['e_d_theory']:.4f} at {opt['f_r_theory']:.4f}. Friction-force "
-                       f"phase lag at the maximum {opt['phase_friction_at_max_rad']:.3f} rad "
-                       f"(theory pi/4 = {opt['phase_theory_rad']:.3f}).")
+            out.append(f"Maximum e_d {fmt(opt['e_d_max'], 'e_d')} at f_r {fmt(opt['f_r_opt'], 'f_r')} "
+                       f"({opt['method']}); theory {fmt(opt['e_d_theory'], 'e_d')} at "
+                       f"{fmt(opt['f_r_theory'], 'f_r')}. Friction-force phase lag at the maximum "
+                       f"{fmt(opt['phase_friction_at_max_rad'], 'phase_rad')} rad "
+                       f"(theory pi/4 = {fmt(opt['phase_theory_rad'], 'phase_rad')}).")
         out += ["", "Evidence near the threshold:", "",
-                "| file | drive (V) | F0 (N) | side | regime | stick fraction | confidence "
+                "| file | drive (V) | F0 (N) | side | regime | stick fraction (%) | confidence "
                 "| min accel at crossing / peak | implied friction (N) |",
                 "|---|---|---|---|---|---|---|---|---|"]
         for e in sw["evidence"]:
-            out.append(f"| {e['file']} | {_f(e['drive_v'])} | {_f(e['F0_N'])} | {e['side']} "
-                       f"| {e['regime']} | {_f(e['stick_fraction'], '.4f')} | {_f(e['confidence'], '.2f')} "
-                       f"| {_f(e['crossing_accel'], '.3f')} | {_f(e['implied_friction_N'])} |")
+            out.append(f"| {e['file']} | {fmt(e['drive_v'], 'drive_v')} | {fmt(e['F0_N'], 'F0_N')} "
+                       f"| {e['side']} | {e['regime']} | {fmt(e['stick_fraction'], 'stick_fraction')} "
+                       f"| {fmt(e['confidence'], 'confidence')} "
+                       f"| {fmt(e['crossing_accel'], 'crossing_accel')} "
+                       f"| {fmt(e['implied_friction_N'], 'implied_friction_N')} |")
     drops = summary.get("drop_log", [])
     out += ["", "## Record status", "", *(status_table(summary) or ["No status recorded."])]
     out += ["", "## Drop log", ""]
