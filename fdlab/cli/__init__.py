@@ -26,10 +26,11 @@ def _register() -> None:
         init_cmd,  # noqa: F401
         process_cmd,  # noqa: F401
         simulate_cmd,  # noqa: F401  (one import line per command module)
+        sweep_cmd,  # noqa: F401
         synth_cmd,  # noqa: F401
     )
 
-    for module in (simulate_cmd, init_cmd, ingest_cmd, synth_cmd, process_cmd):
+    for module in (simulate_cmd, init_cmd, ingest_cmd, synth_cmd, process_cmd, sweep_cmd):
         for command in module.COMMANDS:
             main.add_command(command)
 

@@ -1,0 +1,224 @@
+"""Running a sweep: in process, on a local Dask cluster, or on an existing one.
+
+One task is one block of points (:func:`fdlab.sweep.points.run_block`) of about
+``task_seconds`` of work, estimated from a few probe points when the store is created;
+the block is also the store's chunk, so the unit of work, of writing and of resuming is
+the same. Tasks run on the workers; their results come back to this process, which
+alone writes the store, chunk by chunk as they arrive (the workers need no shared file
+system). A worker that dies costs its running tasks, which the scheduler reruns on the
+others. A rerun of an interrupted sweep computes only the chunks not marked done.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import os
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fdlab.errors import FdlabInputError
+from fdlab.sweep.points import run_block
+from fdlab.sweep.store import (
+    ChunkWriter,
+    block_of,
+    chunk_grid,
+    chunk_shape_for,
+    create_store,
+    read_state,
+)
+
+log = logging.getLogger("fdlab")
+
+#: Default work per task [s]: long enough that Dask's cost per task (~1-5 ms of
+#: scheduler, transfer and client time) is below 1 %, short enough that a killed worker
+#: loses little and the progress bar moves.
+TASK_SECONDS = 1.0
+
+
+@dataclass
+class Plan:
+    """What a run of a sweep will do."""
+
+    chunk: tuple[int, ...]
+    todo: list[tuple[int, ...]]  # chunk indices still to compute
+    n_chunks: int
+    n_done_before: int
+    created: bool  # the store was (re)created by this run
+    probe_s: float = float("nan")  # CPU seconds per point from the probes
+
+
+@dataclass
+class SweepOutcome:
+    """What a run did."""
+
+    plan: Plan
+    computed: list[tuple[int, ...]] = field(default_factory=list)
+    lost: dict = field(default_factory=dict)  # chunk -> why its task failed (not written)
+    points: int = 0
+    failed_points: int = 0  # points without a converged periodic solution
+    task_cpu_s: float = 0.0
+    wall_s: float = 0.0
+    dashboard: str | None = None
+
+
+def probe_cost(spec) -> float:
+    """CPU seconds per point: the median of the first, middle and last point of the grid
+    (after one warm-up point, which pays the first-call costs)."""
+    n = spec.n_points
+    flat = sorted({0, n // 2, n - 1})
+    cost = []
+    run_block(spec, tuple((0, 1) for _ in spec.shape))  # the first pays the imports
+    for i in flat:
+        index = tuple(int(v) for v in np.unravel_index(i, spec.shape))
+        block = tuple((j, j + 1) for j in index)
+        cost.append(run_block(spec, block).cpu_s)
+    return max(float(np.median(cost)), 1e-6)
+
+
+def plan_sweep(spec, out: str | Path, *, restart: bool = False, points_per_task: int | None = None,
+               task_seconds: float = TASK_SECONDS) -> Plan:
+    """Create the store (or check the existing one is this sweep's) and list the work.
+
+    The caller holds the store's :class:`fdlab.atomic.OutputLock`.
+    """
+    state = None if restart else read_state(out)
+    if state is not None and state.digest != spec.digest():
+        raise FdlabInputError(f"{out}: holds a different sweep (another scene, axes or solver "
+                              "options); pass --restart to replace it, or choose another -o")
+    probe = float("nan")
+    if state is None:
+        if points_per_task is None:
+            probe = probe_cost(spec)
+            points_per_task = max(1, min(spec.n_points, round(task_seconds / probe)))
+        chunk = chunk_shape_for(spec.shape, points_per_task)
+        create_store(out, spec, chunk)
+        done = np.zeros(chunk_grid(spec.shape, chunk), dtype=bool)
+        created = True
+    else:
+        chunk, done, created = state.chunk, state.done, False
+        if points_per_task is not None and points_per_task != math.prod(chunk):
+            log.warning("%s was made with %d points per task; resuming with those", out,
+                        math.prod(chunk))
+    todo = [tuple(int(i) for i in cid) for cid in zip(*np.nonzero(~done), strict=True)] \
+        if done.ndim else []
+    return Plan(chunk, todo, int(done.size), int(done.sum()), created, probe)
+
+
+@contextlib.contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator:
+    """A ``dask.distributed`` client: of a new LocalCluster with ``workers`` processes
+    (one thread each), or of the scheduler at ``scheduler``."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as exc:
+            raise FdlabInputError(f"--scheduler {scheduler}: cannot connect ({exc}); start the "
+                                  "scheduler or check the address") from None
+        with client:
+            yield client
+        return
+    try:
+        import bokeh  # noqa: F401  the dashboard needs it
+        dashboard = ":0"
+    except ImportError:
+        dashboard = None
+    n = workers or os.cpu_count() or 1
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                      dashboard_address=dashboard, silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+def run_sweep(spec, out: str | Path, plan: Plan, *, mode: str = "serial",
+              workers: int | None = None, scheduler: str | None = None,
+              on_start: Callable[[SweepOutcome], None] | None = None,
+              on_block: Callable[[int], None] | None = None) -> SweepOutcome:
+    """Compute the chunks ``plan.todo`` of ``spec`` and write them into the store ``out``.
+
+    Parameters
+    ----------
+    mode : {"serial", "dask"}
+        In process, or on Dask (a LocalCluster of ``workers``, or ``scheduler``).
+    on_start : callable, optional
+        Called once the workers are up (with the outcome so far: the dashboard address).
+    on_block : callable, optional
+        Called with the number of points of each block written.
+
+    Returns
+    -------
+    SweepOutcome
+        A task that fails (its worker died more often than the scheduler allows) is in
+        ``lost``; its chunk stays not done, and a rerun computes it.
+    """
+    outcome = SweepOutcome(plan)
+    writer = ChunkWriter(out, spec)
+    t0 = time.perf_counter()
+
+    def written(result) -> None:
+        cid = writer.write(result)
+        outcome.computed.append(cid)
+        n = int(result.arrays["converged"].size)
+        outcome.points += n
+        outcome.failed_points += int(n - result.arrays["converged"].sum())
+        outcome.task_cpu_s += result.cpu_s
+        if on_block is not None:
+            on_block(n)
+
+    blocks = [block_of(cid, plan.chunk, spec.shape) for cid in plan.todo]
+    try:
+        if mode == "serial":
+            if on_start is not None:
+                on_start(outcome)
+            for block in blocks:
+                written(run_block(spec, block))
+        else:
+            _run_dask(spec, blocks, plan, outcome, written, workers, scheduler, on_start)
+    finally:
+        outcome.wall_s = time.perf_counter() - t0
+    return outcome
+
+
+def _run_dask(spec, blocks, plan, outcome, written, workers, scheduler, on_start) -> None:
+    from distributed import as_completed
+
+    if not blocks:
+        return
+    with dask_client(workers, scheduler) as client:
+        outcome.dashboard = _dashboard(client)
+        if on_start is not None:
+            on_start(outcome)
+        tag = spec.digest()[:12]
+        keys = [f"fdlab-sweep-{tag}-" + "-".join(map(str, cid)) for cid in plan.todo]
+        futures = [client.submit(run_block, spec, block, key=key, retries=2)
+                   for block, key in zip(blocks, keys, strict=True)]
+        chunk_of = {f.key: cid for f, cid in zip(futures, plan.todo, strict=True)}
+        try:
+            for future in as_completed(futures):
+                try:
+                    result = future.result()
+                except Exception as exc:  # noqa: BLE001  KilledWorker and the like
+                    outcome.lost[chunk_of[future.key]] = f"{type(exc).__name__}: {exc}"
+                    continue
+                finally:
+                    future.release()
+                written(result)
+        finally:
+            client.cancel([f for f in futures if not f.done()])
+
+
+def _dashboard(client) -> str | None:
+    try:
+        import bokeh  # noqa: F401
+    except ImportError:
+        return None
+    with contextlib.suppress(Exception):
+        return client.dashboard_link
+    return None

@@ -1,0 +1,310 @@
+"""fdlab sweep: the sweep file, the map against independent values, the store, resume.
+
+The cluster tests (a LocalCluster, a scheduler and workers as subprocesses, a worker
+killed mid-sweep) are in tests/test_sweep_dask.py.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fdlab import theory
+from fdlab.errors import FdlabInputError
+from fdlab.scene import build_scene
+from fdlab.simulation import find_periodic_solution
+from fdlab.sweep.execute import plan_sweep, run_sweep
+from fdlab.sweep.points import REGIMES
+from fdlab.sweep.spec import load_sweep
+from fdlab.sweep.store import block_of, chunk_shape_for, open_map, read_state
+
+ROOT = Path(__file__).resolve().parents[1]
+
+COULOMB = """
+[friction]
+law = "coulomb"
+
+[sweep]
+fr = "0.05:0.95:7"
+gamma = [0.6, 1.0]
+"""
+
+#: Arctan (smooth, stiff solver): 0.2-0.4 s per point on the test machine, slow enough
+#: to interrupt a sweep between its chunks
+ARCTAN = """
+[friction]
+law = "arctan"
+eps = 100.0
+
+[sweep]
+fr = "0.2:0.8:8"
+"""
+
+
+def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _serial(tmp_path: Path, text: str, name: str = "s.toml", points_per_task: int = 3):
+    sweep = _write(tmp_path, text, name)
+    spec = load_sweep(sweep)
+    out = tmp_path / (Path(name).stem + ".zarr")
+    plan = plan_sweep(spec, out, points_per_task=points_per_task)
+    outcome = run_sweep(spec, out, plan)
+    return spec, out, outcome
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _fdlab(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "fdlab", *map(str, args)], env=_env(),
+                          capture_output=True, text=True, timeout=300, **kw)
+
+
+# --------------------------------------------------------------------------- the file
+
+def test_axes_lists_linear_and_log_ranges(tmp_path):
+    spec = load_sweep(_write(tmp_path, """
+[friction]
+law = "stribeck"
+[sweep]
+fr = "0.1:0.9:5"
+vs = "log:1e-3:1e-1:3"
+gamma = [0.5, 0.7]
+law = ["coulomb", "stribeck"]
+"""))
+    assert spec.dims == ("fr", "vs", "gamma", "law")
+    assert spec.shape == (5, 3, 2, 2)
+    np.testing.assert_allclose(spec.axes[0].values, [0.1, 0.3, 0.5, 0.7, 0.9], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(spec.axes[1].values, [1e-3, 1e-2, 1e-1], rtol=1e-14)
+    # several laws: Coulomb does not take vs, which is left out at its points; gamma is
+    # Fd/Fs for both
+    scene, exc, fric = spec.tables_at((2, 1, 0, 0))
+    assert fric == {"law": "coulomb", "fr": 0.5, "gamma": 0.5}
+    scene, exc, fric = spec.tables_at((2, 1, 0, 1))
+    assert fric == {"law": "stribeck", "fr": 0.5, "vs": 0.01, "gamma": 0.5}
+
+
+@pytest.mark.parametrize("sweep, words", [
+    ('fr = "0.1:0.9"', "s.toml [sweep] fr: '0.1:0.9': expected"),
+    ('fr = 0.5', "put a fixed value in [scene], [excitation] or [friction]"),
+    ('fr = "0.1:0.9:0"', "COUNT must lie in [1, 100000]"),
+    ('vs = "log:0:1:3"', "START of a log range must lie in (0"),
+    ('frr = [0.1]', "unknown key 'frr'"),
+    ('law = ["coulomb", "coulumb"]', "each law allowed values are"),
+    ('fr = [0.1, 0.1]', "repeats a value"),
+    ('fr = [0.1, -0.2]', "fr must lie in [0, 1e+06]"),
+    ('vs = [0.01]', "no law of the sweep (coulomb) takes vs"),
+    ('fr = "0.1:0.9:1000"\ngamma = "0.1:1:1001"', "more than the 1000000 of one map"),
+    ('k = [1.0]\nwn_ratio = [1.0]', "k and wn_ratio both set the spring"),
+])
+def test_bad_sweep_files_are_one_line_errors_naming_file_and_key(tmp_path, sweep, words):
+    path = _write(tmp_path, f'[friction]\nlaw = "coulomb"\n\n[sweep]\n{sweep}\n')
+    with pytest.raises(FdlabInputError) as err:
+        load_sweep(path)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith(str(path)) and words in msg, msg
+
+
+def test_cli_error_is_one_line_and_status_1(tmp_path):
+    path = _write(tmp_path, '[friction]\nlaw = "coulomb"\n[sweep]\nfr = "a:b:c"\n')
+    res = _fdlab("sweep", path, "--serial")
+    assert res.returncode == 1
+    assert res.stderr.strip().count("\n") == 0 and "s.toml [sweep] fr" in res.stderr
+    res = _fdlab("sweep", path, "-o", tmp_path / "m.nc")
+    assert res.returncode == 1 and "Zarr store" in res.stderr and "to_netcdf" in res.stderr
+
+
+def test_blocks_tile_the_grid():
+    shape = (7, 5, 3)
+    for points in (1, 4, 15, 16, 200):
+        chunk = chunk_shape_for(shape, points)
+        assert math.prod(chunk) <= max(points, 1)
+        grid = [math.ceil(n / c) for n, c in zip(shape, chunk, strict=True)]
+        seen = np.zeros(shape, int)
+        for cid in np.ndindex(*grid):
+            seen[tuple(slice(a, b) for a, b in block_of(cid, chunk, shape))] += 1
+        assert (seen == 1).all()
+
+
+# --------------------------------------------------------------------------- the map
+
+def test_coulomb_map_matches_the_closed_form(tmp_path):
+    spec, out, outcome = _serial(tmp_path, COULOMB)
+    ds = open_map(out).load()
+    assert ds["e_d"].dims == ("fr", "gamma")
+    assert bool(ds["chunk_done"].all()) and bool(ds["converged"].all())
+    fr = ds["fr"].values
+    for j, gamma in enumerate(ds["gamma"].values):
+        # closed-form slip phases are exact to rounding: the energy balance holds to 1e-8
+        # (ENERGY_TOL_EXACT), measured e_d errors are ~1e-15; 1e-9 leaves room
+        np.testing.assert_allclose(ds["e_d"].values[:, j], theory.coulomb_ed(fr, gamma=gamma),
+                                   rtol=0, atol=1e-9)
+        regimes = [REGIMES[c] for c in ds["regime"].values[:, j]]
+        assert regimes == list(theory.coulomb_regime(fr, gamma=gamma))
+        np.testing.assert_allclose(ds["stick_fraction"].values[:, j],
+                                   theory.coulomb_stick_fraction(fr, gamma=gamma), atol=1e-9)
+    # E_d in J: e_d = m w0^2 E_d / F0^2 with m = w0 = F0 = 1
+    np.testing.assert_allclose(ds["E_d"].values, ds["e_d"].values, rtol=1e-15)
+    # stable: the free mass's one multiplier below 1 in magnitude (stick-slip: 0)
+    mult = np.hypot(ds["floquet_real"].values, ds["floquet_imag"].values)
+    assert (np.nanmax(mult, axis=-1) < 1).all()
+    assert (ds["reason"].values == "").all()
+    assert ds.attrs["fdlab_version"] and len(ds.attrs["sweep_digest"]) == 64
+    assert '"law": "coulomb"' in ds.attrs["scene"]
+    assert outcome.points == spec.n_points and outcome.failed_points == 0
+
+
+def test_spring_damper_points_equal_single_point_shooting(tmp_path):
+    # an independent construction of every point: the scene built by hand, shot alone
+    spec, out, _ = _serial(tmp_path, """
+[scene]
+c = 0.1
+[friction]
+law = "coulomb"
+gamma = 0.7
+[sweep]
+wn_ratio = [0.5, 2.0]
+fr = [0.3, 0.9]
+""")
+    ds = open_map(out).load()
+    for i, wn in enumerate([0.5, 2.0]):
+        for j, fr in enumerate([0.3, 0.9]):
+            scene = build_scene({"c": 0.1, "k": wn**2}, {},
+                                {"law": "coulomb", "gamma": 0.7, "fr": fr})
+            sol = find_periodic_solution(scene)
+            assert ds["e_d"].values[i, j] == sol.e_d  # same computation: identical
+            assert REGIMES[ds["regime"].values[i, j]] == sol.regime
+            mult = ds["floquet_real"].values[i, j] + 1j * ds["floquet_imag"].values[i, j]
+            np.testing.assert_array_equal(np.sort_complex(mult), np.sort_complex(sol.floquet))
+    assert ds.sizes["multiplier"] == 2
+
+
+def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path):
+    # f_r = 0 on a free mass without damper has no unique periodic solution: refused
+    spec, out, outcome = _serial(tmp_path, '[friction]\nlaw = "coulomb"\n[sweep]\nfr = [0.0, 0.2, 0.5]\n',
+                                 points_per_task=2)
+    ds = open_map(out).load()
+    assert list(ds["converged"].values) == [False, True, True]
+    assert "friction force 0 on a mass without spring or damper" in str(ds["reason"].values[0])
+    assert np.isnan(ds["e_d"].values[0]) and ds["regime"].values[0] == 0
+    np.testing.assert_allclose(ds["e_d"].values[1:], theory.coulomb_ed([0.2, 0.5]), atol=1e-9)
+    assert bool(ds["chunk_done"].all()) and outcome.failed_points == 1
+
+
+# --------------------------------------------------------------------------- resume
+
+def test_interrupted_sweep_resumes_with_only_the_missing_chunks(tmp_path):
+    sweep = _write(tmp_path, COULOMB)
+    spec = load_sweep(sweep)
+    out = tmp_path / "m.zarr"
+    plan = plan_sweep(spec, out, points_per_task=2)
+    assert plan.n_chunks == 7 and plan.created
+
+    written = []
+
+    def stop_after_three(n):
+        written.append(n)
+        if len(written) == 3:
+            raise KeyboardInterrupt  # as Ctrl-C between two chunks
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(spec, out, plan, on_block=stop_after_three)
+    state = read_state(out)
+    assert state.n_done == 3
+    partial = open_map(out).load()  # readable, the rest at its fill values
+    assert int(partial["converged"].sum()) == 6 and np.isnan(partial["e_d"].values).sum() == 8
+    before = {tuple(int(i) for i in cid) for cid in zip(*np.nonzero(state.done), strict=True)}
+
+    plan2 = plan_sweep(spec, out, points_per_task=2)
+    assert not plan2.created and plan2.n_done_before == 3
+    outcome = run_sweep(spec, out, plan2)
+    assert len(outcome.computed) == 4 and not before & set(outcome.computed)
+    ds = open_map(out).load()
+    fresh_spec, fresh, _ = _serial(tmp_path, COULOMB, "fresh.toml", points_per_task=2)
+    ref = open_map(fresh).load()
+    for name in ("e_d", "regime", "converged", "residual", "floquet_real"):
+        np.testing.assert_array_equal(ds[name].values, ref[name].values)
+
+
+def test_a_different_sweep_is_not_resumed_and_restart_begins_anew(tmp_path):
+    spec, out, _ = _serial(tmp_path, COULOMB)
+    other = load_sweep(_write(tmp_path, COULOMB.replace("0.05:0.95:7", "0.05:0.95:8")))
+    with pytest.raises(FdlabInputError, match="holds a different sweep.*--restart"):
+        plan_sweep(other, out)
+    plan = plan_sweep(other, out, restart=True, points_per_task=4)
+    assert plan.created and plan.n_done_before == 0
+    assert open_map(out).sizes["fr"] == 8
+
+
+def test_cli_sigint_then_rerun_computes_only_the_missing_chunks(tmp_path):
+    sweep = _write(tmp_path, ARCTAN)
+    out = tmp_path / "s.zarr"
+    proc = subprocess.Popen([sys.executable, "-m", "fdlab", "sweep", str(sweep), "--serial",
+                             "--points-per-task", "1", "--no-progress"], env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    done_dir = out / "chunk_done" / "c"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if done_dir.is_dir() and len(list(done_dir.iterdir())) >= 2:
+            break
+        time.sleep(0.01)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted:" in err and "run the same command again" in err
+    state = read_state(out)
+    assert 2 <= state.n_done < 8
+    done_files = sorted(done_dir.iterdir())
+    stamps = {p.name: p.stat().st_mtime_ns for p in done_files}
+
+    res = _fdlab("sweep", sweep, "--serial", "--no-progress")
+    assert res.returncode == 0, res.stderr
+    assert f"{8 - state.n_done} chunks computed, {state.n_done} were complete" in res.stdout
+    # the chunks complete before were not written again
+    assert {p.name: p.stat().st_mtime_ns for p in done_files} == stamps
+    ds = open_map(out).load()
+    assert bool(ds["converged"].all())
+    # against single-point shooting at two of the levels, one before and one after
+    for i in (0, 7):
+        fr = float(ds["fr"].values[i])
+        sol = find_periodic_solution(build_scene(None, None, {"law": "arctan", "eps": 100.0,
+                                                              "fr": fr}))
+        assert ds["e_d"].values[i] == sol.e_d
+
+
+def test_plot_sweep_writes_the_figure(tmp_path):
+    from click.testing import CliRunner
+
+    from fdlab.cli import main
+
+    spec, out, _ = _serial(tmp_path, COULOMB)
+    res = CliRunner().invoke(main, ["plot-sweep", str(out)])
+    assert res.exit_code == 0, res.output
+    png = out.with_suffix(".png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    res = CliRunner().invoke(main, ["plot-sweep", str(out), "--x", "nope"])
+    assert res.exit_code == 1
+    assert "'nope' is no axis of the map; its axes are fr, gamma" in res.output
+
+
+def test_optimum_line_is_the_argmax_per_row():
+    from fdlab.plots.sweep_plot import optimum_line
+
+    e = np.array([[0.1, 0.5, 0.2], [np.nan, np.nan, np.nan], [0.3, np.nan, 0.9]])
+    assert list(optimum_line(e)) == [1, -1, 2]

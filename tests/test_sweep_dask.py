@@ -1,0 +1,192 @@
+"""fdlab sweep on Dask: a LocalCluster, an existing cluster of subprocesses, a worker
+killed mid-sweep. Every map is compared with the serial one, value for value (the same
+code on the same machine: identical, not close)."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fdlab import theory
+from fdlab.sweep.execute import plan_sweep, run_sweep
+from fdlab.sweep.spec import load_sweep
+from fdlab.sweep.store import open_map
+
+ROOT = Path(__file__).resolve().parents[1]
+
+COULOMB = """
+[friction]
+law = "coulomb"
+
+[sweep]
+fr = "0.05:0.95:7"
+gamma = [0.6, 1.0]
+"""
+
+#: Arctan (smooth, stiff solver): 0.2-0.4 s per point here, so that a worker can be
+#: killed while tasks are still to run
+ARCTAN = """
+[friction]
+law = "arctan"
+eps = 100.0
+
+[sweep]
+fr = "0.2:0.8:6"
+"""
+
+COMPARED = ("e_d", "E_d", "regime", "stick_fraction", "phase_lag", "floquet_real",
+            "floquet_imag", "residual", "iterations", "converged", "reason")
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _serial_map(tmp_path: Path, text: str, points_per_task: int):
+    sweep = tmp_path / "serial.toml"
+    sweep.write_text(text)
+    spec = load_sweep(sweep)
+    out = tmp_path / "serial.zarr"
+    run_sweep(spec, out, plan_sweep(spec, out, points_per_task=points_per_task))
+    return open_map(out).load()
+
+
+def _assert_same(ds, ref) -> None:
+    assert bool(ds["chunk_done"].all())
+    for name in COMPARED:
+        np.testing.assert_array_equal(ds[name].values, ref[name].values, err_msg=name)
+
+
+def test_local_cluster_map_equals_serial_and_the_closed_form(tmp_path):
+    sweep = tmp_path / "m.toml"
+    sweep.write_text(COULOMB)
+    spec = load_sweep(sweep)
+    out = tmp_path / "m.zarr"
+    plan = plan_sweep(spec, out, points_per_task=2)
+    outcome = run_sweep(spec, out, plan, mode="dask", workers=2)
+    assert len(outcome.computed) == plan.n_chunks == 7 and not outcome.lost
+    ds = open_map(out).load()
+    _assert_same(ds, _serial_map(tmp_path, COULOMB, 2))
+    # exact slip phases: e_d to rounding (energy balance held to 1e-8, see test_sweep)
+    for j, gamma in enumerate(ds["gamma"].values):
+        np.testing.assert_allclose(ds["e_d"].values[:, j],
+                                   theory.coulomb_ed(ds["fr"].values, gamma=gamma), atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """``dask scheduler`` and three ``dask worker`` processes on 127.0.0.1, without
+    nannies, so that a killed worker stays dead (one cluster for the module: starting
+    one costs seconds)."""
+    with _cluster(tmp_path_factory.mktemp("cluster"), 3) as running:
+        yield running
+
+
+@contextlib.contextmanager
+def _cluster(tmp_path: Path, n_workers: int):
+    from distributed import Client
+
+    env = _env()
+    sched_file = tmp_path / "scheduler.json"
+    procs = []
+    try:
+        procs.append(subprocess.Popen(
+            [sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
+             "--no-dashboard", "--scheduler-file", str(sched_file)], env=env,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        deadline = time.monotonic() + 120
+        while not sched_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        workers = [subprocess.Popen(
+            [sys.executable, "-m", "dask", "worker", address, "--host", "127.0.0.1",
+             "--nthreads", "1", "--no-nanny", "--no-dashboard", "--name", f"w{i}"], env=env,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for i in range(n_workers)]
+        procs += workers
+        with Client(address, timeout="60s") as client:
+            client.wait_for_workers(n_workers, timeout=120)
+        yield address, workers
+    finally:
+        for p in reversed(procs):
+            if p.poll() is None:
+                p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def test_cli_on_an_existing_scheduler_with_worker_processes(tmp_path, cluster):
+    sweep = tmp_path / "m.toml"
+    sweep.write_text(COULOMB)
+    out = tmp_path / "m.zarr"
+    address, _ = cluster
+    res = subprocess.run([sys.executable, "-m", "fdlab", "sweep", str(sweep), "-o", str(out),
+                          "--scheduler", address, "--points-per-task", "2"], env=_env(),
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert f"to run on {address}" in res.stderr
+    assert "14 points, 7 chunks computed, 0 were complete; 14 converged" in res.stdout
+    _assert_same(open_map(out).load(), _serial_map(tmp_path, COULOMB, 2))
+
+
+def test_a_worker_killed_mid_sweep_costs_only_its_tasks(tmp_path, cluster):
+    sweep = tmp_path / "m.toml"
+    sweep.write_text(ARCTAN)
+    out = tmp_path / "m.zarr"
+    done_dir = out / "chunk_done" / "c"
+    address, workers = cluster
+    alive = [w for w in workers if w.poll() is None]
+    assert len(alive) >= 2
+    proc = subprocess.Popen([sys.executable, "-m", "fdlab", "sweep", str(sweep), "-o", str(out),
+                             "--scheduler", address, "--points-per-task", "1",
+                             "--no-progress"], env=_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and proc.poll() is None:
+        if done_dir.is_dir() and any(done_dir.iterdir()):
+            break
+        time.sleep(0.01)
+    from distributed import Client
+
+    with Client(address, timeout="60s") as client:
+        # a worker that is running one of the sweep's tasks now
+        pids = client.run(os.getpid)
+        busy = [w for w, tasks in client.processing().items()
+                if any(str(t).startswith("fdlab-sweep-") for t in tasks)]
+        n_done = len(list(done_dir.iterdir())) if done_dir.is_dir() else 0
+        assert proc.poll() is None and n_done < 6 and busy, "the sweep ended before the kill"
+        victim = next(w for w in alive if w.pid == pids[busy[0]])
+        victim.send_signal(signal.SIGKILL)
+        victim.wait(timeout=30)
+    outs, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert "6 points, 6 chunks computed, 0 were complete; 6 converged" in outs
+    _assert_same(open_map(out).load(), _serial_map(tmp_path, ARCTAN, 1))
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--serial", "--workers", "2"], "--serial runs in this process"),
+    (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "give one of them"),
+])
+def test_contradicting_execution_flags_are_refused(tmp_path, args, words):
+    sweep = tmp_path / "m.toml"
+    sweep.write_text(COULOMB)
+    res = subprocess.run([sys.executable, "-m", "fdlab", "sweep", str(sweep), *args], env=_env(),
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 1 and words in res.stderr
+    assert not (tmp_path / "m.zarr").exists()
