@@ -33,7 +33,6 @@ left out at that law's points: its values repeat along that axis.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import math
@@ -64,12 +63,9 @@ _METHODS = ("Radau", "BDF", "LSODA")
 
 
 def law_parameters(law: str) -> frozenset[str]:
-    """The friction-table keys ``law`` takes: its parameters, ``fr``, and ``gamma`` for
-    Coulomb (``Fd = gamma Fs``)."""
-    names = {f.name for f in dataclasses.fields(LAWS[law])} | {"fr"}
-    if law == "coulomb":
-        names.add("gamma")
-    return frozenset(names)
+    """The friction-table keys ``law`` takes: its declared parameters (with Coulomb's
+    ``gamma``, ``Fd = gamma Fs``) and ``fr``."""
+    return frozenset(LAWS[law].accepted()) | {"fr"}
 
 
 def _friction_axes() -> tuple[str, ...]:
