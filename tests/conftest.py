@@ -178,3 +178,57 @@ def reliability_cli():
         return result.exit_code, lines, exc
 
     return run
+
+
+# ---- sweeps (issue 14): tiny maps and the helpers of tests/test_sweep*.py -----------------
+
+#: 14 Coulomb points (~1-3 ms each): the closed form is e_d to rounding
+SWEEP_COULOMB = """
+[friction]
+law = "coulomb"
+
+[sweep]
+fr = "0.05:0.95:7"
+gamma = [0.6, 1.0]
+"""
+
+#: Arctan (smooth, stiff solver): 0.2-0.4 s per point on the 2-core test machine, slow
+#: enough to interrupt a sweep, or kill a worker, while chunks are still to run
+SWEEP_ARCTAN = """
+[friction]
+law = "arctan"
+eps = 100.0
+
+[sweep]
+fr = "0.2:0.8:{n}"
+"""
+
+
+@pytest.fixture
+def sweepkit():
+    """Sweep-test helpers: the maps above, ``env()`` for subprocesses (this checkout on
+    PYTHONPATH), ``serial(folder, text, name, points_per_task)`` -> (spec, store,
+    outcome), a sweep run in process."""
+    import os
+    from types import SimpleNamespace
+
+    from fdlab.sweep.execute import plan_sweep, run_sweep
+    from fdlab.sweep.spec import load_sweep
+
+    root = Path(__file__).resolve().parents[1]
+
+    def env() -> dict:
+        out = dict(os.environ)
+        out["PYTHONPATH"] = str(root) + os.pathsep + out.get("PYTHONPATH", "")
+        return out
+
+    def serial(folder: Path, text: str, name: str = "s.toml", points_per_task: int = 3):
+        sweep = folder / name
+        sweep.write_text(text)
+        spec = load_sweep(sweep)
+        out = folder / (Path(name).stem + ".zarr")
+        outcome = run_sweep(spec, out, plan_sweep(spec, out, points_per_task=points_per_task))
+        return spec, out, outcome
+
+    return SimpleNamespace(coulomb=SWEEP_COULOMB, arctan=SWEEP_ARCTAN.format, env=env,
+                           serial=serial)

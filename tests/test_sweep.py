@@ -7,7 +7,6 @@ killed mid-sweep) are in tests/test_sweep_dask.py.
 from __future__ import annotations
 
 import math
-import os
 import signal
 import subprocess
 import sys
@@ -26,28 +25,6 @@ from fdlab.sweep.points import REGIMES
 from fdlab.sweep.spec import load_sweep
 from fdlab.sweep.store import block_of, chunk_shape_for, open_map, read_state
 
-ROOT = Path(__file__).resolve().parents[1]
-
-COULOMB = """
-[friction]
-law = "coulomb"
-
-[sweep]
-fr = "0.05:0.95:7"
-gamma = [0.6, 1.0]
-"""
-
-#: Arctan (smooth, stiff solver): 0.2-0.4 s per point on the test machine, slow enough
-#: to interrupt a sweep between its chunks
-ARCTAN = """
-[friction]
-law = "arctan"
-eps = 100.0
-
-[sweep]
-fr = "0.2:0.8:8"
-"""
-
 
 def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
     path = tmp_path / name
@@ -55,24 +32,9 @@ def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
     return path
 
 
-def _serial(tmp_path: Path, text: str, name: str = "s.toml", points_per_task: int = 3):
-    sweep = _write(tmp_path, text, name)
-    spec = load_sweep(sweep)
-    out = tmp_path / (Path(name).stem + ".zarr")
-    plan = plan_sweep(spec, out, points_per_task=points_per_task)
-    outcome = run_sweep(spec, out, plan)
-    return spec, out, outcome
-
-
-def _env() -> dict:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return env
-
-
-def _fdlab(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "fdlab", *map(str, args)], env=_env(),
-                          capture_output=True, text=True, timeout=300, **kw)
+def _fdlab(env: dict, *args):
+    return subprocess.run([sys.executable, "-m", "fdlab", *map(str, args)], env=env,
+                          capture_output=True, text=True, timeout=300)
 
 
 # --------------------------------------------------------------------------- the file
@@ -120,12 +82,12 @@ def test_bad_sweep_files_are_one_line_errors_naming_file_and_key(tmp_path, sweep
     assert "\n" not in msg and msg.startswith(str(path)) and words in msg, msg
 
 
-def test_cli_error_is_one_line_and_status_1(tmp_path):
+def test_cli_error_is_one_line_and_status_1(tmp_path, sweepkit):
     path = _write(tmp_path, '[friction]\nlaw = "coulomb"\n[sweep]\nfr = "a:b:c"\n')
-    res = _fdlab("sweep", path, "--serial")
+    res = _fdlab(sweepkit.env(), "sweep", path, "--serial")
     assert res.returncode == 1
     assert res.stderr.strip().count("\n") == 0 and "s.toml [sweep] fr" in res.stderr
-    res = _fdlab("sweep", path, "-o", tmp_path / "m.nc")
+    res = _fdlab(sweepkit.env(), "sweep", path, "-o", tmp_path / "m.nc")
     assert res.returncode == 1 and "Zarr store" in res.stderr and "to_netcdf" in res.stderr
 
 
@@ -143,8 +105,8 @@ def test_blocks_tile_the_grid():
 
 # --------------------------------------------------------------------------- the map
 
-def test_coulomb_map_matches_the_closed_form(tmp_path):
-    spec, out, outcome = _serial(tmp_path, COULOMB)
+def test_coulomb_map_matches_the_closed_form(tmp_path, sweepkit):
+    spec, out, outcome = sweepkit.serial(tmp_path, sweepkit.coulomb)
     ds = open_map(out).load()
     assert ds["e_d"].dims == ("fr", "gamma")
     assert bool(ds["chunk_done"].all()) and bool(ds["converged"].all())
@@ -169,9 +131,9 @@ def test_coulomb_map_matches_the_closed_form(tmp_path):
     assert outcome.points == spec.n_points and outcome.failed_points == 0
 
 
-def test_spring_damper_points_equal_single_point_shooting(tmp_path):
+def test_spring_damper_points_equal_single_point_shooting(tmp_path, sweepkit):
     # an independent construction of every point: the scene built by hand, shot alone
-    spec, out, _ = _serial(tmp_path, """
+    spec, out, _ = sweepkit.serial(tmp_path, """
 [scene]
 c = 0.1
 [friction]
@@ -194,9 +156,9 @@ fr = [0.3, 0.9]
     assert ds.sizes["multiplier"] == 2
 
 
-def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path):
+def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, sweepkit):
     # f_r = 0 on a free mass without damper has no unique periodic solution: refused
-    spec, out, outcome = _serial(tmp_path, '[friction]\nlaw = "coulomb"\n[sweep]\nfr = [0.0, 0.2, 0.5]\n',
+    spec, out, outcome = sweepkit.serial(tmp_path, '[friction]\nlaw = "coulomb"\n[sweep]\nfr = [0.0, 0.2, 0.5]\n',
                                  points_per_task=2)
     ds = open_map(out).load()
     assert list(ds["converged"].values) == [False, True, True]
@@ -208,8 +170,8 @@ def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path):
 
 # --------------------------------------------------------------------------- resume
 
-def test_interrupted_sweep_resumes_with_only_the_missing_chunks(tmp_path):
-    sweep = _write(tmp_path, COULOMB)
+def test_interrupted_sweep_resumes_with_only_the_missing_chunks(tmp_path, sweepkit):
+    sweep = _write(tmp_path, sweepkit.coulomb)
     spec = load_sweep(sweep)
     out = tmp_path / "m.zarr"
     plan = plan_sweep(spec, out, points_per_task=2)
@@ -235,15 +197,15 @@ def test_interrupted_sweep_resumes_with_only_the_missing_chunks(tmp_path):
     outcome = run_sweep(spec, out, plan2)
     assert len(outcome.computed) == 4 and not before & set(outcome.computed)
     ds = open_map(out).load()
-    fresh_spec, fresh, _ = _serial(tmp_path, COULOMB, "fresh.toml", points_per_task=2)
+    fresh_spec, fresh, _ = sweepkit.serial(tmp_path, sweepkit.coulomb, "fresh.toml", points_per_task=2)
     ref = open_map(fresh).load()
     for name in ("e_d", "regime", "converged", "residual", "floquet_real"):
         np.testing.assert_array_equal(ds[name].values, ref[name].values)
 
 
-def test_a_different_sweep_is_not_resumed_and_restart_begins_anew(tmp_path):
-    spec, out, _ = _serial(tmp_path, COULOMB)
-    other = load_sweep(_write(tmp_path, COULOMB.replace("0.05:0.95:7", "0.05:0.95:8")))
+def test_a_different_sweep_is_not_resumed_and_restart_begins_anew(tmp_path, sweepkit):
+    spec, out, _ = sweepkit.serial(tmp_path, sweepkit.coulomb)
+    other = load_sweep(_write(tmp_path, sweepkit.coulomb.replace("0.05:0.95:7", "0.05:0.95:8")))
     with pytest.raises(FdlabInputError, match="holds a different sweep.*--restart"):
         plan_sweep(other, out)
     plan = plan_sweep(other, out, restart=True, points_per_task=4)
@@ -251,11 +213,11 @@ def test_a_different_sweep_is_not_resumed_and_restart_begins_anew(tmp_path):
     assert open_map(out).sizes["fr"] == 8
 
 
-def test_cli_sigint_then_rerun_computes_only_the_missing_chunks(tmp_path):
-    sweep = _write(tmp_path, ARCTAN)
+def test_cli_sigint_then_rerun_computes_only_the_missing_chunks(tmp_path, sweepkit):
+    sweep = _write(tmp_path, sweepkit.arctan(n=8))
     out = tmp_path / "s.zarr"
     proc = subprocess.Popen([sys.executable, "-m", "fdlab", "sweep", str(sweep), "--serial",
-                             "--points-per-task", "1", "--no-progress"], env=_env(),
+                             "--points-per-task", "1", "--no-progress"], env=sweepkit.env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     done_dir = out / "chunk_done" / "c"
     deadline = time.monotonic() + 120
@@ -273,7 +235,7 @@ def test_cli_sigint_then_rerun_computes_only_the_missing_chunks(tmp_path):
     done_files = sorted(done_dir.iterdir())
     stamps = {p.name: p.stat().st_mtime_ns for p in done_files}
 
-    res = _fdlab("sweep", sweep, "--serial", "--no-progress")
+    res = _fdlab(sweepkit.env(), "sweep", sweep, "--serial", "--no-progress")
     assert res.returncode == 0, res.stderr
     assert f"{8 - state.n_done} chunks computed, {state.n_done} were complete" in res.stdout
     # the chunks complete before were not written again
@@ -288,12 +250,12 @@ def test_cli_sigint_then_rerun_computes_only_the_missing_chunks(tmp_path):
         assert ds["e_d"].values[i] == sol.e_d
 
 
-def test_plot_sweep_writes_the_figure(tmp_path):
+def test_plot_sweep_writes_the_figure(tmp_path, sweepkit):
     from click.testing import CliRunner
 
     from fdlab.cli import main
 
-    spec, out, _ = _serial(tmp_path, COULOMB)
+    spec, out, _ = sweepkit.serial(tmp_path, sweepkit.coulomb)
     res = CliRunner().invoke(main, ["plot-sweep", str(out)])
     assert res.exit_code == 0, res.output
     png = out.with_suffix(".png")

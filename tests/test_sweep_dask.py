@@ -21,44 +21,12 @@ from fdlab.sweep.execute import plan_sweep, run_sweep
 from fdlab.sweep.spec import load_sweep
 from fdlab.sweep.store import open_map
 
-ROOT = Path(__file__).resolve().parents[1]
-
-COULOMB = """
-[friction]
-law = "coulomb"
-
-[sweep]
-fr = "0.05:0.95:7"
-gamma = [0.6, 1.0]
-"""
-
-#: Arctan (smooth, stiff solver): 0.2-0.4 s per point here, so that a worker can be
-#: killed while tasks are still to run
-ARCTAN = """
-[friction]
-law = "arctan"
-eps = 100.0
-
-[sweep]
-fr = "0.2:0.8:6"
-"""
-
 COMPARED = ("e_d", "E_d", "regime", "stick_fraction", "phase_lag", "floquet_real",
             "floquet_imag", "residual", "iterations", "converged", "reason")
 
 
-def _env() -> dict:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return env
-
-
-def _serial_map(tmp_path: Path, text: str, points_per_task: int):
-    sweep = tmp_path / "serial.toml"
-    sweep.write_text(text)
-    spec = load_sweep(sweep)
-    out = tmp_path / "serial.zarr"
-    run_sweep(spec, out, plan_sweep(spec, out, points_per_task=points_per_task))
+def _serial_map(sweepkit, tmp_path: Path, text: str, points_per_task: int):
+    _, out, _ = sweepkit.serial(tmp_path, text, "serial.toml", points_per_task)
     return open_map(out).load()
 
 
@@ -68,16 +36,16 @@ def _assert_same(ds, ref) -> None:
         np.testing.assert_array_equal(ds[name].values, ref[name].values, err_msg=name)
 
 
-def test_local_cluster_map_equals_serial_and_the_closed_form(tmp_path):
+def test_local_cluster_map_equals_serial_and_the_closed_form(tmp_path, sweepkit):
     sweep = tmp_path / "m.toml"
-    sweep.write_text(COULOMB)
+    sweep.write_text(sweepkit.coulomb)
     spec = load_sweep(sweep)
     out = tmp_path / "m.zarr"
     plan = plan_sweep(spec, out, points_per_task=2)
     outcome = run_sweep(spec, out, plan, mode="dask", workers=2)
     assert len(outcome.computed) == plan.n_chunks == 7 and not outcome.lost
     ds = open_map(out).load()
-    _assert_same(ds, _serial_map(tmp_path, COULOMB, 2))
+    _assert_same(ds, _serial_map(sweepkit, tmp_path, sweepkit.coulomb, 2))
     # exact slip phases: e_d to rounding (energy balance held to 1e-8, see test_sweep)
     for j, gamma in enumerate(ds["gamma"].values):
         np.testing.assert_allclose(ds["e_d"].values[:, j],
@@ -97,7 +65,8 @@ def cluster(tmp_path_factory):
 def _cluster(tmp_path: Path, n_workers: int):
     from distributed import Client
 
-    env = _env()
+    env = dict(os.environ)  # this checkout first, for the workers to unpickle the tasks
+    env["PYTHONPATH"] = str(Path(__file__).resolve().parents[1]) + os.pathsep + env.get("PYTHONPATH", "")
     sched_file = tmp_path / "scheduler.json"
     procs = []
     try:
@@ -130,23 +99,23 @@ def _cluster(tmp_path: Path, n_workers: int):
                 p.wait()
 
 
-def test_cli_on_an_existing_scheduler_with_worker_processes(tmp_path, cluster):
+def test_cli_on_an_existing_scheduler_with_worker_processes(tmp_path, sweepkit, cluster):
     sweep = tmp_path / "m.toml"
-    sweep.write_text(COULOMB)
+    sweep.write_text(sweepkit.coulomb)
     out = tmp_path / "m.zarr"
     address, _ = cluster
     res = subprocess.run([sys.executable, "-m", "fdlab", "sweep", str(sweep), "-o", str(out),
-                          "--scheduler", address, "--points-per-task", "2"], env=_env(),
+                          "--scheduler", address, "--points-per-task", "2"], env=sweepkit.env(),
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert f"to run on {address}" in res.stderr
     assert "14 points, 7 chunks computed, 0 were complete; 14 converged" in res.stdout
-    _assert_same(open_map(out).load(), _serial_map(tmp_path, COULOMB, 2))
+    _assert_same(open_map(out).load(), _serial_map(sweepkit, tmp_path, sweepkit.coulomb, 2))
 
 
-def test_a_worker_killed_mid_sweep_costs_only_its_tasks(tmp_path, cluster):
+def test_a_worker_killed_mid_sweep_costs_only_its_tasks(tmp_path, sweepkit, cluster):
     sweep = tmp_path / "m.toml"
-    sweep.write_text(ARCTAN)
+    sweep.write_text(sweepkit.arctan(n=6))
     out = tmp_path / "m.zarr"
     done_dir = out / "chunk_done" / "c"
     address, workers = cluster
@@ -154,7 +123,7 @@ def test_a_worker_killed_mid_sweep_costs_only_its_tasks(tmp_path, cluster):
     assert len(alive) >= 2
     proc = subprocess.Popen([sys.executable, "-m", "fdlab", "sweep", str(sweep), "-o", str(out),
                              "--scheduler", address, "--points-per-task", "1",
-                             "--no-progress"], env=_env(), stdout=subprocess.PIPE,
+                             "--no-progress"], env=sweepkit.env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 180
     while time.monotonic() < deadline and proc.poll() is None:
@@ -176,17 +145,17 @@ def test_a_worker_killed_mid_sweep_costs_only_its_tasks(tmp_path, cluster):
     outs, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     assert "6 points, 6 chunks computed, 0 were complete; 6 converged" in outs
-    _assert_same(open_map(out).load(), _serial_map(tmp_path, ARCTAN, 1))
+    _assert_same(open_map(out).load(), _serial_map(sweepkit, tmp_path, sweepkit.arctan(n=6), 1))
 
 
 @pytest.mark.parametrize("args, words", [
     (["--serial", "--workers", "2"], "--serial runs in this process"),
     (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "give one of them"),
 ])
-def test_contradicting_execution_flags_are_refused(tmp_path, args, words):
+def test_contradicting_execution_flags_are_refused(tmp_path, sweepkit, args, words):
     sweep = tmp_path / "m.toml"
-    sweep.write_text(COULOMB)
-    res = subprocess.run([sys.executable, "-m", "fdlab", "sweep", str(sweep), *args], env=_env(),
+    sweep.write_text(sweepkit.coulomb)
+    res = subprocess.run([sys.executable, "-m", "fdlab", "sweep", str(sweep), *args], env=sweepkit.env(),
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 1 and words in res.stderr
     assert not (tmp_path / "m.zarr").exists()
