@@ -15,8 +15,9 @@ import numpy as np
 
 from fdlab.errors import FdlabConvergenceError
 from fdlab.simulation import budget
-from fdlab.simulation.phases import Phase, slip_until_rest, stick_phase
+from fdlab.simulation.phases import slip_until_rest, stick_phase
 from fdlab.simulation.roots import first_nonpositive
+from fdlab.simulation.trajectory import Segment
 
 if TYPE_CHECKING:
     from fdlab.scene import Scene
@@ -39,7 +40,7 @@ def grid_step(scene: Scene) -> float:
 
 def integrate(scene: Scene, t0: float, x0: float, v0: float, t1: float, rtol: float = 1e-12,
               keep: bool = True, sensitivity: bool = False
-              ) -> tuple[list[Phase], float, float] | tuple[list[Phase], float, float, float | None]:
+              ) -> tuple[list[Segment], float, float] | tuple[list[Segment], float, float, float | None]:
     """Integrate a scene with a set-valued law from ``t0`` to ``t1``.
 
     Parameters
@@ -73,7 +74,7 @@ def integrate(scene: Scene, t0: float, x0: float, v0: float, t1: float, rtol: fl
     Fs = float(law.static_force)
     h = grid_step(scene)
     xtol = 1e-15 * scene.period
-    phases: list[Phase] = []
+    phases: list[Segment] = []
     t, x, v = float(t0), float(x0), float(v0)
     sens: float | None = 1.0
     m, c = scene.m, scene.damping
@@ -129,9 +130,6 @@ def stick_end(exc, spring_force: float, Fs: float, t0: float, t1: float, h: floa
     )
 
 
-def _slip_factor(scene, phase: Phase, m: float, c: float) -> float:
+def _slip_factor(scene, phase: Segment, m: float, c: float) -> float:
     """``exp(-int (c + dFslip/d|v|) dt / m)`` over a slip phase: the variational factor."""
-    exponent = getattr(phase.state, "variational_exponent", None)
-    if exponent is None:  # closed form: constant slip force
-        exponent = c * phase.duration
-    return float(np.exp(-exponent / m))
+    return float(np.exp(-phase.variational_exponent(scene) / m))

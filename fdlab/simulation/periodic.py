@@ -11,7 +11,6 @@ drift of the position over one period is reported as ``drift``.
 
 from __future__ import annotations
 
-import bisect
 import dataclasses
 import math
 import statistics
@@ -28,9 +27,14 @@ from fdlab.harmonics import crossing_lag
 from fdlab.normalise import normalised_energy
 from fdlab.simulation import event_driven, smooth
 from fdlab.simulation.budget import TooStiffError
-from fdlab.simulation.phases import Phase
-from fdlab.simulation.quadrature import integrate_on
 from fdlab.simulation.shooting import ShootingResult, shoot
+from fdlab.simulation.trajectory import (
+    DenseSegment,
+    Segment,
+    Trajectory,
+    lag_to_next,
+    segment_energies,
+)
 
 if TYPE_CHECKING:
     from fdlab.scene import Scene
@@ -70,6 +74,10 @@ class PeriodicSolution:
         Integrator used.
     alternatives : list of dict
         Other stable periodic solutions found from other starts (Fs > Fd can have two).
+    trajectory : Trajectory
+        The motion over the period (:class:`~fdlab.simulation.trajectory.Trajectory`:
+        the event-driven phases, possibly over half the period and its mirror, or a
+        smooth law's dense output); :meth:`sample` reads it.
     """
 
     scene: Scene
@@ -87,11 +95,7 @@ class PeriodicSolution:
     method: str
     message: str = ""
     alternatives: list = field(default_factory=list)
-    _phases: list | None = field(default=None, repr=False)
-    _dense: object | None = field(default=None, repr=False)
-    #: ``x(0) + x(T/2)`` when ``_phases`` cover only [0, T/2) of a half-wave-symmetric
-    #: solution (``x(t + T/2) = mirror - x(t)``, ``v(t + T/2) = -v(t)``)
-    _mirror: float | None = field(default=None, repr=False)
+    trajectory: Trajectory | None = field(default=None, repr=False)
 
     # --------------------------------------------------------------- derived values
     @property
@@ -128,31 +132,18 @@ class PeriodicSolution:
         samples per period of the dense output for smooth laws."""
         if self.regime == "stick":
             return float("nan")
-        if self._phases is not None:
-            return self._event_phase_lag()
-        t = np.arange(2 * 8192 + 1) * self.period / 8192
-        s = self.sample(t)
-        return crossing_lag(t, s["force"], s["v"], self.period)
-
-    def _event_phase_lag(self) -> float:
-        """:attr:`phase_lag` from the events: the velocity's upward zero crossings are the
-        starts of the upward slips that follow (cyclically) a stick or a downward slip,
-        exact to the event location; the force's are the excitation's (refined by Newton)."""
-        T = self.period
-        phases = [(p.t_start, p.kind, p.direction) for p in self._phases]
-        if self._mirror is not None:
-            phases += [(t + 0.5 * T, kind, -d) for t, kind, d in phases]
-        tv = [t for i, (t, kind, d) in enumerate(phases)
-              if kind == "slip" and d == 1 and phases[i - 1][2] != 1]
+        tv = self.trajectory.velocity_upward_crossings()
+        if tv is None:
+            t = np.arange(2 * 8192 + 1) * self.period / 8192
+            s = self.sample(t)
+            return crossing_lag(t, s["force"], s["v"], self.period)
+        # exact to the event location; the force's crossings are the excitation's (refined
+        # by Newton); the median of plain floats (numpy's costs more than the rest here)
         tf = self.scene.excitation.upward_zero_crossings
         if not tv or tf.size == 0:
             return float("nan")
-        tv = sorted(tv)
-        tv = tv + [t + T for t in tv]
-        # lag from each force crossing to the next velocity crossing (median: plain
-        # floats, numpy's median costs more than the rest here)
-        lags = [(tv[bisect.bisect_left(tv, t)] - t) % T for t in tf]
-        return 2 * math.pi * statistics.median(lags) / T
+        T = self.period
+        return 2 * math.pi * statistics.median(lag_to_next(tv, tf, T)) / T
 
     # --------------------------------------------------------------- sampling
     def sample(self, t: ArrayLike) -> dict[str, np.ndarray]:
@@ -167,41 +158,10 @@ class PeriodicSolution:
         n_per = np.floor(t / T)
         tau = t - n_per * T
         tau = np.where(tau >= T, tau - T, tau)
-        if self._phases is not None and self._mirror is not None:
-            second = tau >= 0.5 * T
-            x, v, fr = self._sample_phases(np.where(second, tau - 0.5 * T, tau))
-            x = np.where(second, self._mirror - x, x)
-            v = np.where(second, -v, v)
-            fr = np.where(second, -fr, fr)
-        elif self._phases is not None:
-            x, v, fr = self._sample_phases(tau)
-        else:
-            y = self._dense(tau.ravel())
-            x, v = y[0].reshape(tau.shape), y[1].reshape(tau.shape)
-            z = y[2:].reshape((y.shape[0] - 2, *tau.shape))
-            fr = smooth.friction_force(sc, tau, x, v, z)
+        x, v, fr = self.trajectory(sc, tau)
         F = sc.excitation.force(t)
         a = (F - sc.damping * v - sc.stiffness * x - fr) / sc.m
         return {"x": x + n_per * self.drift, "v": v, "a": a, "friction": fr, "force": F}
-
-    def _sample_phases(self, tau):
-        sc = self.scene
-        starts = np.array([p.t_start for p in self._phases])
-        idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(starts) - 1)
-        x = np.empty(tau.shape)
-        v = np.empty(tau.shape)
-        fr = np.empty(tau.shape)
-        for i in np.unique(idx):
-            sel = idx == i
-            p = self._phases[i]
-            xs, vs = p.state(tau[sel])
-            x[sel], v[sel] = xs, vs
-            if p.kind == "stick":
-                v[sel] = 0.0
-                fr[sel] = sc.excitation.force(tau[sel]) - sc.stiffness * xs
-            else:
-                fr[sel] = p.direction * sc.law.slip_force(np.abs(vs)) + 0.0 * vs
-        return x, v, fr
 
     def to_dict(self) -> dict[str, object]:
         """Plain-type summary (the JSON of ``fdlab simulate --json``)."""
@@ -222,37 +182,9 @@ class PeriodicSolution:
 # --------------------------------------------------------------------------- energies
 
 
-def _phase_energies(scene, phases: list[Phase]):
-    """E_d, W_in and damper energy of the phases by Gauss-Legendre on smooth pieces."""
-    E = W = C = 0.0
-    law, exc = scene.law, scene.excitation
-    c = scene.damping
-    for p in phases:
-        if p.kind != "slip" or p.duration <= 0:
-            continue
-
-        def fr_v(t, p=p):
-            _, v = p.state(t)
-            return p.direction * law.slip_force(np.abs(v)) * v
-
-        def f_v(t, p=p):
-            v = p.state.velocity(t) if hasattr(p.state, "velocity") else p.state(t)[1]
-            return exc.force(t) * v
-
-        if hasattr(p.state, "energies"):
-            e, w, cc = p.state.energies
-            E, W, C = E + e, W + w, C + cc
-            continue
-        if getattr(law, "constant_slip", False):
-            # constant slip force: E_d of the phase is Fd times the distance slid (exact)
-            x_end = p.state.state_at(p.t_end)[0]
-            E += float(law.slip_force_at(0.0)) * abs(x_end - p.state.x0)
-        else:
-            E += integrate_on(fr_v, p.smooth_pieces)
-        W += integrate_on(f_v, p.smooth_pieces)
-        if c:
-            C += integrate_on(lambda t, p=p: c * p.state(t)[1] ** 2, p.smooth_pieces)
-    return E, W, C
+def _phase_energies(scene, phases: list[Segment]):
+    """E_d, W_in and damper energy of the phases (each segment's own, Eq. 7)."""
+    return segment_energies(scene, phases)
 
 
 # --------------------------------------------------------------------------- shooting
@@ -400,32 +332,17 @@ def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step, z_guess=None, di
 
 def _finish(scene, res, y0, rtol, method, tol) -> PeriodicSolution:
     T = scene.period
-    mirror = None
     if scene.law.set_valued:
         phases, x1, v1 = res.payload
-        E, W, C = _phase_energies(scene, phases)
-        stick = sum(p.duration for p in phases if p.kind == "stick")
-        frac = stick / T
-        dense = None
-        drift = x1 - y0[0]
-        if res.half_period:
-            # the phases cover [0, T/2); z(t + T/2) = -z(t) gives the second half, with
-            # x(t + T/2) = x(0) + x(T/2) - x(t): energies and stick time double, no drift
-            E, W, C, frac, drift = 2 * E, 2 * W, 2 * C, 2 * frac, 0.0
-            mirror = y0[0] + x1
+        # half period: the phases cover [0, T/2); z(t + T/2) = -z(t) gives the second half,
+        # with x(t + T/2) = x(0) + x(T/2) - x(t): energies and stick time double, no drift
+        trajectory = Trajectory(phases, T, mirror=y0[0] + x1 if res.half_period else None)
+        drift = 0.0 if res.half_period else x1 - y0[0]
         used = scene.law.method_name
     else:
         sol = smooth.integrate_smooth(scene, 0.0, y0, T, rtol=rtol, method=method, energies=True, dense=True)
         yend = sol.y[:, -1]
-        E, W, C = yend[-3], yend[-2], yend[-1]
-        n = 2 + scene.law.n_states
-        full = sol.sol
-
-        def dense(t):
-            return full(t)[:n]
-
-        frac = _smooth_stick_fraction(scene, dense)
-        phases = None
+        trajectory = Trajectory([DenseSegment(0.0, T, sol.sol, 2 + scene.law.n_states, yend)], T)
         drift = yend[0] - y0[0]
         used = method
         if res.half_period:
@@ -440,6 +357,8 @@ def _finish(scene, res, y0, rtol, method, tol) -> PeriodicSolution:
                 res = dataclasses.replace(res, converged=False, residual=closure, message=(
                     f"the half-period solution does not close over the full period "
                     f"({closure:.2g} > {limit:.2g}); try use_symmetry=False or a tighter rtol"))
+    E, W, C = (trajectory.copies * e for e in _phase_energies(scene, trajectory.segments))
+    frac = trajectory.stick_fraction(scene)
     if frac >= 1 - 1e-12:
         regime = "stick"
     elif frac > 0:
@@ -451,7 +370,7 @@ def _finish(scene, res, y0, rtol, method, tol) -> PeriodicSolution:
         scene=scene, state0=y0, converged=res.converged, residual=res.residual,
         iterations=res.iterations, floquet=fl, E_d=float(E), W_in=float(W), E_damper=float(C),
         drift=float(drift), regime=regime, stick_fraction=float(frac), method=used,
-        message=res.message, _phases=phases, _dense=dense, _mirror=mirror,
+        message=res.message, trajectory=trajectory,
     )
     _check_energy(sol, rtol)
     return sol
@@ -503,13 +422,10 @@ def stick_velocity(scene) -> float:
 
 
 def _smooth_stick_fraction(scene, dense) -> float:
-    t = (np.arange(8192) + 0.5) * scene.period / 8192
-    y = dense(t)
-    x, v = y[0], y[1]
-    fr = smooth.friction_force(scene, t, x, v, y[2:])
-    a = (scene.excitation.force(t) - scene.damping * v - scene.stiffness * x - fr) / scene.m
-    stuck = (np.abs(v) <= stick_velocity(scene)) & (np.abs(a) <= STICK_A * scene.F0 / scene.m)
-    return float(np.mean(stuck))
+    """Stick fraction of a smooth law's motion given by ``dense(t) -> [x, v, z...]`` over
+    one period (:meth:`~fdlab.simulation.trajectory.DenseSegment.stuck_time`)."""
+    segment = DenseSegment(0.0, scene.period, dense, 2 + scene.law.n_states)
+    return segment.stuck_time(scene) / scene.period
 
 
 def find_periodic_solution(

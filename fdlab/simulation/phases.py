@@ -1,95 +1,76 @@
 """Motion phases of the event-driven integrator: stick, and slip in a fixed direction.
 
-A phase knows its time span and gives the state ``(x, v)`` at any instant inside it.
-Slip phases use the closed form where one exists (constant slip force: the free mass
-or the linear mass-spring-damper of Fig. 1 are then piecewise linear ODEs) and DOP853
-with dense output otherwise.
+Each phase is a :class:`~fdlab.simulation.trajectory.Segment`: it knows its time span,
+the state ``(x, v)`` at any instant inside it, its energies and its variational exponent.
+Slip phases use the closed form where one exists (:class:`ClosedFormSlip`: constant slip
+force; the free mass or the linear mass-spring-damper of Fig. 1 are then piecewise linear
+ODEs) and DOP853 with dense output otherwise (:class:`NumericSlip`).
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
 from fdlab.errors import FdlabInputError
 from fdlab.excitation import Excitation
 from fdlab.simulation import budget
+from fdlab.simulation.quadrature import integrate_on
 from fdlab.simulation.roots import first_nonpositive, newton_bracketed
+from fdlab.simulation.trajectory import Segment, Stick
 
 
-@dataclass
-class Phase:
-    """One phase of motion between two events.
-
-    Attributes
-    ----------
-    kind : str
-        ``"stick"`` or ``"slip"``.
-    t_start, t_end : float
-        Time span [s].
-    direction : int
-        Sign of the velocity during slip (+1 or -1), 0 during stick.
-    state : callable
-        ``state(t) -> (x, v)`` for ``t`` in the span (numpy arrays).
-    breakpoints : numpy.ndarray or None
-        Instants that cut the span into pieces on which the state is smooth (for
-        quadrature); None for an analytic phase, which is cut into pieces of at most
-        ``piece`` seconds.
-    piece : float
-        Longest quadrature piece of an analytic phase.
-    transient : float
-        Time constant of a fast decay from the phase start (``m / c`` of a strong
-        damper): the pieces are then also cut at ``t_start + transient 2^j``, so the
-        quadrature resolves the decay (0: none).
-    """
-
-    kind: str
-    t_start: float
-    t_end: float
-    direction: int
-    state: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
-    breakpoints: np.ndarray | None = None
-    piece: float = np.inf
-    transient: float = 0.0
-
-    @property
-    def duration(self) -> float:
-        return self.t_end - self.t_start
-
-    @property
-    def smooth_pieces(self) -> np.ndarray:
-        """Breakpoints of the smooth pieces of the phase (for quadrature)."""
-        if self.breakpoints is not None:
-            return self.breakpoints
-        n = max(1, math.ceil(self.duration / self.piece)) if math.isfinite(self.piece) else 1
-        pieces = self.t_start + (self.t_end - self.t_start) / n * np.arange(n + 1)
-        pieces[-1] = self.t_end
-        if 0.0 < self.transient < pieces[1] - pieces[0]:
-            # a decay much faster than the pieces: cut geometrically from the start
-            k = math.ceil(math.log2((pieces[1] - pieces[0]) / self.transient))
-            graded = self.t_start + self.transient * 2.0 ** np.arange(k)
-            pieces = np.union1d(pieces, graded[graded < pieces[1]])
-        return pieces
-
-
-def stick_phase(t0: float, t1: float, x: float) -> Phase:
+def stick_phase(t0: float, t1: float, x: float) -> Stick:
     """The mass at rest at ``x`` from ``t0`` to ``t1``."""
+    return Stick(t0, t1, x)
 
-    def state(t):
-        t = np.asarray(t, dtype=float)
-        return np.full(t.shape, x), np.zeros(t.shape)
 
-    return Phase("stick", t0, t1, 0, state)
+def Phase(kind: str, t_start: float, t_end: float, direction: int, state: Segment,  # noqa: N802
+          piece: float = math.inf, transient: float = 0.0) -> Segment:
+    """The former phase record, kept for callers that build phases (a slip segment
+    ``state`` ended at ``t_end``; a stick is :func:`stick_phase`)."""
+    if kind != "slip":
+        raise ValueError("Phase(kind='stick', ...) is stick_phase(t0, t1, x)")
+    state.direction = direction
+    return state.ended(t_end, piece, transient)
 
 
 # --------------------------------------------------------------------------- closed form
 
 
-class FreeMassSlip:
+class ClosedFormSlip(Segment):
+    """A slip with a constant slip force ``force = s Fd`` in closed form (the common
+    part of :class:`FreeMassSlip` and :class:`LinearSlip`): its friction energy is
+    ``Fd`` times the distance slid (exact), the input work and the damper's energy are
+    integrated by Gauss-Legendre on the analytic pieces, its variational exponent is
+    ``c`` times its duration."""
+
+    t0: float
+    x0: float
+    force: float
+
+    def _start(self, t0: float, force: float) -> None:
+        self.t_start, self.t_end = t0, math.inf
+        self.direction = 1 if force > 0 else -1
+
+    def state_at(self, t: float) -> tuple[float, float]:
+        raise NotImplementedError
+
+    def energies(self, scene):
+        exc, c = scene.excitation, scene.damping
+        pieces = self.smooth_pieces
+        e = float(scene.law.slip_force_at(0.0)) * abs(self.state_at(self.t_end)[0] - self.x0)
+        w = integrate_on(lambda t: exc.force(t) * self.velocity(t), pieces)
+        cc = integrate_on(lambda t: c * self(t)[1] ** 2, pieces) if c else 0.0
+        return e, w, cc
+
+    def variational_exponent(self, scene):
+        return scene.damping * self.duration
+
+
+class FreeMassSlip(ClosedFormSlip):
     """Free mass sliding with a constant friction force ``s Fd`` (Eq. 14, slip phase).
 
     ``v(t) = v0 + (int F - s Fd tau) / m`` and ``x(t) = x0 + v0 tau + (iint F - s Fd tau^2/2)/m``
@@ -98,6 +79,7 @@ class FreeMassSlip:
 
     def __init__(self, exc: Excitation, m: float, t0: float, x0: float, v0: float, force: float):
         self.exc, self.m, self.t0, self.x0, self.v0, self.force = exc, m, t0, x0, v0, force
+        self._start(t0, force)
 
     def velocity(self, t):
         """v(t) only (vectorised)."""
@@ -123,7 +105,7 @@ class FreeMassSlip:
         return x, v
 
 
-class LinearSlip:
+class LinearSlip(ClosedFormSlip):
     """Mass-spring-damper sliding with a constant friction force ``s Fd`` (closed form).
 
     ``m x'' + c x' + k x = F(t) - s Fd``: a periodic particular solution (one complex
@@ -134,6 +116,7 @@ class LinearSlip:
     def __init__(self, exc: Excitation, m: float, k: float, c: float, t0: float,
                  x0: float, v0: float, force: float):
         self.exc, self.t0, self.m, self.force, self.x0 = exc, t0, m, force, x0
+        self._start(t0, force)
         self.kk, self.cc = k / m, c / m
         om = exc.harmonic_frequencies
         den = self.kk - om**2 + 1j * om * self.cc
@@ -220,15 +203,20 @@ class LinearSlip:
         return xp + e11 * self.dx0 + e12 * self.dv0, vp + e21 * self.dx0 + e22 * self.dv0
 
 
-def closed_form_slip(scene, t0: float, x0: float, v0: float, direction: int):
-    """The closed-form slip trajectory for a constant slip force, or None if there is none."""
+def closed_form_slip(scene, t0: float, x0: float, v0: float, direction: int) -> ClosedFormSlip | None:
+    """The closed-form slip from ``t0`` (open-ended: :meth:`Segment.ended` ends it) for a
+    constant slip force, or None if there is none."""
     law = scene.law
     if not law.constant_slip:
         return None
     force = direction * float(law.slip_force_at(0.0))
     if scene.free_mass:
-        return FreeMassSlip(scene.excitation, scene.m, t0, x0, v0, force)
-    return LinearSlip(scene.excitation, scene.m, scene.stiffness, scene.damping, t0, x0, v0, force)
+        traj = FreeMassSlip(scene.excitation, scene.m, t0, x0, v0, force)
+    else:
+        traj = LinearSlip(scene.excitation, scene.m, scene.stiffness, scene.damping, t0, x0, v0,
+                          force)
+    traj.direction = direction
+    return traj
 
 
 # --------------------------------------------------------------------------- numerical
@@ -305,7 +293,7 @@ def _hermite_root(g0: float, d0: float, g1: float, d1: float) -> float:
     return min(max(u, 1e-12), 1 - 1e-12)
 
 
-class NumericSlip:
+class NumericSlip(Segment):
     """A slip phase with a velocity-dependent slip force, integrated by DOP853.
 
     The phase is integrated once by Hairer's Fortran DOP853 (``scipy.integrate.ode``),
@@ -321,6 +309,7 @@ class NumericSlip:
     def __init__(self, scene, t0: float, x0: float, v0: float, direction: int, rtol: float,
                  max_steps: int = budget.MAX_STEPS_PER_PERIOD):
         self.scene, self.t0, self.x0, self.v0, self.s = scene, t0, x0, v0, float(direction)
+        self.t_start, self.direction = t0, direction
         self.rtol = rtol
         #: accepted steps this phase may take (its share of the period's budget)
         self.max_steps = max(int(max_steps), 1)
@@ -449,14 +438,12 @@ class NumericSlip:
             return list(y_a)
         return self._integrate(self._solver(t_a, y_a), t_b)
 
-    @property
-    def energies(self) -> tuple[float, float, float]:
-        """Friction energy, input work and damper energy over the phase."""
+    def energies(self, scene=None) -> tuple[float, float, float]:
+        """Friction energy, input work and damper energy over the phase (integrated)."""
         return self.y_end[2], self.y_end[3], self.y_end[4]
 
-    @property
-    def variational_exponent(self) -> float:
-        """``int (c + dFslip/d|v|) dt`` over the phase."""
+    def variational_exponent(self, scene=None) -> float:
+        """``int (c + dFslip/d|v|) dt`` over the phase (integrated)."""
         return self.y_end[5]
 
     def __call__(self, t):
@@ -502,8 +489,7 @@ def slip_until_rest(scene, t0: float, x0: float, v0: float, direction: int, t_en
         # analytic integrands there to rounding ((pi/2)^24 / 24! ~ 1e-19)
         # a damper stronger than the pieces (c/m above 1/piece) decays within the first
         transient = scene.m / scene.damping if scene.damping else 0.0
-        phase = Phase("slip", t0, t1, direction, traj, piece=16 * grid_step, transient=transient)
-        return phase, x1, (0.0 if stop else v1), stop
+        return traj.ended(t1, 16 * grid_step, transient), x1, (0.0 if stop else v1), stop
     left = budget.MAX_STEPS_PER_PERIOD if steps_left is None else steps_left[0]
     if left <= 0:
         raise budget.too_stiff(scene, budget.MAX_STEPS_PER_PERIOD, "DOP853 steps",
@@ -512,5 +498,5 @@ def slip_until_rest(scene, t0: float, x0: float, v0: float, direction: int, t_en
     stop = traj.run(t_end, xtol)
     if steps_left is not None:
         steps_left[0] -= traj.n_steps
-    phase = Phase("slip", traj.t0, traj.t_end, direction, traj, piece=16 * grid_step)
-    return phase, float(traj.y_end[0]), (0.0 if stop else float(traj.y_end[1])), stop
+    traj.piece = 16 * grid_step
+    return traj, float(traj.y_end[0]), (0.0 if stop else float(traj.y_end[1])), stop
