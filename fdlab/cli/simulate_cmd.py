@@ -5,46 +5,71 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
-import numpy as np
 
 from fdlab.checks import require_choice
 from fdlab.cli.common import progress_bar, user_errors
 from fdlab.errors import FdlabInputError
 from fdlab.friction import LAWS
+from fdlab.friction.base import SMOOTH_METHODS, Parameter, SetValuedLaw
 from fdlab.jsontext import dumps
 
-# flag name -> law parameter name (SI); a flag the chosen law does not use is an error
-_LAW_FLAGS = {
-    "gamma": "gamma", "vs": "vs", "delta": "delta", "d": "d", "eta": "eta", "eps": "eps",
-    "alpha": "alpha", "sigma0": "sigma0", "sigma1": "sigma1", "sigma2": "sigma2",
-}
+
+def _fmt(value) -> str:
+    return "none" if value is None else f"{value:g}"
+
+
+def law_flags() -> dict[str, list[tuple[str, Parameter]]]:
+    """Flag name -> the (law, declaration) pairs that take it, from the laws' own
+    parameter declarations (:meth:`~fdlab.friction.FrictionLaw.accepted`)."""
+    flags: dict[str, list[tuple[str, Parameter]]] = {}
+    for name, cls in LAWS.items():
+        for p in cls.accepted().values():
+            if p.flag:
+                flags.setdefault(p.name, []).append((name, p))
+    return flags
+
+
+def _flag_help(users: list[tuple[str, Parameter]]) -> str:
+    first = users[0][1]
+    unit = f" [{first.unit}]" if first.unit else ""
+    same = len({p.range_text for _, p in users}) == 1
+    laws = ", ".join(f"{law} {_fmt(p.default)}" + ("" if same else f" in {p.range_text}")
+                     for law, p in users)
+    where = f", in {first.range_text}" if same else ""
+    return f"{first.help}{unit}{where}; default per law: {laws}."
+
+
+def _rtol_help() -> str:
+    smooth = ", ".join(f"{name} {cls.solver_help()}" for name, cls in LAWS.items()
+                       if not cls.set_valued)
+    return (f"Integrator tolerance (default {SetValuedLaw.rtol:g} for the event-driven laws' "
+            f"numerical slip phases; the smooth laws' default per solver: {smooth}).")
+
+
+def _method_help() -> str:
+    smooth = ", ".join(f"{name} {cls.solver}" for name, cls in LAWS.items() if not cls.set_valued)
+    return f"Stiff solver for smooth laws (default per law: {smooth}; see --rtol)."
 
 
 def scene_options(func):
-    """The scene flags shared by ``simulate`` and ``curve``."""
+    """The scene flags shared by ``simulate`` and ``curve``; the law flags are generated
+    from the laws' parameter declarations (:data:`fdlab.friction.LAWS`)."""
+    laws = "; ".join(f"{name}: {cls.summary}" for name, cls in LAWS.items())
     opts = [
         click.option("--scene", "scene_file", type=click.Path(dir_okay=False),
                      help="Scene TOML file ([scene], [excitation], [friction]); flags override it."),
         click.option("--law", type=click.Choice(list(LAWS)), default=None,
-                     help="Friction law (default coulomb)."),
-        click.option("--gamma", type=float, help="Fd/Fs (coulomb, stribeck*, lugre)."),
-        click.option("--vs", type=float, help="Stribeck velocity [m/s] (default 0.01)."),
-        click.option("--delta", type=float, help="Stribeck shape exponent (default 1)."),
-        click.option("--d", type=float, help="Viscous coefficient of Eq. 17 [N s/m] (default 0.01)."),
-        click.option("--eta", type=float, help="Zero-velocity band [m/s] (viscous, switch; default 1e-3)."),
-        click.option("--eps", type=float, help="Arctan steepness [s/m] (default 1e3)."),
-        click.option("--alpha", type=float, help="Switch-model coefficient [N s/m] (default 10)."),
-        click.option("--sigma0", type=float, help="LuGre bristle stiffness [N/m] (default 1e5)."),
-        click.option("--sigma1", type=float, help="LuGre bristle damping [N s/m] (default 300)."),
-        click.option("--sigma2", type=float, help="LuGre viscous term [N s/m] (default 0)."),
+                     help=f"Friction law (default coulomb). {laws}."),
+        *[click.option(f"--{flag}", flag, type=float, help=_flag_help(users))
+          for flag, users in law_flags().items()],
         click.option("--m", type=float, help="Mass [kg] (default 1)."),
         click.option("--k", type=float, help="Spring [N/m] (default: none, free mass)."),
         click.option("--c", type=float, help="Damper [N s/m] (default: none)."),
         click.option("--F0", "F0", type=float, help="Force amplitude [N] (default 1)."),
         click.option("--w0", type=float, help="Excitation frequency [rad/s] (default 1)."),
-        click.option("--rtol", type=float, default=None, help="Integrator tolerance (default 1e-12 event-driven; 1e-11 LSODA, 1e-9 Radau/BDF)."),
-        click.option("--method", type=click.Choice(["Radau", "BDF", "LSODA"]), default=None,
-                     help="Stiff solver for smooth laws (default LSODA; Radau for the switch model)."),
+        click.option("--rtol", type=float, default=None, help=_rtol_help()),
+        click.option("--method", type=click.Choice(list(SMOOTH_METHODS)), default=None,
+                     help=_method_help()),
     ]
     for opt in reversed(opts):
         func = opt(func)
@@ -71,18 +96,26 @@ def scene_builder(opts: dict, fr: float | None):
         fric["law"] = opts["law"]
     fric.setdefault("law", "coulomb")
     require_choice(fric["law"], f"{where} [friction]", "law", tuple(LAWS))
-    for flag, param in _LAW_FLAGS.items():
-        if opts.get(flag) is not None:
-            fric[param] = opts[flag]
+    accepted = LAWS[fric["law"]].accepted()
+    given = {flag: opts[flag] for flag in law_flags() if opts.get(flag) is not None}
+    unknown = sorted(set(given) - set(accepted))
+    if unknown:
+        takes = sorted(p.name for p in accepted.values() if p.flag)
+        raise FdlabInputError(
+            f"{where}: law {fric['law']!r} does not use {', '.join('--' + u for u in unknown)}; "
+            f"it takes {', '.join('--' + t for t in takes) or 'no law flag'}"
+        )
+    for flag, value in given.items():  # refused naming the flag, before any work
+        fric[flag] = accepted[flag].check(value, "command line", f"--{flag}")
     if fr is not None:
         fric.pop("Fs", None)
         fric.pop("Fd", None)
         fric["fr"] = fr
-    unknown = set(fric) - {"law", "fr", "Fs", "Fd", "gamma"} - _allowed(fric["law"])
+    unknown = sorted(set(fric) - {"law", "fr", "Fs", "Fd"} - set(accepted))
     if unknown:
         raise FdlabInputError(
-            f"{where}: law {fric['law']!r} does not use {', '.join('--' + u for u in sorted(unknown))}; "
-            f"it takes {', '.join(sorted(_allowed(fric['law'])))}"
+            f"{where}: law {fric['law']!r} does not use {', '.join(unknown)}; "
+            f"it takes {', '.join(sorted(accepted))}"
         )
 
     def at(fr_value: float):
@@ -94,15 +127,6 @@ def scene_builder(opts: dict, fr: float | None):
 
     base = build_scene(scene, exc, fric, where=where) if ("fr" in fric or "Fs" in fric or "Fd" in fric) else None
     return at, base
-
-
-def _allowed(law: str) -> set[str]:
-    import dataclasses
-
-    names = {f.name for f in dataclasses.fields(LAWS[law])} - {"Fs", "Fd"}
-    if law == "coulomb":
-        names.add("gamma")
-    return names
 
 
 def _solver_opts(opts):
@@ -198,6 +222,8 @@ def curve(fr_range, output, no_progress, **opts):
     with OutputLock(out), file_set([out, png]) as (tmp_csv, tmp_png):
         table.to_csv(tmp_csv, index=False, float_format="%.12g")
         plot_curve(table, tmp_png, title=title, gamma=theory_gamma(probe.law), fmt="png")
+    import numpy as np
+
     ok = int(table["converged"].sum())
     err = np.nanmax(np.abs(table["e_d"] - table["e_d_theory"])) if table["e_d_theory"].notna().any() else float("nan")
     line = f"wrote {out} and {png}: {len(table)} levels, {ok} converged"

@@ -15,11 +15,13 @@ from fdlab.friction.laws import (
     Switch,
     ViscousStick,
 )
+from fdlab.friction.tanh import TanhCoulomb
 
 #: Law names as used on the command line and in scene files, in one place.
 LAWS: dict[str, type[FrictionLaw]] = {
     cls.name: cls
-    for cls in (Coulomb, ViscousStick, Arctan, Switch, Stribeck, StribeckViscous, LuGre)
+    for cls in (Coulomb, ViscousStick, Arctan, Switch, Stribeck, StribeckViscous, LuGre,
+                TanhCoulomb)
 }
 
 
@@ -50,5 +52,5 @@ def make_law(name: str, **params: float) -> FrictionLaw:
 
 __all__ = [
     "LAWS", "Arctan", "Coulomb", "FrictionLaw", "LuGre", "Parameter", "SetValuedLaw",
-    "SmoothLaw", "Stribeck", "StribeckViscous", "Switch", "ViscousStick", "make_law",
+    "SmoothLaw", "Stribeck", "StribeckViscous", "Switch", "TanhCoulomb", "ViscousStick", "make_law",
 ]

@@ -53,6 +53,9 @@ class Parameter:
     #: multiplied by the factor of :meth:`FrictionLaw.scaled` (a force, or a coefficient
     #: that must grow with the force level to keep the law's shape)
     force: bool = False
+    #: a command-line flag of ``simulate`` / ``curve`` (False for the force levels Fs and
+    #: Fd, set there through ``--fr`` and ``--gamma``)
+    flag: bool = True
     default: Any = None
 
     def check(self, value: Any, where: str, what: str | None = None) -> float:
@@ -69,10 +72,10 @@ class Parameter:
 
 def param(default: Any = dataclasses.MISSING, *, help: str, unit: str = "",  # noqa: A002
           low: float | None = None, high: float | None = None, low_open: bool = False,
-          force: bool = False) -> Any:
+          force: bool = False, flag: bool = True) -> Any:
     """A law parameter: a dataclass field that carries its :class:`Parameter` declaration."""
     decl = {"help": help, "unit": unit, "low": low, "high": high, "low_open": low_open,
-            "force": force}
+            "force": force, "flag": flag}
     return dataclasses.field(default=default, metadata={"fdlab_param": decl})
 
 

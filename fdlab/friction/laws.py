@@ -23,7 +23,8 @@ import numpy as np
 from fdlab.errors import FdlabInputError
 from fdlab.friction.base import Parameter, SetValuedLaw, SmoothLaw, param
 
-_FS = {"help": "Static friction force", "unit": "N", "low": 0.0, "force": True}
+_FS = {"help": "Static friction force", "unit": "N", "low": 0.0, "force": True, "flag": False}
+_FD = {"help": "Friction force", "unit": "N", "low": 0.0, "force": True, "flag": False}
 _GAMMA = {"help": "Fd/Fs", "low": 0.0, "high": 1.0, "low_open": True}
 _VS = {"help": "Stribeck velocity", "unit": "m/s", "low": 0.0, "low_open": True}
 _DELTA = {"help": "Stribeck shape exponent", "low": 0.0, "low_open": True}
@@ -110,8 +111,7 @@ class Coulomb(SetValuedLaw):
     """
 
     Fs: float = param(**_FS)
-    Fd: float | None = param(None, help="Dynamic friction force (default Fs)", unit="N",
-                             low=0.0, force=True)
+    Fd: float | None = param(None, **{**_FD, "help": "Dynamic friction force (default Fs)"})
 
     name: ClassVar[str] = "coulomb"
     summary: ClassVar[str] = "set-valued Coulomb friction, Eq. 1 (exact stick)"
@@ -253,7 +253,7 @@ class ViscousStick(SmoothLaw):
         0.001 v0 for the paper scene).
     """
 
-    Fd: float = param(help="Friction force", unit="N", low=0.0, force=True)
+    Fd: float = param(**_FD)
     eta: float = param(1e-3, help="Zero-velocity band", unit="m/s", low=0.0, low_open=True)
 
     name: ClassVar[str] = "viscous"
@@ -296,7 +296,7 @@ class Arctan(SmoothLaw):
         Steepness [s/m], > 0 (default 1e3; the paper: 1 to 1000).
     """
 
-    Fd: float = param(help="Friction force", unit="N", low=0.0, force=True)
+    Fd: float = param(**_FD)
     eps: float = param(1e3, help="Arctan steepness", unit="s/m", low=0.0, low_open=True)
 
     name: ClassVar[str] = "arctan"
@@ -347,7 +347,7 @@ class Switch(SmoothLaw):
         Stabilising coefficient [N s/m], > 0 (default and the paper: 10).
     """
 
-    Fd: float = param(help="Friction force", unit="N", low=0.0, force=True)
+    Fd: float = param(**_FD)
     eta: float = param(1e-3, help="Zero-velocity band", unit="m/s", low=0.0, low_open=True)
     alpha: float = param(10.0, help="Switch-model coefficient", unit="N s/m", low=0.0,
                          low_open=True, force=True)

@@ -14,7 +14,6 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 #: Relative tolerance of the located instants: a few ulp of t.
 RTOL = 4.0 * np.finfo(float).eps
@@ -87,6 +86,8 @@ def first_nonpositive(
 def _refine(g, lo: float, hi: float, xtol: float, g_at, dg_at, g_lo=None, g_hi=None) -> float:
     """The crossing in ``[lo, hi]`` (``g(lo) > 0 >= g(hi)``) to ``xtol``."""
     if g_at is None or dg_at is None:
+        from scipy.optimize import brentq  # heavy: only where a bracket needs it
+
         return float(brentq(lambda t: float(g(np.array([t]))[0]), lo, hi, xtol=xtol, rtol=RTOL))
     start = None
     if g_lo is not None and g_hi is not None and g_lo > g_hi:
@@ -149,6 +150,8 @@ def _hidden_dip(g, a, g_left, ts, gs, stop, xtol):
     cand = turn.nonzero()[0] + 1
     if gs[0] <= g_left and d[0] >= 0:
         cand = np.concatenate(([0], cand))
+    from scipy.optimize import minimize_scalar  # heavy: only where a dip is refined
+
     for i in cand:
         lo = ts[i - 1] if i > 0 else a
         hi = ts[i + 1]

@@ -15,7 +15,6 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from fdlab.friction.base import SOLVER_RTOL
 from fdlab.simulation import budget
@@ -123,6 +122,8 @@ def integrate_smooth(scene, t0: float, y0: np.ndarray, t1: float, rtol: float = 
     At most :data:`fdlab.simulation.budget.MAX_RHS_PER_PERIOD` right-hand-side evaluations
     per period; past them a "too stiff" :class:`~fdlab.errors.FdlabConvergenceError`.
     """
+    from scipy.integrate import solve_ivp  # heavy (scipy.optimize too): only where used
+
     rhs, jac = make_rhs(scene, energies)
     y0 = np.asarray(y0, dtype=float)
     if energies:
