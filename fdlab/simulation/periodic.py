@@ -451,11 +451,10 @@ def find_periodic_solution(
         Shooting tolerance on ``|P(z) - z|`` relative to ``v0`` (and ``v0/w0``).
     rtol : float, optional
         Integrator tolerance: numerical slip phases (default 1e-12) or smooth laws
-        (default per method, :data:`fdlab.simulation.smooth.DEFAULT_RTOL`, or per law and
-        method, :data:`~fdlab.simulation.smooth.DEFAULT_LAW_RTOL`).
+        (the law's :meth:`~fdlab.friction.FrictionLaw.default_rtol` for the method).
     method : str, optional
         Smooth laws only: a ``solve_ivp`` method (default per law,
-        :data:`fdlab.simulation.smooth.DEFAULT_METHODS`).
+        :meth:`fdlab.friction.SmoothLaw.default_method`).
     max_iter : int
         Newton iterations at most.
     check_alternatives : bool
