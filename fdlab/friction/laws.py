@@ -241,7 +241,28 @@ class StribeckViscous(Stribeck):
 
 
 @dataclass(frozen=True)
-class ViscousStick(SmoothLaw):
+class RegularisedCoulomb(SmoothLaw):
+    """The common part of the laws that smooth Coulomb's sign function over a velocity
+    band ``eta`` (:class:`ViscousStick`, :class:`~fdlab.friction.tanh.TanhCoulomb`):
+    ``F_r = Fd s(v / eta)`` with an odd, non-decreasing ``s`` from -1 to 1."""
+
+    Fd: float = param(**_FD)
+    eta: float = param(1e-3, help="Zero-velocity band", unit="m/s", low=0.0, low_open=True)
+
+    level: ClassVar[str] = "Fd"
+    stiff_parameters: ClassVar[tuple[str, ...]] = ("eta",)
+
+    @property
+    def monotone(self) -> bool:
+        return True
+
+    @property
+    def stick_band(self) -> float:
+        return float(self.eta)
+
+
+@dataclass(frozen=True)
+class ViscousStick(RegularisedCoulomb):
     """Viscous-regularised stick (Eq. 11): ``Fd sgn(v)`` for ``|v| > eta``, ``Fd v/eta`` inside.
 
     Parameters
@@ -253,21 +274,8 @@ class ViscousStick(SmoothLaw):
         0.001 v0 for the paper scene).
     """
 
-    Fd: float = param(**_FD)
-    eta: float = param(1e-3, help="Zero-velocity band", unit="m/s", low=0.0, low_open=True)
-
     name: ClassVar[str] = "viscous"
     summary: ClassVar[str] = "viscous-regularised stick, Eq. 11"
-    level: ClassVar[str] = "Fd"
-    stiff_parameters: ClassVar[tuple[str, ...]] = ("eta",)
-
-    @property
-    def monotone(self) -> bool:
-        return True
-
-    @property
-    def stick_band(self) -> float:
-        return float(self.eta)
 
     def force(self, v, applied=0.0, z=None):
         """Friction force for velocity ``v`` (``applied`` is unused by this law)."""

@@ -3,8 +3,9 @@
 A common smooth stand-in for the sign function (beyond the paper, which uses the
 viscous band of Eq. 11 and the arctan of Eq. 12): monotone, analytic, and Coulomb
 friction in the limit ``eta -> 0``; for ``|v| << eta`` it is a viscous damper
-``c = Fd / eta``. The whole law is this class on the :class:`SmoothLaw` contract (and
-one registration line in :mod:`fdlab.friction`).
+``c = Fd / eta``. The whole law is this class on the :class:`~fdlab.friction.SmoothLaw` contract (and
+one registration line in :mod:`fdlab.friction`); its parameters ``Fd`` and ``eta`` are
+those of :class:`~fdlab.friction.laws.RegularisedCoulomb`.
 """
 
 from __future__ import annotations
@@ -15,11 +16,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from fdlab.friction.base import SmoothLaw, param
+from fdlab.friction.laws import RegularisedCoulomb
 
 
 @dataclass(frozen=True)
-class TanhCoulomb(SmoothLaw):
+class TanhCoulomb(RegularisedCoulomb):
     """Tanh regularisation of Coulomb friction: ``F_r = Fd tanh(v / eta)``.
 
     Parameters
@@ -31,21 +32,8 @@ class TanhCoulomb(SmoothLaw):
         ``0.76 Fd`` at ``v = eta``.
     """
 
-    Fd: float = param(help="Friction force", unit="N", low=0.0, force=True, flag=False)
-    eta: float = param(1e-3, help="Zero-velocity band", unit="m/s", low=0.0, low_open=True)
-
     name: ClassVar[str] = "tanh"
     summary: ClassVar[str] = "tanh-regularised Coulomb friction, Fd tanh(v/eta)"
-    level: ClassVar[str] = "Fd"
-    stiff_parameters: ClassVar[tuple[str, ...]] = ("eta",)
-
-    @property
-    def monotone(self) -> bool:
-        return True
-
-    @property
-    def stick_band(self) -> float:
-        return float(self.eta)
 
     def force(self, v, applied=0.0, z=None):
         """Friction force for velocity ``v`` (vectorised)."""
