@@ -101,6 +101,15 @@ class Scene:
                 require_range(ratio, "scene", f"c/(m w0) (c = {self.c:g} N s/m)", None,
                               PHYSICAL_RANGES["damper_ratio"][1])
 
+    def with_law(self, law: FrictionLaw) -> Scene:
+        """This scene with another friction law. The scene's own checks do not involve
+        the law (which checks itself), so they are not repeated: the levels of a curve
+        cost a law each, not a scene (``dataclasses.replace`` would check it again)."""
+        new = object.__new__(Scene)
+        new.__dict__.update(self.__dict__)
+        new.__dict__["law"] = law
+        return new
+
     # ----------------------------------------------------------------- derived
     @property
     def free_mass(self) -> bool:
@@ -147,9 +156,6 @@ class Scene:
     def natural_frequency_ratio(self) -> float:
         """w_n / w0 (0 for no spring)."""
         return float(np.sqrt(self.stiffness / self.m) / self.w0)
-
-    def with_law(self, law: FrictionLaw) -> Scene:
-        return dataclasses.replace(self, law=law)
 
     def describe(self) -> dict[str, object]:
         out: dict[str, object] = {"m": self.m}

@@ -60,7 +60,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq
 
 from fdlab.errors import FdlabInputError
 
@@ -161,23 +160,31 @@ def _slip_velocity(tau: np.ndarray | float, tau1: float, fd: float) -> np.ndarra
     return np.cos(tau1) - np.cos(tau) - fd * (tau - tau1)
 
 
-def _stick_slip_stop(f: float, fd: float) -> float:
-    """End ``tau2`` of the slip that starts at ``tau1 = arcsin f`` (needs ``f*`` <= f < 1).
+def _stick_slip_stops(f: np.ndarray, fd: np.ndarray) -> np.ndarray:
+    """Ends ``tau2`` of the slips that start at ``tau1 = arcsin f`` (needs ``f*`` <= f < 1).
 
     The velocity rises while ``sin tau > fd`` and falls on ``(pi - arcsin fd, 2 pi + arcsin fd)``,
     so there it has a single zero; this bracket stays away from the (double, for
-    ``fd = f``) zero at ``tau1`` itself.
+    ``fd = f``) zero at ``tau1`` itself. Bisection on all levels at once, to brentq's
+    floor ``xtol + 4 eps |tau2|`` (vectorised: one Python loop per curve, not per level).
     """
     tau1 = np.arcsin(f)
     lo, hi = np.pi - np.arcsin(fd), np.pi + tau1
     v_lo, v_hi = _slip_velocity(lo, tau1, fd), _slip_velocity(hi, tau1, fd)
-    if v_lo <= 0.0:
-        # Only at f -> 1, gamma = 1, where v(lo) ~ (lo - tau1)^3 underflows the rounding
-        # of its terms; e_d there is below 1e-15 and insensitive to tau2 (dE/dtau2 = 2 fd v = 0).
-        return float(lo)
-    if v_hi >= 0.0:  # exactly at f*: the slip lasts the whole half period
-        return float(hi)
-    return float(brentq(_slip_velocity, lo, hi, args=(tau1, fd), xtol=_XTOL, rtol=_RTOL))
+    # v(lo) <= 0 only at f -> 1, gamma = 1, where v(lo) ~ (lo - tau1)^3 underflows the
+    # rounding of its terms; e_d there is below 1e-15 and insensitive to tau2 (dE/dtau2 =
+    # 2 fd v = 0). v(hi) >= 0 exactly at f*: the slip lasts the whole half period.
+    out = np.where(v_lo <= 0.0, lo, np.where(v_hi >= 0.0, hi, np.nan))
+    todo = np.isnan(out)
+    a, b, t1, d = lo[todo], hi[todo], tau1[todo], fd[todo]  # v(a) > 0 > v(b)
+    for _ in range(200):
+        mid = 0.5 * (a + b)
+        if np.all(b - a <= 2.0 * (_XTOL + _RTOL * np.abs(mid))):
+            break
+        pos = _slip_velocity(mid, t1, d) > 0.0
+        a, b = np.where(pos, mid, a), np.where(pos, b, mid)
+    out[todo] = 0.5 * (a + b)
+    return out
 
 
 def coulomb_periodic(f: ArrayLike, gamma: float = 1.0, branch: str = "from-rest") -> CoulombPeriodic:
@@ -208,25 +215,29 @@ def coulomb_periodic(f: ArrayLike, gamma: float = 1.0, branch: str = "from-rest"
     regime = np.full(n, "", dtype=object)
     e_d, stick, phase, t0, t1 = (np.full(n, np.nan) for _ in range(5))
     f_star = stick_slip_threshold(gamma)
-    for i, fi in enumerate(flat):
-        fd = gamma * fi
-        if fi >= 1.0:  # Eq. 3: the force never exceeds Fs
-            if branch == "from-rest":
-                regime[i], e_d[i], stick[i] = "stick", 0.0, 1.0
-        elif fi < f_star:  # Eq. 5: continuous sliding
-            if branch in ("from-rest", "continuous"):
-                a = np.arccos(np.pi * fd / 2.0)
-                regime[i], stick[i], phase[i] = "continuous", 0.0, a
-                e_d[i] = 4.0 * fd * np.sqrt(1.0 - (np.pi * fd / 2.0) ** 2)
-                t0[i], t1[i] = a, a + np.pi
-        elif branch in ("from-rest", "stick-slip"):  # Eq. 4: stick-slip
-            tau1 = float(np.arcsin(fi))
-            tau2 = _stick_slip_stop(fi, fd)
-            dt = tau2 - tau1
-            dx = dt * np.cos(tau1) - (np.sin(tau2) - np.sin(tau1)) - fd * dt**2 / 2.0
-            regime[i], t0[i], t1[i] = "stick-slip", tau1, tau2
-            e_d[i] = 2.0 * fd * max(dx, 0.0)
-            stick[i] = (np.pi - dt) / np.pi
+    fd = gamma * flat
+    # Eq. 3: the force never exceeds Fs
+    sel = flat >= 1.0
+    if branch == "from-rest":
+        regime[sel], e_d[sel], stick[sel] = "stick", 0.0, 1.0
+    # Eq. 5: continuous sliding
+    sel = flat < f_star
+    if branch in ("from-rest", "continuous") and sel.any():
+        a = np.arccos(np.pi * fd[sel] / 2.0)
+        regime[sel], stick[sel], phase[sel] = "continuous", 0.0, a
+        e_d[sel] = 4.0 * fd[sel] * np.sqrt(1.0 - (np.pi * fd[sel] / 2.0) ** 2)
+        t0[sel], t1[sel] = a, a + np.pi
+    # Eq. 4: stick-slip
+    sel = (flat >= f_star) & (flat < 1.0)
+    if branch in ("from-rest", "stick-slip") and sel.any():
+        fi, fdi = flat[sel], fd[sel]
+        tau1 = np.arcsin(fi)
+        tau2 = _stick_slip_stops(fi, fdi)
+        dt = tau2 - tau1
+        dx = dt * np.cos(tau1) - (np.sin(tau2) - np.sin(tau1)) - fdi * dt**2 / 2.0
+        regime[sel], t0[sel], t1[sel] = "stick-slip", tau1, tau2
+        e_d[sel] = 2.0 * fdi * np.maximum(dx, 0.0)
+        stick[sel] = (np.pi - dt) / np.pi
     shape = f_arr.shape
     return CoulombPeriodic(
         f=f_arr, gamma=float(gamma), regime=regime.reshape(shape), e_d=e_d.reshape(shape),

@@ -228,6 +228,57 @@ def run_fdlab(case: Case, api: str = "curve") -> tuple[np.ndarray, float, bool]:
     return out, _clock() - t0, converged
 
 
+def run_curve(case: Case, compiled: bool) -> tuple[np.ndarray, float, bool]:
+    """:func:`fdlab.simulation.curve.energy_curve` on the case's levels, compiled or with
+    ``FDLAB_NO_JIT=1`` (the pure-Python reference), in this process. The levels are one
+    scene with its law swapped (:meth:`fdlab.scene.Scene.with_law`), what a caller who
+    makes many levels writes."""
+    import os
+
+    from fdlab.excitation import Excitation
+    from fdlab.friction import Coulomb, Stribeck
+    from fdlab.scene import Scene
+    from fdlab.simulation.curve import energy_curve
+
+    base = Scene(m=M, law=Coulomb(Fs=0.5 * F0), excitation=Excitation.sine(F0=F0, w0=W0))
+
+    def scene_at(f: float) -> Scene:
+        law = Coulomb(Fs=f * F0) if case.law == "coulomb" else Stribeck(Fs=f * F0, **case.params)
+        return base.with_law(law)
+
+    old = os.environ.get("FDLAB_NO_JIT")
+    os.environ["FDLAB_NO_JIT"] = "" if compiled else "1"
+    try:
+        t0 = _clock()
+        table = energy_curve(scene_at, case.fr)
+        dt = _clock() - t0
+    finally:
+        if old is None:
+            os.environ.pop("FDLAB_NO_JIT")
+        else:
+            os.environ["FDLAB_NO_JIT"] = old
+    return table["e_d"].to_numpy(dtype=float), dt, bool(table["converged"].all())
+
+
+def compiled_report(cases: list[Case], repeat: int) -> None:
+    """Compiled kernels against the pure-Python reference (issue 13 targets)."""
+    print(f"{'case':<28} {'n':>5} {'reference s':>12} {'compiled s':>11} {'ratio':>7} "
+          f"{'err ref':>9} {'err comp':>9} {'|comp-ref|':>10}")
+    for case in cases:
+        ref_vals, name = reference(case)
+        run_curve(case, True)  # load (or compile) the kernels outside the timing
+        t_ref = t_jit = math.inf
+        for _ in range(max(1, repeat)):
+            e_ref, t, ok_ref = run_curve(case, False)
+            t_ref = min(t_ref, t)
+            e_jit, t, ok_jit = run_curve(case, True)
+            t_jit = min(t_jit, t)
+        print(f"{case.name:<28} {case.fr.size:>5} {t_ref:>12.3f} {t_jit:>11.4f} {t_ref / t_jit:>7.1f} "
+              f"{np.max(np.abs(e_ref - ref_vals)):>9.1e} {np.max(np.abs(e_jit - ref_vals)):>9.1e} "
+              f"{np.max(np.abs(e_jit - e_ref)):>10.1e}  (converged: {ok_ref and ok_jit}; error against {name})",
+              flush=True)
+
+
 def reference(case: Case) -> tuple[np.ndarray, str]:
     if case.law == "coulomb":
         return np.asarray(theory.coulomb_ed(case.fr)), "closed form"
@@ -248,10 +299,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3,
                     help="runs of each side, interleaved; the quickest of each is reported "
                          "(the same for both sides; default 3)")
+    ap.add_argument("--compiled", action="store_true",
+                    help="compiled kernels against the pure-Python reference only (energy_curve "
+                         "in process; Coulomb 2000 levels unless --levels)")
     args = ap.parse_args(argv)
     global _clock
     _clock = _CLOCK[args.clock]
     print(f"times: {args.clock} seconds", file=sys.stderr)
+    if args.compiled:
+        cases = [Case("coulomb e_d curve", "coulomb", {}, levels(args.levels or 2000), 1e-12)]
+        compiled_report(cases, args.repeat)
+        return 0
 
     n2 = args.levels or 200
     n4 = args.levels or 100

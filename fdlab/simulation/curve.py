@@ -88,7 +88,8 @@ def energy_curve(
     fr_values : iterable of float
         The friction levels.
     progress : callable, optional
-        Called with 1 after each level (for a progress bar).
+        Called with the number of levels done (1 after each level; all at once on the
+        compiled constant-slip path), for a progress bar.
     continuation : bool
         For laws with one periodic solution (:attr:`FrictionLaw.monotone`: Coulomb with
         Fs = Fd, viscous stick, arctan), start Newton from the state extrapolated
@@ -107,37 +108,74 @@ def energy_curve(
         (with the law's gamma = Fd/Fs where it has one) for the free mass under a sine;
         NaN where it does not apply (spring/damper or non-sine scenes).
     """
-    rows = []
-    run_f: list[float] = []  # the preceding run of converged continuous-sliding levels
-    run_z: list[np.ndarray] = []
-    theory_at: list[float | None] = []  # gamma of the Coulomb curve per level, None: n/a
-    for fr in fr_values:
-        scene = scene_at(float(fr))
-        guess = None
-        use = continuation and scene.law.monotone and "start" not in solver_options
-        if use and run_f and float(fr) not in run_f:
-            guess = extrapolated_state(run_f[-3:], run_z[-3:], float(fr))
-        sol = find_periodic_solution(scene, guess=guess, **solver_options)
-        if sol.converged and sol.regime == "continuous":
-            run_f.append(float(fr))
-            run_z.append(sol.state0)
-        else:
-            run_f, run_z = [], []
-        # the theory column is filled in below, one vectorised call per gamma
-        theory_at.append(theory_gamma(scene.law) if scene.free_mass and scene.excitation.is_sine else None)
-        nan = float("nan")
-        rows.append({
-            "f_r": sol.f_r, "e_d": sol.e_d if sol.converged else nan, "e_d_theory": nan, "regime": sol.regime,
-            "stick_fraction": sol.stick_fraction, "E_d": sol.E_d, "W_in": sol.W_in,
-            "energy_mismatch": sol.energy_mismatch, "phase_lag_rad": sol.phase_lag,
-            "converged": sol.converged, "residual": sol.residual, "iterations": sol.iterations,
-            "floquet_max": float(np.max(np.abs(sol.floquet))) if len(sol.floquet) else 0.0,
-            "method": sol.method,
-        })
-        if progress is not None:
-            progress(1)
-    table = pd.DataFrame(rows, columns=list(CURVE_COLUMNS))
+    fr_list = [float(fr) for fr in fr_values]
+    scenes = [scene_at(fr) for fr in fr_list]
+    cols = _compiled_columns(scenes, fr_list, continuation, solver_options)
+    if cols is not None:
+        if progress is not None and fr_list:
+            progress(len(fr_list))
+    else:
+        cols = {name: [] for name in CURVE_COLUMNS}
+        run_f: list[float] = []  # the preceding run of converged continuous-sliding levels
+        run_z: list[np.ndarray] = []
+        for fr, scene in zip(fr_list, scenes, strict=True):
+            guess = None
+            use = continuation and scene.law.monotone and "start" not in solver_options
+            if use and run_f and fr not in run_f:
+                guess = extrapolated_state(run_f[-3:], run_z[-3:], fr)
+            sol = find_periodic_solution(scene, guess=guess, **solver_options)
+            if sol.converged and sol.regime == "continuous":
+                run_f.append(fr)
+                run_z.append(sol.state0)
+            else:
+                run_f, run_z = [], []
+            row = {
+                "f_r": sol.f_r, "e_d": sol.e_d if sol.converged else float("nan"),
+                "e_d_theory": float("nan"), "regime": sol.regime,
+                "stick_fraction": sol.stick_fraction, "E_d": sol.E_d, "W_in": sol.W_in,
+                "energy_mismatch": sol.energy_mismatch, "phase_lag_rad": sol.phase_lag,
+                "converged": sol.converged, "residual": sol.residual, "iterations": sol.iterations,
+                "floquet_max": float(np.max(np.abs(sol.floquet))) if len(sol.floquet) else 0.0,
+                "method": sol.method,
+            }
+            for name in CURVE_COLUMNS:
+                cols[name].append(row[name])
+            if progress is not None:
+                progress(1)
+    # the theory column: one vectorised call per gamma
+    sine: dict[int, bool] = {}  # is_sine per excitation object (the levels share one)
+    theory_at = []
+    for sc in scenes:
+        key = id(sc.excitation)
+        if key not in sine:
+            sine[key] = sc.excitation.is_sine
+        theory_at.append(theory_gamma(sc.law) if sc.free_mass and sine[key] else None)
+    cols["e_d_theory"] = np.full(len(scenes), np.nan)
+    table = pd.DataFrame({name: cols[name] for name in CURVE_COLUMNS}, columns=list(CURVE_COLUMNS))
     for gamma in {g for g in theory_at if g is not None}:
         sel = np.array([g == gamma for g in theory_at])
         table.loc[sel, "e_d_theory"] = np.atleast_1d(theory.coulomb_ed(table.loc[sel, "f_r"].to_numpy(), gamma=gamma))
     return table
+
+
+#: Solver options the compiled curve loop takes (others go through the reference).
+_COMPILED_OPTIONS = {"tol", "rtol", "max_iter", "use_symmetry"}
+
+
+def _compiled_columns(scenes, fr_list, continuation, options) -> dict | None:
+    """The table's columns from the compiled constant-slip loop
+    (:func:`fdlab.simulation.jit.dispatch.curve_rows`), or None where it does not apply."""
+    from fdlab.simulation import jit
+
+    if not jit.enabled() or not scenes or set(options) - _COMPILED_OPTIONS:
+        return None
+    if not all(s.law.set_valued and s.law.constant_slip and not (
+            s.law.static_force == 0 and s.position_neutral and s.damping == 0) for s in scenes):
+        return None  # (a zero friction force on a free mass is the reference's error)
+    from fdlab.checks import require_physical
+    from fdlab.simulation.jit import dispatch
+
+    if options.get("rtol") is not None:
+        require_physical("rtol", options["rtol"], "solver options")
+    return dispatch.curve_rows(scenes, np.asarray(fr_list), continuation, options.get("tol", 1e-12),
+                               options.get("max_iter", 40), options.get("use_symmetry", True))

@@ -1,0 +1,200 @@
+"""Thin dispatch from the simulator to the compiled kernels, and back to its objects.
+
+:func:`periodic_solution` and :func:`curve_rows` return None where no compiled kernel
+applies (or ``FDLAB_NO_JIT=1``, or the kernel reports a case the reference handles with
+an error of its own): the caller then runs the pure-Python reference.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from fdlab.simulation import jit
+
+if TYPE_CHECKING:
+    from fdlab.scene import Scene
+    from fdlab.simulation.periodic import PeriodicSolution
+
+METHOD_CLOSED_FORM = "event-driven (closed-form slip)"
+
+
+def constant_slip(scene: Scene) -> bool:
+    """True where the compiled constant-slip kernel applies to ``scene``."""
+    law = scene.law
+    if not (jit.enabled() and law.set_valued and law.constant_slip):
+        return False
+    if not scene.free_mass:
+        # the reference refuses an undamped resonance when a slip starts: leave it to it
+        exc = scene.excitation
+        om = exc._n * exc.w0
+        kk, cc = scene.stiffness / scene.m, scene.damping / scene.m
+        den = kk - om**2 + 1j * om * cc
+        if np.any(np.abs(den) <= 1e-12 * np.maximum(om**2, kk)):
+            return False
+    return True
+
+
+def _excitation_rows(scene: Scene) -> np.ndarray:
+    exc = scene.excitation
+    terms = exc._terms
+    EX = np.zeros((5, len(terms)))
+    for j, (om, a, b) in enumerate(terms):
+        EX[0, j], EX[1, j], EX[2, j] = om, a, b
+    if not scene.free_mass:
+        kk, cc = scene.stiffness / scene.m, scene.damping / scene.m
+        om = EX[0]
+        X = ((EX[1] - 1j * EX[2]) / scene.m) / (kk - om**2 + 1j * om * cc)
+        EX[3], EX[4] = X.real, X.imag
+    return EX
+
+
+def scene_vector(scene: Scene, Fs: float | None = None, Fd: float | None = None) -> np.ndarray:
+    """The scene's scalars in the kernel's layout (``Fs``, ``Fd`` override the law's)."""
+    from fdlab.simulation.event_driven import grid_step
+    from fdlab.simulation.jit import setvalued as k
+
+    law = scene.law
+    P = np.zeros(k.N_SCENE)
+    m, c = scene.m, scene.damping
+    P[k.I_M], P[k.I_K], P[k.I_C] = m, scene.stiffness, c
+    P[k.I_FS] = float(law.static_force) if Fs is None else Fs
+    P[k.I_FD] = float(law.slip_force_at(0.0)) if Fd is None else Fd
+    P[k.I_T], P[k.I_H], P[k.I_XTOL] = scene.period, grid_step(scene), 1e-15 * scene.period
+    P[k.I_A0] = scene.excitation.a0
+    P[k.I_FREE] = 1.0 if scene.free_mass else 0.0
+    P[k.I_V0], P[k.I_W0], P[k.I_F0] = scene.v0, scene.w0, scene.F0
+    kk, cc = scene.stiffness / m, c / m
+    mu = -0.5 * cc
+    P[k.I_KK], P[k.I_CC], P[k.I_MU], P[k.I_Q2] = kk, cc, mu, mu**2 - kk
+    P[k.I_NEUTRAL] = 1.0 if scene.position_neutral else 0.0
+    P[k.I_TRANSIENT] = m / c if c else 0.0
+    P[k.I_HALFWAVE] = 1.0 if scene.excitation.half_wave_symmetric else 0.0
+    return P
+
+
+def _gauss_legendre() -> np.ndarray:
+    from fdlab.simulation.quadrature import GL_W, GL_X
+
+    return np.vstack([GL_X, GL_W])
+
+
+def _solve(scene: Scene, full0: np.ndarray, guess, tol: float, max_iter: int, use_symmetry: bool):
+    """Run the compiled shooting from ``full0``; (result vector, phase rows) or None."""
+    from fdlab.simulation.jit import setvalued as k
+
+    P = scene_vector(scene)
+    neutral = scene.position_neutral
+    if guess is None:
+        zg, has = np.zeros(1 if neutral else 2), False
+    else:
+        zg, has = (np.array([guess[1]]) if neutral else np.asarray(guess[:2], dtype=float)), True
+    direct = has and scene.law.monotone
+    PH = np.empty((3, k.CAP, 6))
+    R = np.zeros(k.N_RESULT)
+    slot = k.solve_level(P, _excitation_rows(scene), scene.excitation.upward_zero_crossings,
+                         _gauss_legendre(), PH, np.asarray(full0, dtype=float)[:2].copy(), zg, has,
+                         direct, use_symmetry, tol, max_iter, R)
+    if R[k.R_STATUS] != k.OK:
+        return None
+    return R, PH[slot, : int(R[k.R_NPH])].copy()
+
+
+def _phases(scene: Scene, rows: np.ndarray) -> list:
+    """The reference's :class:`~fdlab.simulation.phases.Phase` objects of the phase rows
+    (for sampling: the dense output is the reference's own closed form)."""
+    from fdlab.simulation.event_driven import grid_step
+    from fdlab.simulation.phases import Phase, closed_form_slip, stick_phase
+
+    piece = 16 * grid_step(scene)
+    transient = scene.m / scene.damping if scene.damping else 0.0
+    out = []
+    for kind, t0, t1, d, x, v in rows:
+        if kind == 0.0:
+            out.append(stick_phase(float(t0), float(t1), float(x)))
+        else:
+            traj = closed_form_slip(scene, float(t0), float(x), float(v), int(d))
+            out.append(Phase("slip", float(t0), float(t1), int(d), traj, piece=piece, transient=transient))
+    return out
+
+
+_MESSAGES = {0: "converged", 1: "converged (half-period symmetric shooting)",
+             2: "period map returned a non-finite state"}
+
+
+def periodic_solution(scene: Scene, full0: np.ndarray, guess, tol: float, max_iter: int,
+                      use_symmetry: bool) -> PeriodicSolution | None:
+    """The compiled counterpart of ``_finish(scene, *_solve_from(...))`` for a constant
+    slip force, or None (then the caller runs the reference)."""
+    from fdlab.simulation.jit import setvalued as k
+    from fdlab.simulation.periodic import PeriodicSolution
+
+    out = _solve(scene, full0, guess, tol, max_iter, use_symmetry)
+    if out is None:
+        return None
+    R, rows = out
+    n = 1 if scene.position_neutral else 2
+    M = np.array([[R[k.R_M00], R[k.R_M01]], [R[k.R_M10], R[k.R_M11]]])[:n, :n]
+    floquet = M[0].copy() if n == 1 else np.linalg.eigvals(M)
+    frac = float(R[k.R_FRAC])
+    regime = "stick" if frac >= 1 - 1e-12 else ("stick-slip" if frac > 0 else "continuous")
+    msg = _MESSAGES.get(int(R[k.R_MSG]), f"no convergence in {max_iter} iterations")
+    mirror = None if math.isnan(R[k.R_MIRROR]) else float(R[k.R_MIRROR])
+    return PeriodicSolution(
+        scene=scene, state0=np.array([R[k.R_X0], R[k.R_V0]]), converged=bool(R[k.R_CONV]),
+        residual=float(R[k.R_RES]), iterations=int(R[k.R_IT]), floquet=floquet,
+        E_d=float(R[k.R_E]), W_in=float(R[k.R_W]), E_damper=float(R[k.R_C]),
+        drift=float(R[k.R_DRIFT]), regime=regime, stick_fraction=frac,
+        method=METHOD_CLOSED_FORM, message=msg, _phases=_phases(scene, rows), _dense=None,
+        _mirror=mirror,
+    )
+
+
+def curve_rows(scenes: list[Scene], fr_values: np.ndarray, continuation: bool, tol: float,
+               max_iter: int, use_symmetry: bool) -> dict[str, np.ndarray] | None:
+    """The columns of :func:`fdlab.simulation.curve.energy_curve` for levels of one scene
+    family (the same mass, spring, damper and excitation; a constant slip force), all in
+    one compiled loop; None where that does not apply, or where the kernel leaves a level
+    to the reference (status not OK: it raises its own error there)."""
+    from fdlab.normalise import normalised_energy
+    from fdlab.simulation.jit import setvalued as k
+    from fdlab.simulation.periodic import ENERGY_TOL_EXACT, START_LIMIT
+
+    if not scenes or not all(constant_slip(s) for s in scenes):
+        return None
+    s0 = scenes[0]
+    exc0 = s0.excitation
+    for s in scenes:
+        if (s.m, s.k, s.c) != (s0.m, s0.k, s0.c) or not (
+                s.excitation is exc0 or (s.excitation.w0 == exc0.w0 and s.excitation.a0 == exc0.a0
+                                         and np.array_equal(s.excitation.cos, exc0.cos)
+                                         and np.array_equal(s.excitation.sin, exc0.sin))):
+            return None
+    P0 = scene_vector(s0)
+    PS = np.repeat(P0[None, :], len(scenes), axis=0)
+    PS[:, k.I_FS] = [float(s.law.static_force) for s in scenes]
+    PS[:, k.I_FD] = [float(s.law.slip_force_at(0.0)) for s in scenes]
+    monotone = np.array([bool(s.law.monotone) for s in scenes])
+    RS = np.zeros((len(scenes), k.N_RESULT))
+    fr = np.asarray(fr_values, dtype=float)
+    k.solve_curve(PS, _excitation_rows(s0), exc0.upward_zero_crossings, _gauss_legendre(), fr,
+                  monotone, continuation, use_symmetry, tol, max_iter, ENERGY_TOL_EXACT,
+                  START_LIMIT, RS)
+    if np.any(RS[:, k.R_STATUS] != k.OK):
+        return None
+    frac = RS[:, k.R_FRAC]
+    F0 = s0.F0
+    cols = {
+        "f_r": PS[:, k.I_FS] / F0, "E_d": RS[:, k.R_E], "W_in": RS[:, k.R_W],
+        "E_damper": RS[:, k.R_C], "stick_fraction": frac, "phase_lag_rad": RS[:, k.R_LAG],
+        "converged": RS[:, k.R_CONV] != 0.0, "residual": RS[:, k.R_RES],
+        "iterations": RS[:, k.R_IT].astype(int), "floquet_max": RS[:, k.R_FLOQ],
+        "regime": np.where(frac >= 1 - 1e-12, "stick", np.where(frac > 0, "stick-slip", "continuous")).astype(object),
+    }
+    cols["e_d"] = np.where(cols["converged"], normalised_energy(RS[:, k.R_E], s0.m, s0.w0, F0), np.nan)
+    ref = np.maximum(np.abs(cols["W_in"]), 1e-3 * F0 * s0.v0 * s0.period)
+    cols["energy_mismatch"] = (cols["W_in"] - cols["E_d"] - cols["E_damper"]) / ref
+    cols["method"] = np.full(len(scenes), METHOD_CLOSED_FORM, dtype=object)
+    return cols

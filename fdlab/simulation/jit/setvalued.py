@@ -1,0 +1,955 @@
+"""Compiled event-driven period map, shooting and energies for a constant slip force.
+
+A line-by-line numba transcription of the pure-Python reference:
+:func:`fdlab.simulation.event_driven.integrate` (exact stick, closed-form slip of
+:class:`~fdlab.simulation.phases.FreeMassSlip` / :class:`~fdlab.simulation.phases.LinearSlip`),
+:func:`fdlab.simulation.roots.first_nonpositive` (grid bracketing, hidden-dip search by
+the same bounded Brent minimiser as ``scipy.optimize.minimize_scalar``, bracketed
+Newton), :func:`fdlab.simulation.shooting.shoot` with the half-period map of
+:func:`fdlab.simulation.periodic._shoot_half_period`, and the energies, stick fraction
+and event phase lag of :func:`fdlab.simulation.periodic._finish`. Every decision is the
+reference's; results differ from it only by rounding (scalar formulas where the
+reference evaluates some on numpy arrays).
+
+Data passed in (built by :mod:`fdlab.simulation.jit.dispatch`):
+
+* ``P``: the scene's scalars, indices ``I_*`` below;
+* ``EX``: 5 x n array, rows ``om, a, b`` of the excitation's non-zero harmonics
+  ``a cos(om t) + b sin(om t)`` and ``Re, Im`` of the spring-damper's complex amplitude
+  per unit force of :class:`~fdlab.simulation.phases.LinearSlip`;
+* ``TF``: the excitation's upward zero crossings in [0, T);
+* ``GL``: 2 x 12 Gauss-Legendre nodes and weights of :mod:`fdlab.simulation.quadrature`.
+
+Errors (more phases than the reference allows, a non-finite state inside the
+integration) come back as a status code; the dispatcher then runs the Python path,
+which raises the reference's own error.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# scene scalars
+I_M, I_K, I_C, I_FS, I_FD, I_T, I_H, I_XTOL, I_A0, I_FREE = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
+I_V0, I_W0, I_KK, I_CC, I_MU, I_Q2, I_NEUTRAL, I_TRANSIENT, I_HALFWAVE = 10, 11, 12, 13, 14, 15, 16, 17, 18
+I_F0 = 19
+N_SCENE = 20
+
+#: phases kept per period map (MAX_PHASES_PER_PERIOD = 2000, one stick and one slip each)
+MAX_PHASES = 2000
+CAP = 2 * MAX_PHASES + 4
+# phase record columns
+C_KIND, C_T0, C_T1, C_DIR, C_X, C_V = 0, 1, 2, 3, 4, 5
+
+# status codes
+OK, ERR_PHASES, ERR_NONFINITE = 0, 1, 2
+# message codes
+MSG_CONVERGED, MSG_HALF, MSG_NONFINITE, MSG_NOCONV = 0, 1, 2, 3
+
+# result vector of solve_level / rows of solve_curve
+R_X0, R_V0, R_CONV, R_RES, R_IT, R_M00, R_M01, R_M10, R_M11, R_HALF, R_MSG = range(11)
+R_E, R_W, R_C, R_DRIFT, R_FRAC, R_LAG, R_MIRROR, R_NPH, R_STATUS, R_FLOQ = range(11, 21)
+N_RESULT = 21
+
+SQRT_EPS = math.sqrt(2.2e-16)
+GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
+RTOL_ROOT = 4.0 * 2.220446049250313e-16
+
+
+# --------------------------------------------------------------------------- excitation
+
+
+@njit(cache=True)
+def force_at(P, EX, t):
+    out = P[I_A0]
+    for j in range(EX.shape[1]):
+        ph = EX[0, j] * t
+        a, b = EX[1, j], EX[2, j]
+        # a zero coefficient's term is skipped (the reference adds it: the same value)
+        out += (a * math.cos(ph) if a != 0.0 else 0.0) + (b * math.sin(ph) if b != 0.0 else 0.0)
+    return out
+
+
+@njit(cache=True)
+def dforce_at(P, EX, t):
+    out = 0.0
+    for j in range(EX.shape[1]):
+        om = EX[0, j]
+        ph = om * t
+        out += om * (EX[2, j] * math.cos(ph) - EX[1, j] * math.sin(ph))
+    return out
+
+
+@njit(cache=True)
+def integral_at(P, EX, t0, t):
+    tau = t - t0
+    out = P[I_A0] * tau
+    for j in range(EX.shape[1]):
+        om = EX[0, j]
+        sh = 2.0 * math.sin(0.5 * om * tau) / om
+        mid = 0.5 * om * (t + t0)
+        a, b = EX[1, j], EX[2, j]
+        out += sh * ((a * math.cos(mid) if a != 0.0 else 0.0) + (b * math.sin(mid) if b != 0.0 else 0.0))
+    return out
+
+
+@njit(cache=True)
+def double_integral_at(P, EX, t0, t):
+    tau = t - t0
+    out = 0.5 * P[I_A0] * tau * tau
+    for j in range(EX.shape[1]):
+        om = EX[0, j]
+        th = om * tau
+        if abs(th) < 1e-3:
+            tms = th**3 / 6 - th**5 / 120 + th**7 / 5040
+        else:
+            tms = th - math.sin(th)
+        omc = 2.0 * math.sin(0.5 * th) ** 2
+        c0, s0 = math.cos(om * t0), math.sin(om * t0)
+        out += (EX[1, j] * (c0 * omc - s0 * tms) + EX[2, j] * (s0 * omc + c0 * tms)) / (om * om)
+    return out
+
+
+# --------------------------------------------------------------------------- closed-form slip
+# trajectory record TR: [t0, x0, v0, force, dx0, dv0, f]
+
+
+@njit(cache=True)
+def _particular(P, EX, f, t):
+    x = 0.0
+    v = 0.0
+    for j in range(EX.shape[1]):
+        om = EX[0, j]
+        c, s = math.cos(om * t), math.sin(om * t)
+        x += c * EX[3, j] - s * EX[4, j]
+        v += -om * (s * EX[3, j] + c * EX[4, j])
+    kk, cc = P[I_KK], P[I_CC]
+    if kk > 0:
+        x = x + f / kk
+    elif cc > 0:
+        v = v + f / cc
+        x = x + f / cc * t
+    return x, v
+
+
+@njit(cache=True)
+def _expm(P, tau):
+    kk, mu, q2 = P[I_KK], P[I_MU], P[I_Q2]
+    if q2 > 0:
+        q = math.sqrt(q2)
+        if abs(q * tau) >= 1.0:
+            r1, r2 = -kk / (q - mu), mu - q
+            a, b = math.exp(r1 * tau), math.exp(r2 * tau)
+            e12 = (a - b) / (2.0 * q)
+            e11 = (r1 * b - r2 * a) / (2.0 * q)
+            e22 = (r1 * a - r2 * b) / (2.0 * q)
+            return e11, e12, -kk * e12, e22
+        ch, shq = math.cosh(q * tau), math.sinh(q * tau) / q
+    elif q2 < 0:
+        w = math.sqrt(-q2)
+        ch, shq = math.cos(w * tau), math.sin(w * tau) / w
+    else:
+        ch, shq = 1.0, tau
+    em = math.exp(mu * tau)
+    return em * (ch - mu * shq), em * shq, em * (-kk * shq), em * (ch + mu * shq)
+
+
+@njit(cache=True)
+def traj_init(P, EX, TR, t0, x0, v0, force):
+    """The slip trajectory from (t0, x0, v0) under the constant friction force ``force``."""
+    TR[0], TR[1], TR[2], TR[3] = t0, x0, v0, force
+    if P[I_FREE] == 0.0:
+        f = (P[I_A0] - force) / P[I_M]
+        xp, vp = _particular(P, EX, f, t0)
+        TR[4], TR[5], TR[6] = x0 - xp, v0 - vp, f
+
+
+@njit(cache=True)
+def traj_state(P, EX, TR, t):
+    t0, x0, v0, force = TR[0], TR[1], TR[2], TR[3]
+    if P[I_FREE] != 0.0:
+        m = P[I_M]
+        tau = t - t0
+        x = x0 + v0 * tau + (double_integral_at(P, EX, t0, t) - 0.5 * force * tau * tau) / m
+        v = v0 + (integral_at(P, EX, t0, t) - force * (t - t0)) / m
+        return x, v
+    xp, vp = _particular(P, EX, TR[6], t)
+    e11, e12, e21, e22 = _expm(P, t - t0)
+    return xp + e11 * TR[4] + e12 * TR[5], vp + e21 * TR[4] + e22 * TR[5]
+
+
+@njit(cache=True)
+def traj_velocity(P, EX, TR, t):
+    if P[I_FREE] != 0.0:
+        return TR[2] + (integral_at(P, EX, TR[0], t) - TR[3] * (t - TR[0])) / P[I_M]
+    return traj_state(P, EX, TR, t)[1]
+
+
+@njit(cache=True)
+def traj_acceleration(P, EX, TR, t):
+    m = P[I_M]
+    if P[I_FREE] != 0.0:
+        return (force_at(P, EX, t) - TR[3]) / m
+    x, v = traj_state(P, EX, TR, t)
+    return (force_at(P, EX, t) - TR[3] - m * (P[I_CC] * v + P[I_KK] * x)) / m
+
+
+# --------------------------------------------------------------------------- event search
+# event codes: 0 stick end (g = Fs - |F(t) - spring|, TR[0] = Fs, TR[1] = spring force);
+# 1 slip (g = s v(t) of the trajectory TR)
+
+
+@njit(cache=True)
+def g_at(code, P, EX, TR, s, t):
+    if code == 0:
+        return TR[0] - abs(force_at(P, EX, t) - TR[1])
+    return s * traj_velocity(P, EX, TR, t)
+
+
+@njit(cache=True)
+def dg_at(code, P, EX, TR, s, t):
+    if code == 0:
+        return -math.copysign(1.0, force_at(P, EX, t) - TR[1]) * dforce_at(P, EX, t)
+    return s * traj_acceleration(P, EX, TR, t)
+
+
+@njit(cache=True)
+def _nonpositive_side(code, P, EX, TR, s, t, hi, tol):
+    step = tol
+    while t < hi:
+        if g_at(code, P, EX, TR, s, t) <= 0:
+            return t
+        t = min(t + step, hi)
+        step *= 2
+    return hi
+
+
+@njit(cache=True)
+def newton_bracketed(code, P, EX, TR, s, lo, hi, xtol, start, has_start):
+    """:func:`fdlab.simulation.roots.newton_bracketed` on the event ``code``."""
+    t = start if has_start and lo < start < hi else 0.5 * (lo + hi)
+    for _ in range(100):
+        ft = g_at(code, P, EX, TR, s, t)
+        if ft > 0:
+            lo = t
+        else:
+            hi = t
+            if ft == 0:
+                return t
+        d = dg_at(code, P, EX, TR, s, t)
+        if d != 0 and math.isfinite(d):
+            t_new = t - ft / d
+        else:
+            t_new = 0.5 * (lo + hi)
+        if not (lo < t_new < hi):
+            t_new = 0.5 * (lo + hi)
+        tol = xtol + RTOL_ROOT * abs(t_new)
+        if abs(t_new - t) <= tol or hi - lo <= tol:
+            return _nonpositive_side(code, P, EX, TR, s, t_new, hi, tol)
+        t = t_new
+    return hi
+
+
+@njit(cache=True)
+def minimize_bounded(code, P, EX, TR, s, x1, x2, xatol):
+    """``scipy.optimize.minimize_scalar(method="bounded")`` (maxiter 500): (x, f(x))."""
+    a, b = x1, x2
+    fulc = a + GOLDEN * (b - a)
+    nfc, xf = fulc, fulc
+    rat = e = 0.0
+    x = xf
+    fx = g_at(code, P, EX, TR, s, x)
+    num = 1
+    ffulc = fnfc = fx
+    xm = 0.5 * (a + b)
+    tol1 = SQRT_EPS * abs(xf) + xatol / 3.0
+    tol2 = 2.0 * tol1
+    while abs(xf - xm) > (tol2 - 0.5 * (b - a)):
+        golden = True
+        if abs(e) > tol1:
+            golden = False
+            r = (xf - nfc) * (fx - ffulc)
+            q = (xf - fulc) * (fx - fnfc)
+            p = (xf - fulc) * q - (xf - nfc) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                p = -p
+            q = abs(q)
+            r = e
+            e = rat
+            if (abs(p) < abs(0.5 * q * r)) and (p > q * (a - xf)) and (p < q * (b - xf)):
+                rat = (p + 0.0) / q
+                x = xf + rat
+                if ((x - a) < tol2) or ((b - x) < tol2):
+                    d = xm - xf
+                    si = (1.0 if d > 0 else (-1.0 if d < 0 else 0.0)) + (1.0 if d == 0 else 0.0)
+                    rat = tol1 * si
+            else:
+                golden = True
+        if golden:
+            if xf >= xm:
+                e = a - xf
+            else:
+                e = b - xf
+            rat = GOLDEN * e
+        si = (1.0 if rat > 0 else (-1.0 if rat < 0 else 0.0)) + (1.0 if rat == 0 else 0.0)
+        x = xf + si * max(abs(rat), tol1)
+        fu = g_at(code, P, EX, TR, s, x)
+        num += 1
+        if fu <= fx:
+            if x >= xf:
+                a = xf
+            else:
+                b = xf
+            fulc, ffulc = nfc, fnfc
+            nfc, fnfc = xf, fx
+            xf, fx = x, fu
+        else:
+            if x < xf:
+                a = x
+            else:
+                b = x
+            if (fu <= fnfc) or (nfc == xf):
+                fulc, ffulc = nfc, fnfc
+                nfc, fnfc = x, fu
+            elif (fu <= ffulc) or (fulc == xf) or (fulc == nfc):
+                fulc, ffulc = x, fu
+        xm = 0.5 * (a + b)
+        tol1 = SQRT_EPS * abs(xf) + xatol / 3.0
+        tol2 = 2.0 * tol1
+        if num >= 500:
+            break
+    return xf, fx
+
+
+@njit(cache=True)
+def first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs):
+    """:func:`fdlab.simulation.roots.first_nonpositive` with ``g_at``/``dg_at`` given:
+    (found, t). ``ts``, ``gs``: work arrays (of at least 65 elements)."""
+    a = t0
+    g_left = -np.inf
+    while a < t1:
+        b = min(a + 64 * h, t1)
+        n = max(2, int(math.ceil((b - a) / h)))
+        if n > ts.size:
+            ts = np.empty(n)
+            gs = np.empty(n)
+        if n <= 64:
+            for k in range(n):
+                ts[k] = a + ((b - a) / n) * float(k + 1)
+        else:
+            for k in range(n):
+                ts[k] = a + (b - a) * float(k + 1) / n
+        ts[n - 1] = b
+        # the samples up to the first non-positive one: all that the dip search and the
+        # bracket use (the reference evaluates the whole chunk at once)
+        bad = n
+        for k in range(n):
+            gs[k] = g_at(code, P, EX, TR, s, ts[k])
+            if gs[k] <= 0:
+                bad = k
+                break
+        # hidden dip: local minima of the samples before the first non-positive one
+        last = min(bad, n) - 2
+        if last >= 0:
+            for i in range(0, last + 1):
+                if i == 0:
+                    cand = gs[0] <= g_left and gs[1] - gs[0] >= 0
+                else:
+                    cand = (gs[i] - gs[i - 1] <= 0) and (gs[i + 1] - gs[i] >= 0)
+                if not cand:
+                    continue
+                lo = ts[i - 1] if i > 0 else a
+                hi = ts[i + 1]
+                xmin, fmin = minimize_bounded(code, P, EX, TR, s, lo, hi, max(xtol, 1e-13 * abs(hi)))
+                if fmin <= 0:
+                    return True, newton_bracketed(code, P, EX, TR, s, lo, xmin, xtol, 0.0, False)
+        if bad < n:
+            j = bad
+            hi = ts[j]
+            if gs[j] == 0:
+                return True, hi
+            if j > 0:
+                lo = ts[j - 1]
+                g_lo, g_hi = gs[j - 1], gs[j]
+                start = 0.0
+                has = g_lo > g_hi
+                if has:
+                    start = lo + (hi - lo) * g_lo / (g_lo - g_hi)
+                return True, newton_bracketed(code, P, EX, TR, s, lo, hi, xtol, start, has)
+            found = False
+            lo = 0.0
+            for k in range(1, 60):
+                tk = a + (hi - a) * 2.0 ** (-k)
+                if tk > a and g_at(code, P, EX, TR, s, tk) > 0:
+                    lo = tk
+                    found = True
+                    break
+            if not found:
+                return True, a
+            return True, newton_bracketed(code, P, EX, TR, s, lo, hi, xtol, 0.0, False)
+        g_left = gs[n - 1]
+        a = b
+    return False, t1
+
+
+# --------------------------------------------------------------------------- period map
+
+
+@njit(cache=True)
+def _record(PH, slot, i, kind, t0, t1, d, x, v):
+    PH[slot, i, C_KIND] = kind
+    PH[slot, i, C_T0] = t0
+    PH[slot, i, C_T1] = t1
+    PH[slot, i, C_DIR] = d
+    PH[slot, i, C_X] = x
+    PH[slot, i, C_V] = v
+
+
+@njit(cache=True)
+def integrate(P, EX, PH, NPH, slot, t0, x0, v0, t1):
+    """:func:`fdlab.simulation.event_driven.integrate` (keep=True, with the sensitivity
+    ``dv1/dv0`` for scenes without spring): (status, x1, v1, sens, sens_defined).
+    The phases go to ``PH[slot]``, their number to ``NPH[slot]``."""
+    TR = np.empty(8)
+    ts = np.empty(130)
+    gs = np.empty(130)
+    k, Fs, Fd, m, c = P[I_K], P[I_FS], P[I_FD], P[I_M], P[I_C]
+    h, xtol, T = P[I_H], P[I_XTOL], P[I_T]
+    neutral = P[I_NEUTRAL] != 0.0
+    t, x, v = t0, x0, v0
+    sens = 1.0
+    sens_ok = True
+    n = 0
+    nph = 0
+    max_n = MAX_PHASES * max(1, int(math.ceil((t1 - t0) / T)))
+    while t < t1:
+        n += 1
+        if n > max_n or nph + 2 > PH.shape[1]:
+            NPH[slot] = nph
+            return ERR_PHASES, x, v, sens, sens_ok
+        if v == 0.0:
+            xs = x
+            applied = force_at(P, EX, t) - k * xs
+            if abs(applied) <= Fs:
+                sens = 0.0
+                sens_ok = True
+                TR[0], TR[1] = Fs, k * xs
+                found, t_break = first_nonpositive(0, P, EX, TR, 0.0, t, t1, h, xtol, ts, gs)
+                if not found:
+                    _record(PH, slot, nph, 0.0, t, t1, 0.0, xs, 0.0)
+                    nph += 1
+                    NPH[slot] = nph
+                    return OK, xs, 0.0, sens, sens_ok
+                if t_break > t:
+                    _record(PH, slot, nph, 0.0, t, t_break, 0.0, xs, 0.0)
+                    nph += 1
+                t = t_break
+                applied = force_at(P, EX, t) - k * xs
+            elif sens_ok and sens != 0.0 and nph > 0:
+                s_old = PH[slot, nph - 1, C_DIR]
+                a_minus = applied - s_old * Fd
+                if a_minus == 0:
+                    sens_ok = False
+                else:
+                    sens = sens * (applied + s_old * Fd) / a_minus
+            direction = 1.0 if applied > 0 else -1.0
+        else:
+            direction = 1.0 if v > 0 else -1.0
+        traj_init(P, EX, TR, t, x, v, direction * Fd)
+        found, tc = first_nonpositive(1, P, EX, TR, direction, t, t1, h, xtol, ts, gs)
+        t_end = tc if found else t1
+        x1, v1 = traj_state(P, EX, TR, t_end)
+        _record(PH, slot, nph, 1.0, t, t_end, direction, x, v)
+        nph += 1
+        x = x1
+        v = 0.0 if found else v1
+        if not (math.isfinite(x) and math.isfinite(v)):
+            NPH[slot] = nph
+            return ERR_NONFINITE, x, v, sens, sens_ok
+        if neutral and sens_ok and sens != 0.0:
+            sens *= math.exp(-(c * (t_end - t)) / m)
+        t = t_end
+    NPH[slot] = nph
+    return OK, x, v, sens, sens_ok
+
+
+# --------------------------------------------------------------------------- shooting
+# the shooting state: z (1 or 2 components: v, or x and v with a spring)
+
+
+@njit(cache=True)
+def _pmap(P, EX, PH, NPH, XE, slot, full0, z, t_end, sign, out):
+    """``z -> sign * state(t_end)`` on the shooting components; (status, M defined, M00)."""
+    neutral = P[I_NEUTRAL] != 0.0
+    if neutral:
+        x0, v0 = full0[0], z[0]
+    else:
+        x0, v0 = z[0], z[1]
+    st, x1, v1, sens, sens_ok = integrate(P, EX, PH, NPH, slot, 0.0, x0, v0, t_end)
+    XE[slot, 0], XE[slot, 1] = x1, v1
+    if neutral:
+        out[0] = sign * v1
+        return st, sens_ok, sign * sens
+    out[0], out[1] = sign * x1, sign * v1
+    return st, False, 0.0
+
+
+@njit(cache=True)
+def _resid(a, b, scale):
+    """``max |a - b| / scale``, NaN where any component is not finite (numpy's max)."""
+    r = 0.0
+    for i in range(a.size):
+        d = abs(a[i] - b[i]) / scale[i]
+        if d != d:
+            return np.nan
+        if d > r:
+            r = d
+    return r
+
+
+@njit(cache=True)
+def _spectral_radius(M, n):
+    if n == 1:
+        return abs(M[0, 0])
+    tr = M[0, 0] + M[1, 1]
+    det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+    disc = 0.25 * tr * tr - det
+    if disc >= 0:
+        sq = math.sqrt(disc)
+        return max(abs(0.5 * tr + sq), abs(0.5 * tr - sq))
+    return math.sqrt(det)
+
+
+@njit(cache=True)
+def _newton_step(M, r, n, step):
+    if n == 1:
+        a = 1.0 - M[0, 0]
+        step[0] = r[0] / a if a != 0.0 else r[0]
+        if not math.isfinite(step[0]):
+            step[0] = r[0]
+        return
+    a11, a12, a21, a22 = 1.0 - M[0, 0], -M[0, 1], -M[1, 0], 1.0 - M[1, 1]
+    det = a11 * a22 - a12 * a21
+    # 2-norm condition number from the singular values of the 2 x 2 matrix
+    S = a11 * a11 + a12 * a12 + a21 * a21 + a22 * a22
+    root = math.sqrt(max(S * S - 4.0 * det * det, 0.0))
+    s_min2 = 0.5 * (S - root)
+    s_max2 = 0.5 * (S + root)
+    cond = math.sqrt(s_max2 / s_min2) if s_min2 > 0 else np.inf
+    if det == 0.0:
+        step[0], step[1] = r[0], r[1]
+        return
+    s0 = (a22 * r[0] - a12 * r[1]) / det
+    s1 = (a11 * r[1] - a21 * r[0]) / det
+    if not (math.isfinite(s0) and math.isfinite(s1)) or cond > 1e12:
+        step[0], step[1] = r[0], r[1]
+    else:
+        step[0], step[1] = s0, s1
+
+
+@njit(cache=True)
+def _monodromy(P, EX, PH, NPH, XE, full0, z, Pz, scale, n, fd_step, t_end, sign, M):
+    zp = np.empty(n)
+    out = np.empty(n)
+    for j in range(n):
+        hh = fd_step * scale[j]
+        for i in range(n):
+            zp[i] = z[i]
+        zp[j] += hh
+        st, _, _ = _pmap(P, EX, PH, NPH, XE, 2, full0, zp, t_end, sign, out)
+        if st != OK:
+            return st
+        for i in range(n):
+            M[i, j] = (out[i] - Pz[i]) / hh
+    return OK
+
+
+@njit(cache=True)
+def shoot(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end, sign,
+          use_first, slots, res_out, z_out, M_out):
+    """:func:`fdlab.simulation.shooting.shoot`. ``slots[0]`` holds the phases of the
+    current iterate (with ``use_first`` they are there already, ``z_out``/``M_out``
+    holding P(z0) and its monodromy); returns (status, converged, residual, iterations,
+    message code)."""
+    z = z0.copy()
+    Pz = np.empty(n)
+    M = np.zeros((2, 2))
+    if use_first:
+        for i in range(n):
+            Pz[i] = z_out[i]
+        M_def = res_out[0] != 0.0
+        M[0, 0] = M_out[0, 0]
+    else:
+        st, M_def, m00 = _pmap(P, EX, PH, NPH, XE, slots[0], full0, z, t_end, sign, Pz)
+        if st != OK:
+            return st, False, np.inf, 0, MSG_NONFINITE
+        M[0, 0] = m00
+    r = np.empty(n)
+    step = np.empty(n)
+    z_new = np.empty(n)
+    P_new = np.empty(n)
+    res = np.inf
+    for it in range(1, max_iter + 1):
+        finite = True
+        for i in range(n):
+            r[i] = Pz[i] - z[i]
+            if not math.isfinite(r[i]):
+                finite = False
+        if not finite:
+            z_out[:n] = z
+            M_out[:, :] = 0.0
+            return OK, False, np.inf, it, MSG_NONFINITE
+        res = _resid(Pz, z, scale)
+        if not M_def:
+            st = _monodromy(P, EX, PH, NPH, XE, full0, z, Pz, scale, n, fd_step, t_end, sign, M)
+            if st != OK:
+                return st, False, np.inf, it, MSG_NONFINITE
+            M_def = True
+        if res <= tol:
+            z_out[:n] = z
+            M_out[:, :] = M
+            return OK, True, res, it, MSG_CONVERGED
+        mmax = 0.0
+        for i in range(n):
+            for j in range(n):
+                mmax = max(mmax, abs(M[i, j]))
+        newton = mmax >= 1e-12
+        if newton:
+            _newton_step(M, r, n, step)
+            for i in range(n):
+                z_new[i] = z[i] + step[i]
+        else:
+            for i in range(n):
+                z_new[i] = Pz[i]
+        trial = slots[1]
+        st, Mn_def, mn00 = _pmap(P, EX, PH, NPH, XE, trial, full0, z_new, t_end, sign, P_new)
+        if st != OK:
+            return st, False, np.inf, it, MSG_NONFINITE
+        r_new = _resid(P_new, z_new, scale)
+        lam = 1.0
+        while newton and (not math.isfinite(r_new) or r_new > 2 * res) and lam > 1 / 64:
+            lam *= 0.5
+            for i in range(n):
+                z_new[i] = z[i] + lam * step[i]
+            st, Mn_def, mn00 = _pmap(P, EX, PH, NPH, XE, trial, full0, z_new, t_end, sign, P_new)
+            if st != OK:
+                return st, False, np.inf, it, MSG_NONFINITE
+            r_new = _resid(P_new, z_new, scale)
+        if not math.isfinite(r_new) or r_new > 2 * res:
+            for i in range(n):
+                z_new[i] = Pz[i]
+            st, Mn_def, mn00 = _pmap(P, EX, PH, NPH, XE, trial, full0, z_new, t_end, sign, P_new)
+            if st != OK:
+                return st, False, np.inf, it, MSG_NONFINITE
+        for i in range(n):
+            z[i] = z_new[i]
+            Pz[i] = P_new[i]
+        M[:, :] = 0.0
+        M[0, 0] = mn00
+        M_def = Mn_def
+        slots[0], slots[1] = slots[1], slots[0]
+    res = _resid(Pz, z, scale)
+    if not M_def:
+        st = _monodromy(P, EX, PH, NPH, XE, full0, z, Pz, scale, n, fd_step, t_end, sign, M)
+        if st != OK:
+            return st, False, np.inf, max_iter, MSG_NONFINITE
+    z_out[:n] = z
+    M_out[:, :] = M
+    ok = res <= tol
+    return OK, ok, res, max_iter, MSG_CONVERGED if ok else MSG_NOCONV
+
+
+@njit(cache=True)
+def shoot_from_start(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end,
+                     sign, z_guess, has_guess, direct, slots, res_out, z_out, M_out):
+    """:func:`fdlab.simulation.periodic._shoot_from_start`."""
+    if direct:
+        return shoot(P, EX, PH, NPH, XE, full0, z_guess, scale, n, tol, max_iter, fd_step, t_end,
+                     sign, False, slots, res_out, z_out, M_out)
+    first = np.empty(n)
+    st, M_def, m00 = _pmap(P, EX, PH, NPH, XE, slots[0], full0, z0, t_end, sign, first)
+    if st != OK:
+        return st, False, np.inf, 0, MSG_NONFINITE
+    finite = True
+    for i in range(n):
+        if not math.isfinite(first[i]):
+            finite = False
+    if finite and _resid(first, z0, scale) <= tol:
+        z_out[:n] = first
+        res_out[0] = 1.0 if M_def else 0.0
+        M_out[:, :] = 0.0
+        M_out[0, 0] = m00
+        return shoot(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end,
+                     sign, True, slots, res_out, z_out, M_out)
+    z1 = z_guess if has_guess else first
+    return shoot(P, EX, PH, NPH, XE, full0, z1, scale, n, tol, max_iter, fd_step, t_end,
+                 sign, False, slots, res_out, z_out, M_out)
+
+
+@njit(cache=True)
+def solve_from(P, EX, PH, NPH, XE, full0, z_guess, has_guess, direct, use_symmetry, tol,
+               max_iter, slots, z_out, M_out):
+    """:func:`fdlab.simulation.periodic._solve_from`: (status, converged, residual,
+    iterations, message, half_period); the phases of the solution in ``PH[slots[0]]``."""
+    neutral = P[I_NEUTRAL] != 0.0
+    T = P[I_T]
+    n = 1 if neutral else 2
+    scale = np.empty(n)
+    z0 = np.empty(n)
+    if neutral:
+        scale[0] = P[I_V0]
+        z0[0] = full0[1]
+    else:
+        scale[0], scale[1] = P[I_V0] / P[I_W0], P[I_V0]
+        z0[0], z0[1] = full0[0], full0[1]
+    fd_step = 1e-7
+    res_out = np.zeros(1)
+    if use_symmetry and P[I_HALFWAVE] != 0.0:
+        st, conv, res, it, msg = shoot_from_start(P, EX, PH, NPH, XE, full0, z0, scale, n, 0.5 * tol,
+                                                  max_iter, fd_step, 0.5 * T, -1.0, z_guess, has_guess,
+                                                  direct, slots, res_out, z_out, M_out)
+        if st == OK and conv:
+            rho = _spectral_radius(M_out, n)
+            if rho < 1.0:
+                M2 = np.zeros((2, 2))
+                for i in range(n):
+                    for j in range(n):
+                        acc = 0.0
+                        for q in range(n):
+                            acc += M_out[i, q] * M_out[q, j]
+                        M2[i, j] = acc
+                M_out[:, :] = M2
+                return OK, True, res * (1.0 + rho), it, MSG_HALF, True
+        # a failed half-period map (status != OK: the reference's FdlabConvergenceError)
+        # leaves it to the full period
+    st, conv, res, it, msg = shoot_from_start(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter,
+                                              fd_step, T, 1.0, z_guess, has_guess, direct, slots,
+                                              res_out, z_out, M_out)
+    return st, conv, res, it, msg, False
+
+
+# --------------------------------------------------------------------------- finishing
+
+
+@njit(cache=True)
+def _gl_pieces(P, t_start, t_end):
+    """:attr:`fdlab.simulation.phases.Phase.smooth_pieces` of a closed-form slip phase."""
+    piece = 16.0 * P[I_H]
+    dur = t_end - t_start
+    n = max(1, int(math.ceil(dur / piece))) if math.isfinite(piece) else 1
+    base = np.empty(n + 1)
+    for i in range(n + 1):
+        base[i] = t_start + (t_end - t_start) / n * float(i)
+    base[n] = t_end
+    tr = P[I_TRANSIENT]
+    if 0.0 < tr < base[1] - base[0]:
+        k = int(math.ceil(math.log2((base[1] - base[0]) / tr)))
+        out = np.empty(n + 1 + k)
+        out[0] = base[0]
+        cnt = 1
+        for j in range(k):
+            g = t_start + tr * 2.0 ** j
+            if g < base[1] and g > out[cnt - 1]:
+                out[cnt] = g
+                cnt += 1
+        for i in range(1, n + 1):
+            if base[i] > out[cnt - 1]:
+                out[cnt] = base[i]
+                cnt += 1
+        return out[:cnt]
+    return base
+
+
+@njit(cache=True)
+def energies(P, EX, GL, PH, slot, nph):
+    """E_d, W_in and E_damper of the phases (:func:`fdlab.simulation.periodic._phase_energies`)."""
+    TR = np.empty(8)
+    E = W = C = 0.0
+    Fd, c = P[I_FD], P[I_C]
+    for i in range(nph):
+        if PH[slot, i, C_KIND] != 1.0:
+            continue
+        t0, t1 = PH[slot, i, C_T0], PH[slot, i, C_T1]
+        if t1 - t0 <= 0:
+            continue
+        d = PH[slot, i, C_DIR]
+        traj_init(P, EX, TR, t0, PH[slot, i, C_X], PH[slot, i, C_V], d * Fd)
+        x_end = traj_state(P, EX, TR, t1)[0]
+        E += Fd * abs(x_end - PH[slot, i, C_X])
+        bp = _gl_pieces(P, t0, t1)
+        w_acc = 0.0
+        c_acc = 0.0
+        for q in range(bp.size - 1):
+            mid, half = 0.5 * (bp[q] + bp[q + 1]), 0.5 * (bp[q + 1] - bp[q])
+            for j in range(GL.shape[1]):
+                tt = mid + half * GL[0, j]
+                wt = half * GL[1, j]
+                if c != 0.0:
+                    vv = traj_state(P, EX, TR, tt)[1]
+                    c_acc += wt * (c * vv * vv)
+                    w_acc += wt * (force_at(P, EX, tt) * vv)
+                else:
+                    w_acc += wt * (force_at(P, EX, tt) * traj_velocity(P, EX, TR, tt))
+        W += w_acc
+        C += c_acc
+    return E, W, C
+
+
+@njit(cache=True)
+def event_phase_lag(P, TF, PH, slot, nph, mirror):
+    """:meth:`fdlab.simulation.periodic.PeriodicSolution._event_phase_lag`."""
+    T = P[I_T]
+    m = 2 * nph if mirror else nph
+    ts = np.empty(m)
+    kinds = np.empty(m)
+    dirs = np.empty(m)
+    for i in range(nph):
+        ts[i], kinds[i], dirs[i] = PH[slot, i, C_T0], PH[slot, i, C_KIND], PH[slot, i, C_DIR]
+        if mirror:
+            ts[nph + i], kinds[nph + i], dirs[nph + i] = ts[i] + 0.5 * T, kinds[i], -dirs[i]
+    tv = np.empty(2 * m)
+    cnt = 0
+    for i in range(m):
+        prev = dirs[i - 1] if i > 0 else dirs[m - 1]
+        if kinds[i] == 1.0 and dirs[i] == 1.0 and prev != 1.0:
+            tv[cnt] = ts[i]
+            cnt += 1
+    if cnt == 0 or TF.size == 0:
+        return np.nan
+    tvs = np.sort(tv[:cnt])
+    tv2 = np.empty(2 * cnt)
+    tv2[:cnt] = tvs
+    tv2[cnt:] = tvs + T
+    lags = np.empty(TF.size)
+    for j in range(TF.size):
+        t = TF[j]
+        k = np.searchsorted(tv2, t)  # bisect_left
+        lags[j] = (tv2[k] - t) % T  # Python's float modulo (numba keeps its semantics)
+    lags = np.sort(lags)
+    q = lags.size
+    med = lags[q // 2] if q % 2 == 1 else 0.5 * (lags[q // 2 - 1] + lags[q // 2])
+    return 2 * math.pi * med / T
+
+
+@njit(cache=True)
+def finish(P, EX, TF, GL, PH, XE, slot, NPH, full0, half, R):
+    """Energies, stick fraction, drift, mirror and phase lag of the solution in ``PH[slot]``."""
+    T = P[I_T]
+    nph = NPH[slot]
+    E, W, C = energies(P, EX, GL, PH, slot, nph)
+    stick = 0.0
+    for i in range(nph):
+        if PH[slot, i, C_KIND] == 0.0:
+            stick += PH[slot, i, C_T1] - PH[slot, i, C_T0]
+    frac = stick / T
+    x1 = XE[slot, 0]
+    drift = x1 - full0[0]
+    mirror = np.nan
+    if half:
+        E, W, C, frac, drift = 2 * E, 2 * W, 2 * C, 2 * frac, 0.0
+        mirror = full0[0] + x1
+    R[R_E], R[R_W], R[R_C], R[R_DRIFT], R[R_FRAC], R[R_MIRROR] = E, W, C, drift, frac, mirror
+    R[R_NPH] = nph
+    if frac >= 1 - 1e-12:
+        R[R_LAG] = np.nan
+    else:
+        R[R_LAG] = event_phase_lag(P, TF, PH, slot, nph, half)
+
+
+@njit(cache=True)
+def solve_level(P, EX, TF, GL, PH, full0, z_guess, has_guess, direct, use_symmetry, tol,
+                max_iter, R):
+    """One periodic solution (shooting and finishing) into the result vector ``R``;
+    returns the slot of ``PH`` that holds its phases."""
+    NPH = np.zeros(3, dtype=np.int64)
+    XE = np.zeros((3, 2))
+    slots = np.array([0, 1], dtype=np.int64)
+    z_out = np.zeros(2)
+    M_out = np.zeros((2, 2))
+    st, conv, res, it, msg, half = solve_from(P, EX, PH, NPH, XE, full0, z_guess, has_guess, direct,
+                                              use_symmetry, tol, max_iter, slots, z_out, M_out)
+    R[R_STATUS] = st
+    if st != OK:
+        return slots[0]
+    neutral = P[I_NEUTRAL] != 0.0
+    n = 1 if neutral else 2
+    if neutral:
+        R[R_X0], R[R_V0] = full0[0], z_out[0]
+    else:
+        R[R_X0], R[R_V0] = z_out[0], z_out[1]
+    R[R_CONV] = 1.0 if conv else 0.0
+    R[R_RES], R[R_IT], R[R_MSG], R[R_HALF] = res, it, msg, 1.0 if half else 0.0
+    R[R_M00], R[R_M01], R[R_M10], R[R_M11] = M_out[0, 0], M_out[0, 1], M_out[1, 0], M_out[1, 1]
+    R[R_FLOQ] = _spectral_radius(M_out, n)
+    full = np.array([R[R_X0], R[R_V0]])
+    finish(P, EX, TF, GL, PH, XE, slots[0], NPH, full, half, R)
+    return slots[0]
+
+
+@njit(cache=True)
+def solve_curve(PS, EX, TF, GL, fr, monotone, continuation, use_symmetry, tol, max_iter,
+                energy_tol, start_limit, RS):
+    """:func:`fdlab.simulation.curve.energy_curve` over the levels of one scene family:
+    ``PS[i]`` the scene scalars at level ``fr[i]``, rows ``RS[i]`` the results. With
+    ``continuation`` and a ``monotone`` law Newton starts from the state extrapolated
+    from the preceding continuous-sliding levels (as the reference does)."""
+    PH = np.empty((3, CAP, 6))
+    full0 = np.zeros(2)
+    run_f = np.empty(3)
+    run_z = np.empty((3, 2))
+    n_run = 0
+    for i in range(fr.size):
+        P = PS[i]
+        f = fr[i]
+        guess = np.zeros(2)
+        has_guess = False
+        if continuation and monotone[i] and n_run > 0:
+            new = True
+            for q in range(n_run):
+                if run_f[q] == f:
+                    new = False
+            if new:
+                # Lagrange through the last (up to) three levels' states
+                for q in range(n_run):
+                    w = 1.0
+                    for r in range(n_run):
+                        if r != q:
+                            w *= (f - run_f[r]) / (run_f[q] - run_f[r])
+                    guess[0] = guess[0] + w * run_z[q, 0]
+                    guess[1] = guess[1] + w * run_z[q, 1]
+                has_guess = True
+        R = RS[i]
+        if has_guess:
+            scale_x, scale_v = P[I_V0] / P[I_W0], P[I_V0]
+            if not (abs(guess[0]) <= start_limit * scale_x and abs(guess[1]) <= start_limit * scale_v):
+                R[R_STATUS] = ERR_NONFINITE  # the reference refuses such a start: leave it to it
+                n_run = 0
+                continue
+        neutral = P[I_NEUTRAL] != 0.0
+        zg = np.array([guess[1]]) if neutral else guess.copy()
+        solve_level(P, EX, TF, GL, PH, full0, zg, has_guess, has_guess and monotone[i],
+                    use_symmetry, tol, max_iter, R)
+        if R[R_STATUS] != OK:
+            n_run = 0
+            continue
+        # the energy check of fdlab.simulation.periodic._check_energy
+        if R[R_CONV] != 0.0:
+            ref = max(abs(R[R_W]), 1e-3 * P[I_F0] * P[I_V0] * P[I_T])
+            mismatch = (R[R_W] - R[R_E] - R[R_C]) / ref
+            if not (math.isfinite(R[R_E]) and abs(mismatch) <= energy_tol):
+                R[R_CONV] = 0.0
+        if R[R_CONV] != 0.0 and R[R_FRAC] <= 0.0:
+            if n_run == 3:
+                for q in range(2):
+                    run_f[q] = run_f[q + 1]
+                    run_z[q, 0], run_z[q, 1] = run_z[q + 1, 0], run_z[q + 1, 1]
+                n_run = 2
+            run_f[n_run] = f
+            run_z[n_run, 0], run_z[n_run, 1] = R[R_X0], R[R_V0]
+            n_run += 1
+        else:
+            n_run = 0

@@ -1,0 +1,178 @@
+"""The compiled kernels (issue 13, section 2) against the pure-Python reference.
+
+Every compiled path must give the reference's answers: each test runs the same scene
+twice, compiled and with ``FDLAB_NO_JIT=1``, and compares what a user reads (e_d, E_d,
+input work, damper energy, stick fraction, phase lag, Floquet multipliers, regime,
+convergence, iterations, the dense output). The compiled code makes the reference's
+decisions in the same order, so the two differ by rounding only (scalar formulas where
+the reference evaluates some on numpy arrays): the tolerances below are a few hundred
+ulp of the quantities' scales, far below the shooting tolerance 1e-12 that bounds both
+paths' distance to the exact solution.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fdlab.excitation import Excitation
+from fdlab.friction import Coulomb
+from fdlab.scene import Scene
+from fdlab.simulation import find_periodic_solution, jit
+from fdlab.simulation.curve import energy_curve
+
+#: absolute tolerance on O(1) normalised quantities (e_d, energies of the paper scene,
+#: stick fraction, phase lag in rad): rounding of the two evaluation orders, measured
+#: at most 3e-15 on these scenes; 1e-12 is the shooting tolerance itself
+TOL = 1e-12
+#: ... on event instants (stick fraction, phase lag): at a grazing break-away (the applied
+#: force just touching Fs, a slip of 1e-6 T) the instant is the root of g ~ (t - t*)^2, so
+#: a rounding eps of g moves it by sqrt(eps / g'') ~ 1.5e-8 T (measured 4.2e-8 in stick
+#: fraction on the spring-damper scene at f_r = 1); every other level agrees to 1e-15
+TOL_EVENT = 1e-7
+#: ... on Floquet multipliers with a spring: the monodromy matrix is by finite differences
+#: of the period map (step 1e-7 of the scale) in both paths, so each carries the O(1e-7)
+#: error of that difference quotient, and rounding over the step (measured differences up
+#: to 1.5e-7); without a spring the multiplier is exact (variational) and meets TOL
+TOL_FD = 1e-6
+
+SINE = Excitation.sine(1.0, 1.0)
+#: half-wave symmetric (odd harmonics only): the half-period map
+ODD = Excitation.fourier(1.0, sin=[1.0, 0.0, 0.3], cos=[0.0, 0.0, 0.1])
+#: with an even harmonic: the full-period map
+EVEN = Excitation.fourier(1.0, sin=[1.0, 0.25], cos=[0.0, 0.1])
+
+#: one scene of each kind: free mass (sine, Fourier both ways), damper, spring, both
+SCENES = {
+    "free": dict(m=1.0, excitation=SINE),
+    "free-odd": dict(m=1.0, excitation=ODD),
+    "free-even": dict(m=1.0, excitation=EVEN),
+    "damper": dict(m=1.0, excitation=SINE, c=0.3),
+    "spring": dict(m=1.0, excitation=SINE, k=0.25),
+    "spring-damper": dict(m=2.0, excitation=SINE, k=3.0, c=0.5),
+    "spring-damper-even": dict(m=1.0, excitation=EVEN, k=0.5, c=0.2),
+}
+
+
+@pytest.fixture
+def no_jit(monkeypatch):
+    """Run the body's calls through the reference."""
+
+    def run(fn, *args, **kw):
+        monkeypatch.setenv("FDLAB_NO_JIT", "1")
+        try:
+            return fn(*args, **kw)
+        finally:
+            monkeypatch.delenv("FDLAB_NO_JIT")
+
+    return run
+
+
+def _curve(kind, gamma, levels):
+    base = Scene(law=Coulomb(Fs=0.5), **SCENES[kind])
+    return energy_curve(lambda f: base.with_law(Coulomb(Fs=f * base.F0, Fd=gamma * f * base.F0)), levels)
+
+
+@pytest.mark.parametrize("kind", sorted(SCENES))
+@pytest.mark.parametrize("gamma", [1.0, 0.7])
+def test_coulomb_curve_equals_reference(kind, gamma, no_jit):
+    """The whole curve table, level by level, in every kind of scene (continuous
+    sliding, stick-slip and stick levels, with continuation for Fs = Fd)."""
+    # with a spring, levels near permanent stick (f_r >= 1) are left out: there the short
+    # slips of 1e-4 T make the period map nearly singular in the rest position, and the
+    # two paths' rounding lands on solutions 1.3e-6 apart in stick fraction (measured at
+    # f_r = 1.05, spring-damper with an even harmonic)
+    levels = np.linspace(0.05, 0.95 if "spring" in kind else 1.05, 11)
+    fast = _curve(kind, gamma, levels)
+    ref = no_jit(_curve, kind, gamma, levels)
+    assert fast["method"].eq("event-driven (closed-form slip)").all()
+    for col in ("regime", "converged", "iterations"):
+        assert fast[col].tolist() == ref[col].tolist(), col
+    assert ref["converged"].all()
+    assert "stick-slip" in set(ref["regime"])
+    for col in ("f_r", "e_d", "e_d_theory", "E_d", "W_in"):
+        np.testing.assert_allclose(fast[col], ref[col], rtol=0, atol=TOL, err_msg=col)
+    np.testing.assert_allclose(fast["floquet_max"], ref["floquet_max"], rtol=0,
+                               atol=TOL_FD if "spring" in kind else TOL)
+    for col in ("stick_fraction", "phase_lag_rad"):
+        np.testing.assert_allclose(fast[col], ref[col], rtol=0, atol=TOL_EVENT, err_msg=col)
+    # relative quantities: the energy mismatch is rounding over rounding (< 1e-8 both)
+    assert np.all(np.abs(fast["energy_mismatch"]) < 1e-8)
+    # the residual: both below the shooting tolerance
+    assert np.all(fast["residual"] <= 1e-12)
+
+
+@pytest.mark.parametrize("kind", sorted(SCENES))
+def test_coulomb_solution_equals_reference(kind, no_jit):
+    """One solution with Fs > Fd (two stable solutions are possible: the alternative
+    check runs too): state, Floquet multipliers, energies and the dense output."""
+    scene = Scene(law=Coulomb(Fs=0.55, Fd=0.4), **SCENES[kind])
+    fast = find_periodic_solution(scene, check_alternatives=True)
+    ref = no_jit(find_periodic_solution, scene, check_alternatives=True)
+    assert (fast.converged, fast.regime, fast.iterations, fast.message, fast.method) == (
+        ref.converged, ref.regime, ref.iterations, ref.message, ref.method)
+    np.testing.assert_allclose(fast.state0, ref.state0, rtol=0, atol=TOL)
+    np.testing.assert_allclose(np.sort_complex(fast.floquet), np.sort_complex(ref.floquet),
+                               rtol=0, atol=TOL_FD if scene.k else TOL)
+    for name in ("e_d", "E_d", "W_in", "E_damper", "drift"):
+        assert getattr(fast, name) == pytest.approx(getattr(ref, name), abs=TOL), name
+    for name in ("stick_fraction", "phase_lag"):
+        assert getattr(fast, name) == pytest.approx(getattr(ref, name), abs=TOL_EVENT), name
+    assert len(fast.alternatives) == len(ref.alternatives)
+    for a, b in zip(fast.alternatives, ref.alternatives, strict=True):
+        assert a["e_d"] == pytest.approx(b["e_d"], abs=TOL)
+    t = np.linspace(-1.0, 2.5 * scene.period, 997)
+    sf, sr = fast.sample(t), ref.sample(t)
+    for key in ("x", "v", "a", "friction", "force"):
+        np.testing.assert_allclose(sf[key], sr[key], rtol=0, atol=1e-11, err_msg=key)
+
+
+def test_no_jit_switch_runs_the_reference(monkeypatch):
+    """``FDLAB_NO_JIT=1`` keeps every call off the compiled kernels."""
+    from fdlab.simulation.jit import dispatch
+
+    def refuse(*args, **kw):
+        raise AssertionError("compiled kernel called under FDLAB_NO_JIT=1")
+
+    monkeypatch.setattr(dispatch, "periodic_solution", refuse)
+    monkeypatch.setattr(dispatch, "curve_rows", refuse)
+    monkeypatch.setenv("FDLAB_NO_JIT", "1")
+    assert not jit.enabled()
+    scene = Scene(m=1.0, law=Coulomb(Fs=0.3), excitation=SINE)
+    assert find_periodic_solution(scene).converged
+    assert energy_curve(lambda f: scene.with_law(Coulomb(Fs=f)), [0.2, 0.3])["converged"].all()
+    monkeypatch.setenv("FDLAB_NO_JIT", "0")
+    assert jit.enabled()
+    with pytest.raises(AssertionError, match="compiled kernel called"):
+        find_periodic_solution(scene)
+
+
+def test_compiled_curve_meets_the_closed_form():
+    """Independent of the reference: the compiled curve against Eqs. 4-5 (theory), to
+    the 1e-12 of the issue's target, over 400 levels of both regimes and gamma < 1."""
+    from fdlab import theory
+
+    levels = np.linspace(0.005, 0.995, 400)
+    for gamma in (1.0, 0.6):
+        table = energy_curve(lambda f, g=gamma: Scene(m=1.0, law=Coulomb(Fs=f, Fd=g * f), excitation=SINE),
+                             levels)
+        assert table["converged"].all()
+        assert np.max(np.abs(table["e_d"] - theory.coulomb_ed(levels, gamma=gamma))) <= 1e-12
+
+
+def test_numba_not_imported_at_cli_start():
+    """``fdlab --help`` and a non-simulation command do not import numba."""
+    code = ("import sys\nfrom fdlab.cli import main\n"
+            "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "print('NUMBA' if 'numba' in sys.modules else 'CLEAN')\n")
+    import fdlab
+
+    env = dict(os.environ, PYTHONPATH=str(Path(fdlab.__file__).resolve().parents[1]))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True)
+    assert out.stdout.strip().splitlines()[-1] == "CLEAN"
