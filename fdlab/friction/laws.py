@@ -116,6 +116,7 @@ class Coulomb(SetValuedLaw):
     name: ClassVar[str] = "coulomb"
     summary: ClassVar[str] = "set-valued Coulomb friction, Eq. 1 (exact stick)"
     constant_slip: ClassVar[bool] = True
+    kernels: ClassVar[str | None] = "fdlab.simulation.jit.dispatch"
     extra_parameters: ClassVar[tuple[Parameter, ...]] = (
         Parameter("gamma", "Fd/Fs", low=0.0, high=1.0, default=1.0),)
 

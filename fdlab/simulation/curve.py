@@ -165,17 +165,17 @@ _COMPILED_OPTIONS = {"tol", "rtol", "max_iter", "use_symmetry"}
 def _compiled_columns(scenes, fr_list, continuation, options) -> dict | None:
     """The table's columns from the compiled constant-slip loop
     (:func:`fdlab.simulation.jit.dispatch.curve_rows`), or None where it does not apply."""
-    from fdlab.simulation import jit
-
-    if not jit.enabled() or not scenes or set(options) - _COMPILED_OPTIONS:
+    if not scenes or set(options) - _COMPILED_OPTIONS:
+        return None
+    kernels = scenes[0].law.compiled()  # None under FDLAB_NO_JIT=1
+    if kernels is None:
         return None
     if not all(s.law.set_valued and s.law.constant_slip and not (
             s.law.static_force == 0 and s.position_neutral and s.damping == 0) for s in scenes):
         return None  # (a zero friction force on a free mass is the reference's error)
     from fdlab.checks import require_physical
-    from fdlab.simulation.jit import dispatch
 
     if options.get("rtol") is not None:
         require_physical("rtol", options["rtol"], "solver options")
-    return dispatch.curve_rows(scenes, np.asarray(fr_list), continuation, options.get("tol", 1e-12),
+    return kernels.curve_rows(scenes, np.asarray(fr_list), continuation, options.get("tol", 1e-12),
                                options.get("max_iter", 40), options.get("use_symmetry", True))

@@ -25,7 +25,7 @@ from fdlab.errors import FdlabConvergenceError, FdlabInputError
 from fdlab.friction.base import SMOOTH_METHODS, STICK_A, STICK_V  # noqa: F401 (re-exported)
 from fdlab.harmonics import crossing_lag
 from fdlab.normalise import normalised_energy
-from fdlab.simulation import event_driven, jit, smooth
+from fdlab.simulation import event_driven, smooth
 from fdlab.simulation.budget import TooStiffError
 from fdlab.simulation.shooting import ShootingResult, shoot
 from fdlab.simulation.trajectory import (
@@ -507,21 +507,20 @@ def find_periodic_solution(
         tol_eff = max(tol, 1e3 * rtol)
     else:
         tol_eff = max(tol, 10 * rtol)
+
     def solve(start_state, guess_state=None, finish_always=True):
         """(solution, shooting converged); the solution is None where the shooting did
         not converge and ``finish_always`` is False. The compiled kernel where one
         applies (:mod:`fdlab.simulation.jit`), else the reference."""
-        if set_valued and scene.law.constant_slip and jit.enabled():
-            from fdlab.simulation.jit import dispatch
-
-            if dispatch.constant_slip(scene):
-                full0 = _start_state(scene, start_state)
-                g = None if guess_state is None else _start_state(scene, guess_state)
-                out = dispatch.periodic_solution(scene, full0, g, tol_eff, max_iter, use_symmetry)
-                if out is not None:
-                    shot = out.converged
-                    _check_energy(out, rtol)
-                    return out, shot
+        kernels = scene.law.compiled()  # None under FDLAB_NO_JIT=1
+        if kernels is not None and kernels.applies(scene):
+            full0 = _start_state(scene, start_state)
+            g = None if guess_state is None else _start_state(scene, guess_state)
+            out = kernels.periodic_solution(scene, full0, g, tol_eff, max_iter, use_symmetry)
+            if out is not None:
+                shot = out.converged
+                _check_energy(out, rtol)
+                return out, shot
         res, y0 = _solve_from(scene, start_state, tol_eff, rtol, method, max_iter, use_symmetry,
                               guess_state)
         if not (finish_always or res.converged):

@@ -11,9 +11,10 @@ they are imported only on the paths that run them (never at ``fdlab`` start).
 
 from __future__ import annotations
 
-import os
-
 
 def enabled() -> bool:
-    """True unless ``FDLAB_NO_JIT`` is set to something other than ``""`` or ``"0"``."""
-    return os.environ.get("FDLAB_NO_JIT", "") in ("", "0")
+    """True unless ``FDLAB_NO_JIT`` is set to something other than ``""`` or ``"0"`` (the
+    switch :meth:`fdlab.friction.base.FrictionLaw.compiled` reads)."""
+    from fdlab.friction.base import _compiled_disabled
+
+    return not _compiled_disabled()

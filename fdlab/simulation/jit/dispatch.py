@@ -21,8 +21,8 @@ if TYPE_CHECKING:
 METHOD_CLOSED_FORM = "event-driven (closed-form slip)"
 
 
-def constant_slip(scene: Scene) -> bool:
-    """True where the compiled constant-slip kernel applies to ``scene``."""
+def applies(scene: Scene) -> bool:
+    """True where a compiled kernel of this module applies to ``scene``."""
     law = scene.law
     if not (jit.enabled() and law.set_valued and law.constant_slip):
         return False
@@ -162,7 +162,7 @@ def curve_rows(scenes: list[Scene], fr_values: np.ndarray, continuation: bool, t
     from fdlab.simulation.jit import setvalued as k
     from fdlab.simulation.periodic import ENERGY_TOL_EXACT, START_LIMIT
 
-    if not scenes or not all(constant_slip(s) for s in scenes):
+    if not scenes or not all(applies(s) for s in scenes):
         return None
     s0 = scenes[0]
     exc0 = s0.excitation
