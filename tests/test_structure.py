@@ -18,13 +18,17 @@ def _python(code: str) -> subprocess.CompletedProcess:
 
 def test_plots_keep_the_users_backend(tmp_path):
     """A notebook's backend (here svg, set before the import) is still the backend after
-    importing the plots and drawing a figure to a file; pyplot is never imported."""
+    importing every plot module and drawing a figure to a file; pyplot is never imported."""
     res = _python(f"""
         import sys
         import matplotlib
         matplotlib.use("svg")
         import pandas as pd
+        import importlib
+        import pkgutil
         import fdlab.plots
+        for m in pkgutil.iter_modules(fdlab.plots.__path__):  # every plot module
+            importlib.import_module("fdlab.plots." + m.name)
         import fdlab.plots.curve_plot as curve
         import fdlab.plots.process_plots  # noqa: F401
         assert matplotlib.get_backend() == "svg", matplotlib.get_backend()
