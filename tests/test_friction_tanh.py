@@ -73,11 +73,11 @@ def test_energy_balance_from_the_sampled_motion():
 
 
 def test_default_tolerance_agrees_with_a_much_tighter_run():
-    """LSODA at its default rtol 1e-11 against Radau at 1e-13: the default's error in
-    e_d is of order 1e2 rtol at most (the work-precision measurements of the smooth
-    laws), so 1e-8."""
+    """LSODA at its default rtol 1e-11 against rtol 1e-14 (Radau at 1e-11 agrees with the
+    latter to 1e-13): the default's error in e_d was measured 2.4e-10 relative at
+    eta = 1e-3 v0, so 1e-8."""
     scene = paper_scene("tanh", 0.45)
-    ref = find_periodic_solution(scene, method="Radau", rtol=1e-13)
+    ref = find_periodic_solution(scene, rtol=1e-14)
     sol = find_periodic_solution(scene)
     assert sol.method == "LSODA" and ref.converged and sol.converged
     assert sol.e_d == pytest.approx(ref.e_d, rel=1e-8)
