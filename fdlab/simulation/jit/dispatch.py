@@ -130,6 +130,7 @@ def periodic_solution(scene: Scene, full0: np.ndarray, guess, tol: float, max_it
     slip force, or None (then the caller runs the reference)."""
     from fdlab.simulation.jit import setvalued as k
     from fdlab.simulation.periodic import PeriodicSolution
+    from fdlab.simulation.trajectory import Trajectory
 
     out = _solve(scene, full0, guess, tol, max_iter, use_symmetry)
     if out is None:
@@ -147,8 +148,8 @@ def periodic_solution(scene: Scene, full0: np.ndarray, guess, tol: float, max_it
         residual=float(R[k.R_RES]), iterations=int(R[k.R_IT]), floquet=floquet,
         E_d=float(R[k.R_E]), W_in=float(R[k.R_W]), E_damper=float(R[k.R_C]),
         drift=float(R[k.R_DRIFT]), regime=regime, stick_fraction=frac,
-        method=METHOD_CLOSED_FORM, message=msg, _phases=_phases(scene, rows), _dense=None,
-        _mirror=mirror,
+        method=METHOD_CLOSED_FORM, message=msg,
+        trajectory=Trajectory(_phases(scene, rows), scene.period, mirror),
     )
 
 
