@@ -171,6 +171,25 @@ def require_finite_samples(data: Any, where: str, what: str) -> None:
                               "recording or the export)")
 
 
+def require_start_stop_count(text: str, where: str, example: str, max_count: int,
+                             low: float | None = None, high: float | None = None,
+                             unit: str = "") -> tuple[float, float, int]:
+    """``START:STOP:COUNT`` -> ``(start, stop, count)``: two finite numbers within
+    ``[low, high]`` and a whole COUNT in ``[1, max_count]`` (a range like numpy.linspace).
+    ``example`` is shown when the text does not have that form."""
+    parts = str(text).split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise FdlabInputError(f"{where}: expected START:STOP:COUNT, e.g. {example}") from None
+    start = require_range(start, where, "START", low, high, unit)
+    stop = require_range(stop, where, "STOP", low, high, unit)
+    count = require_int(count, where, "COUNT", 1, max_count)
+    return start, stop, count
+
+
 def require_choice(value: Any, where: str, what: str, allowed: tuple[str, ...] | list[str]) -> str:
     """One of ``allowed`` (strings)."""
     if value not in allowed:
@@ -191,5 +210,5 @@ def require_keys(table: dict, where: str, allowed: tuple[str, ...] | list[str] |
 __all__ = [
     "PHYSICAL_RANGES", "in_physical_range", "nonfinite_samples", "require_choice",
     "require_finite_samples", "require_int", "require_keys", "require_physical",
-    "require_range", "require_real",
+    "require_range", "require_real", "require_start_stop_count",
 ]

@@ -35,6 +35,8 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
                 "Process RUN_FILE (from `fdlab ingest`): E_d, F0, regime, threshold, e_d against f_r."),
     "report": ("fdlab.cli.process_cmd", "report_cmd",
                "Print the summary of a folder written by `fdlab process`, without reprocessing."),
+    "response": ("fdlab.cli.response_cmd", "response",
+                 "Frequency response curve by pseudo-arclength continuation of the periodic solution."),
     "simulate": ("fdlab.cli.simulate_cmd", "simulate",
                  "Find the stable periodic solution of one scene and print its energy balance."),
     "sweep": ("fdlab.cli.sweep_cmd", "sweep",

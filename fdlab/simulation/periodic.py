@@ -27,7 +27,7 @@ from fdlab.harmonics import crossing_lag
 from fdlab.normalise import normalised_energy
 from fdlab.simulation import event_driven, smooth
 from fdlab.simulation.budget import TooStiffError
-from fdlab.simulation.shooting import ShootingResult, shoot
+from fdlab.simulation.shooting import PeriodMap, ShootingResult, shoot
 from fdlab.simulation.trajectory import (
     DenseSegment,
     Segment,
@@ -227,7 +227,9 @@ def _frictionless_start(scene) -> np.ndarray:
     return z
 
 
-def _shoot_indices(scene) -> np.ndarray:
+def shooting_indices(scene) -> np.ndarray:
+    """The state components shot on: all, or without the position of a scene without
+    spring (the position is neutral there)."""
     n = 2 + scene.law.n_states
     return np.arange(1, n) if scene.position_neutral else np.arange(n)
 
@@ -236,13 +238,57 @@ def _scales(scene) -> np.ndarray:
     return smooth.state_scales(scene)
 
 
+def period_map(scene: Scene, rtol: float, method: str | None, base: np.ndarray | None = None,
+               t_end: float | None = None, sign: float = 1.0, keep: bool = True) -> PeriodMap:
+    """The map ``z -> sign * state(t_end)`` from ``z`` at t = 0, on :func:`shooting_indices`.
+
+    ``base`` is the full state whose other components (the position of a scene without
+    spring) stay fixed (default zeros); ``t_end`` defaults to the period. Set-valued laws
+    are integrated event-driven (with the analytic ``dv1/dv0`` without spring, else the
+    monodromy is left to finite differences: None), smooth laws by ``method``. The payload
+    is ``(phases, x1, v1)`` for set-valued laws, None otherwise.
+    """
+    idx = shooting_indices(scene)
+    full0 = np.zeros(2 + scene.law.n_states) if base is None else np.asarray(base, dtype=float)
+    t_end = scene.period if t_end is None else t_end
+
+    def full_from(zr):
+        y = full0.copy()
+        y[idx] = zr
+        return y
+
+    if scene.law.set_valued and scene.position_neutral:
+        def pmap(zr):
+            y = full_from(zr)
+            phases, x1, v1, dv = event_driven.integrate(scene, 0.0, y[0], y[1], t_end, rtol=rtol,
+                                                        keep=keep, sensitivity=True)
+            M = None if dv is None else np.array([[sign * dv]])
+            return sign * np.array([x1, v1])[idx], M, (phases, x1, v1)
+    elif scene.law.set_valued:
+        def pmap(zr):
+            y = full_from(zr)
+            phases, x1, v1 = event_driven.integrate(scene, 0.0, y[0], y[1], t_end, rtol=rtol, keep=keep)
+            return sign * np.array([x1, v1])[idx], None, (phases, x1, v1)
+    else:
+        def pmap(zr):
+            sol = smooth.integrate_smooth(scene, 0.0, full_from(zr), t_end, rtol=rtol, method=method)
+            return sign * sol.y[:, -1][idx], None, None
+    return pmap
+
+
+def fd_step_of(scene, rtol: float) -> float:
+    """Finite-difference step of the monodromy matrix, relative to the state scales:
+    1e-7 on the event-driven map (exact to rounding or 1e-12), ``sqrt(rtol)`` (at least
+    1e-6) on a smooth law's numerical map."""
+    return 1e-7 if scene.law.set_valued else max(1e-6, float(np.sqrt(rtol)))
+
+
 def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True, guess=None):
     T = scene.period
     full0 = _start_state(scene, start)
-    idx = _shoot_indices(scene)
+    idx = shooting_indices(scene)
     scale = _scales(scene)[idx]
-    set_valued = scene.law.set_valued
-    fd_step = 1e-7 if set_valued else max(1e-6, np.sqrt(rtol))
+    fd_step = fd_step_of(scene, rtol)
 
     def full_from(zr):
         y = full0.copy()
@@ -254,32 +300,12 @@ def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True, gu
     # begin at the guess without the period from the start state
     direct = z_guess is not None and scene.law.monotone
 
-    def period_map(t_end: float, sign: float, keep: bool):
-        """``z -> sign * state(t_end)`` from ``z`` at t = 0, on the shooting indices."""
-        if set_valued and scene.position_neutral:
-            def pmap(zr):
-                y = full_from(zr)
-                phases, x1, v1, dv = event_driven.integrate(scene, 0.0, y[0], y[1], t_end, rtol=rtol,
-                                                            keep=keep, sensitivity=True)
-                M = None if dv is None else np.array([[sign * dv]])
-                return sign * np.array([x1, v1])[idx], M, (phases, x1, v1)
-        elif set_valued:
-            def pmap(zr):
-                y = full_from(zr)
-                phases, x1, v1 = event_driven.integrate(scene, 0.0, y[0], y[1], t_end, rtol=rtol, keep=keep)
-                return sign * np.array([x1, v1])[idx], None, (phases, x1, v1)
-        else:
-            def pmap(zr):
-                sol = smooth.integrate_smooth(scene, 0.0, full_from(zr), t_end, rtol=rtol, method=method)
-                return sign * sol.y[:, -1][idx], None, None
-        return pmap
-
     if use_symmetry and scene.excitation.half_wave_symmetric:
-        res = _shoot_half_period(period_map(0.5 * T, -1.0, keep=True), full0[idx], scale, tol,
+        res = _shoot_half_period(period_map(scene, rtol, method, full0, 0.5 * T, -1.0), full0[idx], scale, tol,
                                  max_iter, fd_step, z_guess, direct)
         if res is not None:
             return res, full_from(res.state)
-    res = _shoot_from_start(period_map(T, 1.0, keep=True), full0[idx], scale, tol, max_iter,
+    res = _shoot_from_start(period_map(scene, rtol, method, full0, T), full0[idx], scale, tol, max_iter,
                             fd_step, z_guess, direct)
     return res, full_from(res.state)
 
@@ -350,7 +376,7 @@ def _finish(scene, res, y0, rtol, method, tol) -> PeriodicSolution:
             # integration carries its own error (measured: closures of 1e-10 .. 1.5e-5 at
             # rtol 1e-11 .. 1e-6), so it must close to 1e3 rtol; a broken symmetry (a slip
             # stepped over in one half) misses by far more
-            idx = _shoot_indices(scene)
+            idx = shooting_indices(scene)
             closure = float(np.max(np.abs(yend[: len(y0)][idx] - y0[idx]) / _scales(scene)[idx]))
             limit = max(tol, 1e3 * rtol)
             if not closure <= limit:
@@ -477,36 +503,7 @@ def find_periodic_solution(
     -------
     PeriodicSolution
     """
-    set_valued = scene.law.set_valued
-    if scene.law.static_force == 0 and scene.position_neutral and scene.damping == 0:
-        raise FdlabInputError(
-            "friction force 0 on a mass without spring or damper: the velocity is neutral "
-            "(v = const - F0/(m w0) cos w0 t is periodic for every constant), so there is no "
-            "unique periodic solution, and e_d = 0; give fr > 0 or a damper c"
-        )
-    if set_valued and method is not None:
-        raise FdlabInputError(f"method {method!r} applies to smooth laws only; {scene.law.name} is integrated event-driven")
-    if method is None and not set_valued:
-        method = scene.law.default_method(scene)
-    why = None if set_valued else scene.law.refused_solvers.get(method)
-    if why:
-        others = [m for m in SMOOTH_METHODS if m not in scene.law.refused_solvers]
-        raise FdlabInputError(
-            f"method {method!r} cannot integrate the {scene.law.name} model: {why}; use "
-            f"{scene.law.solver} (the default) or {', '.join(m for m in others if m != scene.law.solver)}"
-        )
-    if rtol is None:
-        rtol = scene.law.default_rtol(method)
-    rtol = require_physical("rtol", rtol, "solver options")
-    # the period map is only as exact as its integrator: closed-form slip phases are exact
-    # to rounding; numerical slip phases (DOP853) and smooth laws (Radau) carry an error
-    # of order rtol per step, which sets the floor of the shooting residual
-    if set_valued and scene.law.constant_slip:
-        tol_eff = tol
-    elif set_valued:
-        tol_eff = max(tol, 1e3 * rtol)
-    else:
-        tol_eff = max(tol, 10 * rtol)
+    rtol, method, tol_eff = solver_settings(scene, tol, rtol, method)
 
     def solve(start_state, guess_state=None, finish_always=True):
         """(solution, shooting converged); the solution is None where the shooting did
@@ -538,3 +535,41 @@ def find_periodic_solution(
                     "E_d": alt.E_d, "regime": alt.regime, "stick_fraction": alt.stick_fraction,
                 })
     return sol
+
+
+def solver_settings(scene: Scene, tol: float = 1e-12, rtol: float | None = None,
+                    method: str | None = None) -> tuple[float, str | None, float]:
+    """``(rtol, method, tol_eff)`` of :func:`find_periodic_solution`: the defaults filled
+    in and checked, and the shooting tolerance the integrator allows (the period map is
+    only as exact as its integrator)."""
+    set_valued = scene.law.set_valued
+    if scene.law.static_force == 0 and scene.position_neutral and scene.damping == 0:
+        raise FdlabInputError(
+            "friction force 0 on a mass without spring or damper: the velocity is neutral "
+            "(v = const - F0/(m w0) cos w0 t is periodic for every constant), so there is no "
+            "unique periodic solution, and e_d = 0; give fr > 0 or a damper c"
+        )
+    if set_valued and method is not None:
+        raise FdlabInputError(f"method {method!r} applies to smooth laws only; {scene.law.name} is integrated event-driven")
+    if method is None and not set_valued:
+        method = scene.law.default_method(scene)
+    why = None if set_valued else scene.law.refused_solvers.get(method)
+    if why:
+        others = [m for m in SMOOTH_METHODS if m not in scene.law.refused_solvers]
+        raise FdlabInputError(
+            f"method {method!r} cannot integrate the {scene.law.name} model: {why}; use "
+            f"{scene.law.solver} (the default) or {', '.join(m for m in others if m != scene.law.solver)}"
+        )
+    if rtol is None:
+        rtol = scene.law.default_rtol(method)
+    rtol = require_physical("rtol", rtol, "solver options")
+    # the period map is only as exact as its integrator: closed-form slip phases are exact
+    # to rounding; numerical slip phases (DOP853) and smooth laws (Radau) carry an error
+    # of order rtol per step, which sets the floor of the shooting residual
+    if set_valued and scene.law.constant_slip:
+        tol_eff = tol
+    elif set_valued:
+        tol_eff = max(tol, 1e3 * rtol)
+    else:
+        tol_eff = max(tol, 10 * rtol)
+    return rtol, method, tol_eff

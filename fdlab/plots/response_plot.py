@@ -1,0 +1,67 @@
+"""The frequency response curve figure: amplitude, phase and e_d against frequency,
+stable branches solid, unstable dashed, folds marked."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from fdlab.atomic import atomic_path  # noqa: E402
+
+
+def _segments(table: pd.DataFrame):
+    """Runs of equal stability, each overlapping its neighbour by one point (no gaps)."""
+    ids = table["branch"].to_numpy()
+    starts = [0] + [i for i in range(1, len(ids)) if ids[i] != ids[i - 1]]
+    for j, a in enumerate(starts):
+        b = starts[j + 1] + 1 if j + 1 < len(starts) else len(ids)
+        yield table.iloc[a:b], bool(table["stable"].iloc[a])
+
+
+def plot_response(table: pd.DataFrame, path: str | Path, parameter: str = "w0",
+                  title: str = "", reference: pd.DataFrame | None = None,
+                  fmt: str | None = None) -> Path:
+    """Write the response figure of a branch table (:func:`fdlab.simulation.continuation.
+    branch_table`) to ``path`` atomically; ``reference`` (columns ``parameter``,
+    ``amplitude``) is drawn as a thin black line (a closed form)."""
+    path = Path(path)
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.2), dpi=120, sharex=True,
+                             gridspec_kw={"height_ratios": [2.2, 1, 1]})
+    labels = {"amplitude": "amplitude X [m]", "phase_rad": "phase lag of x [rad]",
+              "e_d": r"$e_d = m\omega_0^2 E_d / F_0^2$"}
+    shown = set()
+    for seg, stable in _segments(table):
+        style = {"color": "tab:blue", "ls": "-"} if stable else {"color": "tab:red", "ls": "--"}
+        label = "stable" if stable else "unstable (a Floquet multiplier |mu| > 1)"
+        for ax, col in zip(axes, labels, strict=True):
+            ax.plot(seg[parameter], seg[col], lw=1.4, label=None if (label in shown or ax is not axes[0]) else label,
+                    **style)
+        shown.add(label)
+    folds = table[table["event"].fillna("").str.contains("fold")]
+    if len(folds):
+        for ax, col in zip(axes, labels, strict=True):
+            ax.plot(folds[parameter], folds[col], "ko", ms=4, mfc="none",
+                    label="fold" if ax is axes[0] else None)
+    if reference is not None and len(reference):
+        axes[0].plot(reference[parameter], reference["amplitude"], "k-", lw=0.7,
+                     label="Den Hartog, exact (continuous sliding)")
+    for ax, col in zip(axes, labels.values(), strict=True):
+        ax.set_ylabel(col, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[1].set_yticks(np.pi * np.array([0, 0.5, 1.0]), ["0", r"$\pi/2$", r"$\pi$"])
+    xlabel = r"excitation frequency $\omega_0$ [rad/s]" if parameter == "w0" else parameter
+    axes[-1].set_xlabel(xlabel)
+    axes[0].legend(fontsize=8, loc="upper right")
+    if title:
+        axes[0].set_title(title, fontsize=10)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=fmt or path.suffix.lstrip(".") or "png")
+    plt.close(fig)
+    return path
