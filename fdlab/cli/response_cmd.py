@@ -103,7 +103,7 @@ def response(fr, w_range, output, no_progress, **opts):
 def _title(scene) -> str:
     params = ", ".join(f"{k}={v:g}" for k, v in scene.law.describe().items()
                        if k not in ("law",))
-    text = f"{scene.law.name} friction ({params}); m={scene.m:g} kg"
+    text = f"{scene.law.name} friction ({params})\nm={scene.m:g} kg"
     if scene.k is not None:
         text += f", k={scene.stiffness:g} N/m"
     if scene.c is not None:

@@ -40,7 +40,7 @@ def plot_response(table: pd.DataFrame, path: str | Path, parameter: str = "w0",
         style = {"color": "tab:blue", "ls": "-"} if stable else {"color": "tab:red", "ls": "--"}
         label = "stable" if stable else "unstable (a Floquet multiplier |mu| > 1)"
         for ax, col in zip(axes, labels, strict=True):
-            ax.plot(seg[parameter], seg[col], lw=1.4, label=None if (label in shown or ax is not axes[0]) else label,
+            ax.plot(seg[parameter], seg[col], lw=2.0, label=None if (label in shown or ax is not axes[0]) else label,
                     **style)
         shown.add(label)
     folds = table[table["event"].fillna("").str.contains("fold")]
@@ -49,7 +49,7 @@ def plot_response(table: pd.DataFrame, path: str | Path, parameter: str = "w0",
             ax.plot(folds[parameter], folds[col], "ko", ms=4, mfc="none",
                     label="fold" if ax is axes[0] else None)
     if reference is not None and len(reference):
-        axes[0].plot(reference[parameter], reference["amplitude"], "k-", lw=0.7,
+        axes[0].plot(reference[parameter], reference["amplitude"], "k:", lw=1.1, zorder=3,
                      label="Den Hartog, exact (continuous sliding)")
     for ax, col in zip(axes, labels.values(), strict=True):
         ax.set_ylabel(col, fontsize=9)

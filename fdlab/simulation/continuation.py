@@ -11,9 +11,11 @@ continuation in the arclength ``s`` passes it (Keller's pseudo-arclength method)
 * **predictor**: a step ``ds`` along the unit tangent ``t`` of the curve, the null vector
   of ``J = [dR/dz, dR/dp] = [M - I, dR/dp]`` (``M``: the monodromy matrix), found from
   ``[J; t_prev^T] t = [0; 1]`` so that it keeps its orientation through folds;
-* **corrector**: Newton on ``R(z, p) = 0`` and ``t . (u - u_pred) = 0`` (the hyperplane
-  through the predicted point, normal to the tangent), with ``M`` from the period map or
-  by finite differences and ``dR/dp`` by finite differences; converged when the
+* **corrector**: chord Newton (the Jacobian of the predicted point throughout, a fresh
+  one at the converged point) on ``R(z, p) = 0`` and ``t . (u - u_pred) = 0`` (the
+  hyperplane through the predicted point, normal to the tangent; ``p = p_stop`` for the
+  last point), with ``M`` from the period map or by finite differences and ``dR/dp`` by
+  finite differences; converged when the
   shooting residual ``max |P(z) - z| / scale`` meets the tolerance of
   :func:`~fdlab.simulation.periodic.find_periodic_solution`;
 * **step control**: a step is refused and halved when Newton needs more than
@@ -52,6 +54,7 @@ import numpy as np
 
 from fdlab.checks import require_choice, require_int, require_range
 from fdlab.errors import FdlabConvergenceError, FdlabInputError
+from fdlab.simulation.budget import TooStiffError
 from fdlab.simulation.periodic import (
     fd_step_of,
     find_periodic_solution,
@@ -167,7 +170,8 @@ class BranchPoint:
     residual : float
         Shooting residual ``max |P(z) - z| / scale`` at the point.
     event : str
-        ``"start"``, ``"end"``, ``"fold"``, a stability change, or ``""``.
+        ``"start"``, ``"end"`` (at ``p_stop``), ``"left the range"`` (back at
+        ``p_start``), ``"fold"``, a stability change, or ``""`` (comma-separated).
     """
 
     p: float
@@ -378,6 +382,7 @@ def continue_periodic(
     ds_max = require_range(max_step, f"continuation in {parameter}", "max_step", 0.0, None,
                            low_open=True)
     s = 0.0
+    overshoot = None
     while len(branch.points) < max_points:
         # cap the parameter change of the step
         if abs(t[-1]) * ds * p_scale > max_dp:
@@ -386,15 +391,23 @@ def continue_periodic(
         y_pred = y0 + ds * t
         p_pred = y_pred[-1] * p_scale
         landing = None
-        if p_pred > hi or p_pred < lo:
-            landing = hi if p_pred > hi else lo
+        if p_pred > hi or p_pred < lo or overshoot is not None:
+            landing = overshoot if overshoot is not None else (hi if p_pred > hi else lo)
         try:
             out = _correct(fres, y_pred, t, zscale, p_scale, tol_newton, fd_p, landing)
+        except TooStiffError as exc:  # a shorter step is as stiff: stop here
+            branch.stop_reason = f"at {parameter} = {p:.6g}: {exc}"
+            break
         except (FdlabConvergenceError, FdlabInputError) as exc:
             out = None
             why = str(exc)
         else:
             why = "Newton did not converge"
+        overshoot = None
+        if out is not None and landing is None and not lo <= out[1] <= hi:
+            # the corrector left the range: the same step again, landing on its end
+            overshoot = hi if out[1] > hi else lo
+            continue
         if out is not None:
             z_new, p_new, it, res, Jz, Jp, M = out
             t_new = _tangent(Jz, Jp, zscale, p_scale, t, direction)
@@ -424,15 +437,17 @@ def continue_periodic(
             events.append("fold")
         if pt.stable != prev.stable:
             events.append(_stability_event(prev, pt))
+        at_stop = landing is not None and landing == (hi if direction > 0 else lo)
         if landing is not None:
-            events.append("end")
+            events.append("end" if at_stop else "left the range")
         pt.event = ", ".join(events)
         branch.points.append(pt)
         t = t_new
         if progress is not None:
             progress(min(1.0, abs(p - p_start) / span))
         if landing is not None:
-            branch.stop_reason = f"reached {parameter} = {p:.6g}"
+            branch.stop_reason = (f"reached {parameter} = {p:.6g}" if at_stop else
+                                  f"the branch turned back and left the range at {parameter} = {p:.6g}")
             break
         ds = min(ds_max, ds * (1.6 if it <= 4 else 1.2 if it == 5 else 1.0 if it == 6 else 0.6))
     else:

@@ -33,24 +33,19 @@ def parse_range(text: str) -> np.ndarray:
     :data:`fdlab.checks.PHYSICAL_RANGES`), COUNT a whole number from 1 to
     :data:`MAX_LEVELS`; checked before any work.
     """
-    from fdlab.checks import require_int, require_physical
+    from fdlab.checks import require_physical, require_start_stop_count
     from fdlab.errors import FdlabInputError
 
-    parts = text.split(":")
-    try:
-        if len(parts) != 3:
-            raise ValueError
-        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
-    except ValueError:
-        raise FdlabInputError(f"--fr {text!r}: expected START:STOP:COUNT, e.g. 0.01:0.99:50") from None
     where = f"--fr {text!r}"
-    start = require_physical("friction_ratio", start, where, "START")
-    stop = require_physical("friction_ratio", stop, where, "STOP")
     try:
-        count = require_int(count, where, "COUNT", 1, MAX_LEVELS)
+        start, stop, count = require_start_stop_count(text, where, "0.01:0.99:50", MAX_LEVELS)
     except FdlabInputError as exc:
+        if "COUNT must" not in str(exc):  # only a COUNT beyond the limit gets the hint
+            raise
         raise FdlabInputError(f"{exc}; split a finer curve into several runs over parts of "
                               "the range") from None
+    start = require_physical("friction_ratio", start, where, "START")
+    stop = require_physical("friction_ratio", stop, where, "STOP")
     return np.linspace(start, stop, count)
 
 
