@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from fdlab import den_hartog
-from fdlab.cli import main
+from fdlab.cli import COMMANDS, main
 from fdlab.simulation.continuation import BRANCH_COLUMNS
 
 SCENE = ["--law", "coulomb", "--k", "1", "--c", "0.05", "--fr", "0.3"]
@@ -64,5 +64,5 @@ def test_response_command_imports_no_heavy_module_at_start():
             "if m in sys.modules]; print(','.join(heavy))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=dict(os.environ), check=True)
-    assert "response" in [c for c in main.commands]
+    assert "response" in COMMANDS
     assert out.stdout.strip() == "", out.stdout
