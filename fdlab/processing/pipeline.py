@@ -41,7 +41,7 @@ from fdlab.processing.status import OK, Drop, status_counts
 from fdlab.processing.threshold import find_threshold, measured_optimum, scaled_friction
 from fdlab.record import RunRecord
 from fdlab.runfile import open_run
-from fdlab.runfile.results import SnippetWriter, write_results_table
+from fdlab.runfile.results import SnippetWriter, write_drop_log, write_results_table
 from fdlab.theory import ED_MAX, F_OPT, PHASE_OPT, THRESHOLD
 
 #: the columns of records.csv, in order (more may follow)
@@ -252,6 +252,7 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
             drop_log.extend(apply_checks(table, mass))
             summary = _summarise(table, mass, run_path, sha, params, drop_log)
             write_results_table(h5, table, summary)
+            write_drop_log(h5, drop_log)
     return table, summary, drop_log
 
 

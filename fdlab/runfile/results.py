@@ -7,6 +7,9 @@ Layout:
   (the JSON of ``threshold.json``);
 * ``/records``: one dataset per column of ``records.csv`` (strings as UTF-8), the column
   order in the attribute ``columns`` (JSON);
+* ``/drop_log``: every rejected record and dropped block
+  (:class:`fdlab.processing.status.Drop`), one dataset per field of :data:`DROP_KEYS`
+  (``block`` -1 for a whole record), in the order they happened;
 * ``/snippets``: the two-period snippet of each processed record for the time plots, one
   float32 table ``samples`` (rows x :data:`SNIPPET_KEYS`, its ``columns`` attribute), the
   record ``names`` and their row ``bounds`` (record ``k``: rows ``bounds[k]:bounds[k+1]``).
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 
 import h5py
 import numpy as np
@@ -23,9 +27,12 @@ import pandas as pd
 
 from fdlab import __version__
 from fdlab.jsontext import dumps
+from fdlab.processing.status import Drop
 
 #: the columns of the snippet table in results.h5 (displacement NaN when there is none)
 SNIPPET_KEYS = ("t", "force", "acceleration", "velocity", "friction", "displacement")
+#: the columns of the drop-log table in results.h5 (the fields of a Drop, and its reason)
+DROP_KEYS = ("file", "block", "code", "qualifier", "detail", "reason")
 
 
 def write_results_table(h5: h5py.File, table: pd.DataFrame, summary: dict) -> None:
@@ -61,6 +68,31 @@ def read_results_table(path: str | os.PathLike) -> pd.DataFrame:
             v = g[c][()]
             data[c] = [s.decode() for s in v] if v.dtype == object else v
     return pd.DataFrame(data, columns=cols)
+
+
+def write_drop_log(h5: h5py.File, drops: Sequence[Drop]) -> None:
+    """The ``/drop_log`` table of an open ``results.h5``."""
+    g = h5.create_group("drop_log")
+    g.attrs["columns"] = json.dumps(DROP_KEYS)
+    rows = [d.to_dict() for d in drops]
+    g.create_dataset("block", data=np.array([-1 if r["block"] is None else r["block"]
+                                             for r in rows], dtype=np.int64))
+    for key in DROP_KEYS:
+        if key != "block":
+            g.create_dataset(key, data=np.array([r[key] for r in rows], dtype=object),
+                             dtype=h5py.string_dtype(), shape=(len(rows),))
+
+
+def read_drop_log(path: str | os.PathLike) -> list[Drop]:
+    """The drop log of a ``results.h5`` (empty for a file written before it had one)."""
+    with h5py.File(path, "r") as h5:
+        if "drop_log" not in h5:
+            return []
+        g = h5["drop_log"]
+        text = {k: [s.decode() for s in g[k][()]] for k in ("file", "code", "qualifier", "detail")}
+        blocks = g["block"][()].tolist()
+    return [Drop(text["file"][i], text["code"][i], text["detail"][i], text["qualifier"][i],
+                 None if b < 0 else b) for i, b in enumerate(blocks)]
 
 
 class SnippetWriter:

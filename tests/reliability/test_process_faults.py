@@ -20,6 +20,7 @@ import pytest
 from fdlab.processing.plausibility import check_records
 from fdlab.processing.status import FINITE_WHEN_OK, Drop, status_code
 from fdlab.processing.threshold import measured_optimum
+from fdlab.runfile.results import read_drop_log
 from fdlab.theory import ED_MAX, F_OPT
 
 
@@ -96,6 +97,9 @@ def test_a_record_that_is_no_measurement_is_rejected_with_its_code(
     assert entry["code"] == status_code(expected) and entry["detail"]
     assert entry["reason"] == Drop(name, entry["code"], entry["detail"], entry["qualifier"]).reason
     assert expected == Drop(name, entry["code"], qualifier=entry["qualifier"]).status
+    # results.h5 holds the same drop log as a table
+    assert [d.to_dict() for d in read_drop_log(tmp_path / "out" / "results.h5")] == \
+        summary["drop_log"]
     # the rejected record is out of its sweep: the sweep counts the three others, and its
     # maximum is the one of those three (as the baseline's records give them)
     direction = table.loc[name, "direction"]
