@@ -5,14 +5,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from fdlab.atomic import atomic_path  # noqa: E402
+from fdlab.plots.figure import new_figure, save_figure
 
 
 def _segments(table: pd.DataFrame):
@@ -30,9 +26,8 @@ def plot_response(table: pd.DataFrame, path: str | Path, parameter: str = "w0",
     """Write the response figure of a branch table (:func:`fdlab.simulation.continuation.
     branch_table`) to ``path`` atomically; ``reference`` (columns ``parameter``,
     ``amplitude``) is drawn as a thin black line (a closed form)."""
-    path = Path(path)
-    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.2), dpi=120, sharex=True,
-                             gridspec_kw={"height_ratios": [2.2, 1, 1]})
+    fig = new_figure((6.4, 7.2), 120)
+    axes = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1, 1]})
     labels = {"amplitude": "amplitude X [m]", "phase_rad": "phase lag of x [rad]",
               "e_d": r"$e_d = m\omega_0^2 E_d / F_0^2$"}
     shown = set()
@@ -61,7 +56,4 @@ def plot_response(table: pd.DataFrame, path: str | Path, parameter: str = "w0",
     if title:
         axes[0].set_title(title, fontsize=10)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=fmt or path.suffix.lstrip(".") or "png")
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, fmt)
