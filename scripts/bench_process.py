@@ -247,7 +247,7 @@ def main() -> None:
         base, _ = peak_memory_mb("from fdlab.processing.pipeline import process_run")
         peak, traced = peak_memory_mb(
             f"from fdlab.processing.pipeline import process_run\n"
-            f"process_run({str(run)!r}, {str(Path(tmp) / 'out_mem')!r}))")
+            f"process_run({str(run)!r}, {str(Path(tmp) / 'out_mem')!r})")
         print(f"peak RSS of process: {peak:.0f} MB (imports alone: {base:.0f} MB; "
               f"peak traced allocations {traced:.0f} MB; target < 500 MB)")
 
