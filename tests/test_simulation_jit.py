@@ -176,3 +176,90 @@ def test_numba_not_imported_at_cli_start():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
                          check=True)
     assert out.stdout.strip().splitlines()[-1] == "CLEAN"
+
+
+# --------------------------------------------------------------------------- Stribeck
+#: Stribeck: the compiled DOP853 is scipy's solve_ivp algorithm, the reference Hairer's
+#: Fortran code (its step control differs), so the two differ by their integration
+#: errors: both solve the period map to the shooting floor 1e3 rtol = 1e-9 of the default
+#: rtol 1e-12 (find_periodic_solution), and so agree to it (measured at most 7e-13 in
+#: e_d on the Fig. 4a laws, 8e-11 in the Floquet multiplier)
+TOL_NUMERIC = 1e-9
+
+
+def _stribeck_curve(kind, law_cls, params, levels):
+    base = Scene(law=law_cls(Fs=0.5), **SCENES[kind])
+    return energy_curve(lambda f: base.with_law(law_cls(Fs=f * base.F0, **params)), levels)
+
+
+@pytest.mark.parametrize("kind", ["free", "free-even", "damper", "spring-damper"])
+@pytest.mark.parametrize("law", ["stribeck", "stribeck-d2", "stribeck-viscous"])
+def test_stribeck_curve_equals_reference(kind, law, no_jit):
+    """Numerical slip phases (compiled DOP853 and the crossing search by re-integration),
+    delta = 1 (the exponential fast path) and delta = 2, with and without the viscous
+    term of Eq. 17."""
+    from fdlab.friction import Stribeck, StribeckViscous
+
+    cls, params = {"stribeck": (Stribeck, dict(gamma=0.7, vs=0.01)),
+                   "stribeck-d2": (Stribeck, dict(gamma=0.6, vs=0.05, delta=2.0)),
+                   "stribeck-viscous": (StribeckViscous, dict(gamma=0.7, vs=0.02, d=0.05))}[law]
+    levels = np.linspace(0.1, 0.9, 5)
+    fast = _stribeck_curve(kind, cls, params, levels)
+    ref = no_jit(_stribeck_curve, kind, cls, params, levels)
+    assert fast["method"].eq("event-driven (DOP853 slip)").all()
+    assert ref["converged"].all() and fast["converged"].all()
+    assert fast["regime"].tolist() == ref["regime"].tolist()
+    for col in ("e_d", "E_d", "W_in", "stick_fraction", "phase_lag_rad", "floquet_max"):
+        np.testing.assert_allclose(fast[col], ref[col], rtol=0,
+                                   atol=TOL_FD if (col == "floquet_max" and "spring" in kind) else TOL_NUMERIC,
+                                   err_msg=col)
+
+
+def test_stribeck_solution_and_dense_output_equal_reference(no_jit):
+    """One Stribeck solution: state, multipliers, energies and the dense output (the
+    reference's own DOP853 dense output over the compiled phases' spans)."""
+    from fdlab.friction import Stribeck
+
+    scene = Scene(m=1.0, law=Stribeck(Fs=0.4, gamma=0.7, vs=0.01), excitation=SINE)
+    fast = find_periodic_solution(scene, check_alternatives=True)
+    ref = no_jit(find_periodic_solution, scene, check_alternatives=True)
+    assert (fast.converged, fast.regime, fast.method) == (ref.converged, ref.regime, ref.method)
+    np.testing.assert_allclose(fast.state0, ref.state0, rtol=0, atol=TOL_NUMERIC)
+    np.testing.assert_allclose(fast.floquet, ref.floquet, rtol=0, atol=TOL_NUMERIC)
+    for name in ("e_d", "W_in", "stick_fraction", "phase_lag"):
+        assert getattr(fast, name) == pytest.approx(getattr(ref, name), abs=TOL_NUMERIC), name
+    t = np.linspace(0.0, 2 * scene.period, 501)
+    sf, sr = fast.sample(t), ref.sample(t)
+    for key in ("x", "v", "friction"):
+        # the phase boundaries differ by the event tolerance: compare away from them
+        np.testing.assert_allclose(sf[key], sr[key], rtol=0, atol=1e-7, err_msg=key)
+
+
+@pytest.mark.parametrize("rtol", [1e-6, 1e-9, 1e-12])
+def test_compiled_dop853_equals_scipy(rtol):
+    """The compiled DOP853 against scipy's solve_ivp(method="DOP853") on a Stribeck slip
+    from rest, at several tolerances: the same algorithm, so the same accepted steps and
+    the same end state but for rounding (1e-13 relative, 1000 times below the loosest
+    error checked here)."""
+    from scipy.integrate import solve_ivp
+
+    from fdlab.friction import Stribeck
+    from fdlab.simulation.jit import dispatch
+    from fdlab.simulation.jit import setvalued as k
+
+    scene = Scene(m=1.0, law=Stribeck(Fs=0.3, gamma=0.7, vs=0.05), excitation=SINE)
+    P = dispatch.scene_vector(scene, rtol)
+    EX = dispatch._excitation_rows(scene)
+
+    def rhs(t, y):
+        out = np.empty(6)
+        k.slip_rhs(P, EX, 1.0, t, np.asarray(y, dtype=float), out)
+        return out
+
+    y0 = np.array([0.0, 0.2, 0.0, 0.0, 0.0, 0.0])
+    ref = solve_ivp(rhs, (0.3, 2.5), y0, method="DOP853", rtol=rtol, atol=rtol)
+    y_out, tp, yp = np.empty(6), np.empty(1), np.empty(6)
+    st, t_end, steps, stopped = k.dop_run(P, EX, 1.0, 0.3, y0, 2.5, rtol, rtol, False, 10**6, y_out, tp, yp)
+    assert st == k.OK and not stopped and t_end == 2.5
+    assert steps - 1 == ref.t.size - 1  # accepted steps (the count includes the start)
+    np.testing.assert_allclose(y_out, ref.y[:, -1], rtol=1e-13, atol=1e-13 * np.max(np.abs(ref.y[:, -1])))

@@ -188,6 +188,7 @@ class Stribeck(_StribeckCurve, SetValuedLaw):
     vs: float = param(0.01, **_VS)
     delta: float = param(1.0, **_DELTA)
 
+    kernels: ClassVar[str | None] = "fdlab.simulation.jit.dispatch"
     name: ClassVar[str] = "stribeck"
     summary: ClassVar[str] = "Stribeck curve with exact stick, Eqs. 15-16"
     stiff_parameters: ClassVar[tuple[str, ...]] = ("vs", "delta")

@@ -165,12 +165,15 @@ def _compiled_columns(scenes, fr_list, continuation, options) -> dict | None:
     kernels = scenes[0].law.compiled()  # None under FDLAB_NO_JIT=1
     if kernels is None:
         return None
-    if not all(s.law.set_valued and s.law.constant_slip and not (
+    if not all(s.law.set_valued and not (
             s.law.static_force == 0 and s.position_neutral and s.damping == 0) for s in scenes):
         return None  # (a zero friction force on a free mass is the reference's error)
     from fdlab.checks import require_physical
 
-    if options.get("rtol") is not None:
-        require_physical("rtol", options["rtol"], "solver options")
-    return kernels.curve_rows(scenes, np.asarray(fr_list), continuation, options.get("tol", 1e-12),
-                               options.get("max_iter", 40), options.get("use_symmetry", True))
+    law = scenes[0].law
+    rtol = require_physical("rtol", options.get("rtol", law.default_rtol()), "solver options")
+    tol = options.get("tol", 1e-12)
+    # the shooting tolerance of find_periodic_solution: numerical slip phases set its floor
+    tol_eff = tol if law.constant_slip else max(tol, 1e3 * rtol)
+    return kernels.curve_rows(scenes, np.asarray(fr_list), continuation, tol_eff,
+                              options.get("max_iter", 40), options.get("use_symmetry", True), rtol)

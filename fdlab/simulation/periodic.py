@@ -513,7 +513,7 @@ def find_periodic_solution(
         if kernels is not None and kernels.applies(scene):
             full0 = _start_state(scene, start_state)
             g = None if guess_state is None else _start_state(scene, guess_state)
-            out = kernels.periodic_solution(scene, full0, g, tol_eff, max_iter, use_symmetry)
+            out = kernels.periodic_solution(scene, full0, g, tol_eff, max_iter, use_symmetry, rtol)
             if out is not None:
                 shot = out.converged
                 _check_energy(out, rtol)

@@ -18,14 +18,13 @@ if TYPE_CHECKING:
     from fdlab.scene import Scene
     from fdlab.simulation.periodic import PeriodicSolution
 
-METHOD_CLOSED_FORM = "event-driven (closed-form slip)"
-
-
 def applies(scene: Scene) -> bool:
     """True where a compiled kernel of this module applies to ``scene``."""
     law = scene.law
-    if not (jit.enabled() and law.set_valued and law.constant_slip):
+    if not (jit.enabled() and law.set_valued):
         return False
+    if not law.constant_slip:  # numerical slip: the Stribeck curve of Eq. 16 (+ d v)
+        return all(hasattr(law, name) for name in ("gamma", "vs", "delta", "_s_cut"))
     if not scene.free_mass:
         # the reference refuses an undamped resonance when a slip starts: leave it to it
         exc = scene.excitation
@@ -51,17 +50,25 @@ def _excitation_rows(scene: Scene) -> np.ndarray:
     return EX
 
 
-def scene_vector(scene: Scene, Fs: float | None = None, Fd: float | None = None) -> np.ndarray:
-    """The scene's scalars in the kernel's layout (``Fs``, ``Fd`` override the law's)."""
+def scene_vector(scene: Scene, rtol: float) -> np.ndarray:
+    """The scene's scalars in the kernel's layout."""
+    from fdlab.simulation.budget import MAX_STEPS_PER_PERIOD
     from fdlab.simulation.event_driven import grid_step
     from fdlab.simulation.jit import setvalued as k
 
     law = scene.law
     P = np.zeros(k.N_SCENE)
+    if not law.constant_slip:
+        P[k.I_NUMERIC] = 1.0
+        P[k.I_GAMMA], P[k.I_VS], P[k.I_DELTA] = law.gamma, law.vs, law.delta
+        P[k.I_VISC], P[k.I_SCUT] = law.viscous, law._s_cut
+    P[k.I_RTOL] = rtol
+    P[k.I_XS], P[k.I_ES] = scene.v0 / scene.w0, scene.F0 * scene.v0 / scene.w0
+    P[k.I_STEPS] = MAX_STEPS_PER_PERIOD
     m, c = scene.m, scene.damping
     P[k.I_M], P[k.I_K], P[k.I_C] = m, scene.stiffness, c
-    P[k.I_FS] = float(law.static_force) if Fs is None else Fs
-    P[k.I_FD] = float(law.slip_force_at(0.0)) if Fd is None else Fd
+    P[k.I_FS] = float(law.static_force)
+    P[k.I_FD] = float(law.slip_force_at(0.0))
     P[k.I_T], P[k.I_H], P[k.I_XTOL] = scene.period, grid_step(scene), 1e-15 * scene.period
     P[k.I_A0] = scene.excitation.a0
     P[k.I_FREE] = 1.0 if scene.free_mass else 0.0
@@ -81,18 +88,19 @@ def _gauss_legendre() -> np.ndarray:
     return np.vstack([GL_X, GL_W])
 
 
-def _solve(scene: Scene, full0: np.ndarray, guess, tol: float, max_iter: int, use_symmetry: bool):
+def _solve(scene: Scene, full0: np.ndarray, guess, tol: float, max_iter: int, use_symmetry: bool,
+           rtol: float):
     """Run the compiled shooting from ``full0``; (result vector, phase rows) or None."""
     from fdlab.simulation.jit import setvalued as k
 
-    P = scene_vector(scene)
+    P = scene_vector(scene, rtol)
     neutral = scene.position_neutral
     if guess is None:
         zg, has = np.zeros(1 if neutral else 2), False
     else:
         zg, has = (np.array([guess[1]]) if neutral else np.asarray(guess[:2], dtype=float)), True
     direct = has and scene.law.monotone
-    PH = np.empty((3, k.CAP, 6))
+    PH = np.empty((3, k.CAP, k.N_COL))
     R = np.zeros(k.N_RESULT)
     slot = k.solve_level(P, _excitation_rows(scene), scene.excitation.upward_zero_crossings,
                          _gauss_legendre(), PH, np.asarray(full0, dtype=float)[:2].copy(), zg, has,
@@ -102,21 +110,28 @@ def _solve(scene: Scene, full0: np.ndarray, guess, tol: float, max_iter: int, us
     return R, PH[slot, : int(R[k.R_NPH])].copy()
 
 
-def _phases(scene: Scene, rows: np.ndarray) -> list:
+def _phases(scene: Scene, rows: np.ndarray, rtol: float) -> list:
     """The reference's :class:`~fdlab.simulation.phases.Phase` objects of the phase rows
-    (for sampling: the dense output is the reference's own closed form)."""
+    (for sampling: the dense output is the reference's own, the closed form or a DOP853
+    dense output over the phase's span)."""
     from fdlab.simulation.event_driven import grid_step
-    from fdlab.simulation.phases import Phase, closed_form_slip, stick_phase
+    from fdlab.simulation.phases import NumericSlip, Phase, closed_form_slip, stick_phase
 
     piece = 16 * grid_step(scene)
     transient = scene.m / scene.damping if scene.damping else 0.0
     out = []
-    for kind, t0, t1, d, x, v in rows:
+    for kind, t0, t1, d, x, v, e, w, c, expo in rows:
+        t0, t1, x, v, d = float(t0), float(t1), float(x), float(v), int(d)
         if kind == 0.0:
-            out.append(stick_phase(float(t0), float(t1), float(x)))
+            out.append(stick_phase(t0, t1, x))
+        elif scene.law.constant_slip:
+            traj = closed_form_slip(scene, t0, x, v, d)
+            out.append(Phase("slip", t0, t1, d, traj, piece=piece, transient=transient))
         else:
-            traj = closed_form_slip(scene, float(t0), float(x), float(v), int(d))
-            out.append(Phase("slip", float(t0), float(t1), int(d), traj, piece=piece, transient=transient))
+            traj = NumericSlip(scene, t0, x, v, d, rtol)
+            traj.t_end = t1
+            traj.y_end = [float("nan"), 0.0, float(e), float(w), float(c), float(expo)]
+            out.append(Phase("slip", t0, t1, d, traj, piece=piece))
     return out
 
 
@@ -125,14 +140,14 @@ _MESSAGES = {0: "converged", 1: "converged (half-period symmetric shooting)",
 
 
 def periodic_solution(scene: Scene, full0: np.ndarray, guess, tol: float, max_iter: int,
-                      use_symmetry: bool) -> PeriodicSolution | None:
+                      use_symmetry: bool, rtol: float) -> PeriodicSolution | None:
     """The compiled counterpart of ``_finish(scene, *_solve_from(...))`` for a constant
     slip force, or None (then the caller runs the reference)."""
     from fdlab.simulation.jit import setvalued as k
     from fdlab.simulation.periodic import PeriodicSolution
     from fdlab.simulation.trajectory import Trajectory
 
-    out = _solve(scene, full0, guess, tol, max_iter, use_symmetry)
+    out = _solve(scene, full0, guess, tol, max_iter, use_symmetry, rtol)
     if out is None:
         return None
     R, rows = out
@@ -148,24 +163,27 @@ def periodic_solution(scene: Scene, full0: np.ndarray, guess, tol: float, max_it
         residual=float(R[k.R_RES]), iterations=int(R[k.R_IT]), floquet=floquet,
         E_d=float(R[k.R_E]), W_in=float(R[k.R_W]), E_damper=float(R[k.R_C]),
         drift=float(R[k.R_DRIFT]), regime=regime, stick_fraction=frac,
-        method=METHOD_CLOSED_FORM, message=msg,
-        trajectory=Trajectory(_phases(scene, rows), scene.period, mirror),
+        method=scene.law.method_name, message=msg,
+        trajectory=Trajectory(_phases(scene, rows, rtol), scene.period, mirror),
     )
 
 
 def curve_rows(scenes: list[Scene], fr_values: np.ndarray, continuation: bool, tol: float,
-               max_iter: int, use_symmetry: bool) -> dict[str, np.ndarray] | None:
+               max_iter: int, use_symmetry: bool, rtol: float) -> dict[str, np.ndarray] | None:
     """The columns of :func:`fdlab.simulation.curve.energy_curve` for levels of one scene
     family (the same mass, spring, damper and excitation; a constant slip force), all in
     one compiled loop; None where that does not apply, or where the kernel leaves a level
     to the reference (status not OK: it raises its own error there)."""
     from fdlab.normalise import normalised_energy
     from fdlab.simulation.jit import setvalued as k
-    from fdlab.simulation.periodic import ENERGY_TOL_EXACT, START_LIMIT
+    from fdlab.simulation.periodic import START_LIMIT, energy_tolerance
 
-    if not scenes or not all(applies(s) for s in scenes):
+    if not scenes or not applies(scenes[0]):
         return None
     s0 = scenes[0]
+    kind = type(s0.law)
+    if not all(type(s.law) is kind for s in scenes):
+        return None
     exc0 = s0.excitation
     for s in scenes:
         if (s.m, s.k, s.c) != (s0.m, s0.k, s0.c) or not (
@@ -173,15 +191,16 @@ def curve_rows(scenes: list[Scene], fr_values: np.ndarray, continuation: bool, t
                                          and np.array_equal(s.excitation.cos, exc0.cos)
                                          and np.array_equal(s.excitation.sin, exc0.sin))):
             return None
-    P0 = scene_vector(s0)
-    PS = np.repeat(P0[None, :], len(scenes), axis=0)
-    PS[:, k.I_FS] = [float(s.law.static_force) for s in scenes]
-    PS[:, k.I_FD] = [float(s.law.slip_force_at(0.0)) for s in scenes]
+    PS = np.array([scene_vector(s, rtol) for s in scenes]) if not s0.law.constant_slip else None
+    if PS is None:  # one scene vector, the friction forces per level
+        PS = np.repeat(scene_vector(s0, rtol)[None, :], len(scenes), axis=0)
+        PS[:, k.I_FS] = [float(s.law.static_force) for s in scenes]
+        PS[:, k.I_FD] = [float(s.law.slip_force_at(0.0)) for s in scenes]
     monotone = np.array([bool(s.law.monotone) for s in scenes])
     RS = np.zeros((len(scenes), k.N_RESULT))
     fr = np.asarray(fr_values, dtype=float)
     k.solve_curve(PS, _excitation_rows(s0), exc0.upward_zero_crossings, _gauss_legendre(), fr,
-                  monotone, continuation, use_symmetry, tol, max_iter, ENERGY_TOL_EXACT,
+                  monotone, continuation, use_symmetry, tol, max_iter, energy_tolerance(s0, rtol),
                   START_LIMIT, RS)
     if np.any(RS[:, k.R_STATUS] != k.OK):
         return None
@@ -197,5 +216,5 @@ def curve_rows(scenes: list[Scene], fr_values: np.ndarray, continuation: bool, t
     cols["e_d"] = np.where(cols["converged"], normalised_energy(RS[:, k.R_E], s0.m, s0.w0, F0), np.nan)
     ref = np.maximum(np.abs(cols["W_in"]), 1e-3 * F0 * s0.v0 * s0.period)
     cols["energy_mismatch"] = (cols["W_in"] - cols["E_d"] - cols["E_damper"]) / ref
-    cols["method"] = np.full(len(scenes), METHOD_CLOSED_FORM, dtype=object)
+    cols["method"] = np.full(len(scenes), s0.law.method_name, dtype=object)
     return cols

@@ -31,21 +31,36 @@ import math
 
 import numpy as np
 from numba import njit
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+# DOP853 of scipy.integrate.solve_ivp (Hairer's tableau, scipy's step control)
+DOP_N = _dop.N_STAGES
+DOP_A = np.ascontiguousarray(_dop.A[:DOP_N, :DOP_N])
+DOP_B = np.ascontiguousarray(_dop.B)
+DOP_C = np.ascontiguousarray(_dop.C[:DOP_N])
+DOP_E3 = np.ascontiguousarray(_dop.E3)
+DOP_E5 = np.ascontiguousarray(_dop.E5)
+DOP_SAFETY, DOP_MIN_FACTOR, DOP_MAX_FACTOR = 0.9, 0.2, 10.0
+DOP_ORDER = 7  # the error estimator's order
 
 # scene scalars
 I_M, I_K, I_C, I_FS, I_FD, I_T, I_H, I_XTOL, I_A0, I_FREE = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
 I_V0, I_W0, I_KK, I_CC, I_MU, I_Q2, I_NEUTRAL, I_TRANSIENT, I_HALFWAVE = 10, 11, 12, 13, 14, 15, 16, 17, 18
 I_F0 = 19
-N_SCENE = 20
+# numerical slip (Stribeck): the slip force g(|v|) + visc |v| and DOP853's settings
+I_NUMERIC, I_GAMMA, I_VS, I_DELTA, I_VISC, I_SCUT, I_RTOL, I_XS, I_ES = 20, 21, 22, 23, 24, 25, 26, 27, 28
+I_STEPS = 29  # the DOP853 step budget per period
+N_SCENE = 30
 
 #: phases kept per period map (MAX_PHASES_PER_PERIOD = 2000, one stick and one slip each)
 MAX_PHASES = 2000
 CAP = 2 * MAX_PHASES + 4
-# phase record columns
-C_KIND, C_T0, C_T1, C_DIR, C_X, C_V = 0, 1, 2, 3, 4, 5
+# phase record columns (energies and variational exponent: numerical slip phases only)
+C_KIND, C_T0, C_T1, C_DIR, C_X, C_V, C_E, C_W, C_CE, C_EXPO = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
+N_COL = 10
 
 # status codes
-OK, ERR_PHASES, ERR_NONFINITE = 0, 1, 2
+OK, ERR_PHASES, ERR_NONFINITE, ERR_STIFF = 0, 1, 2, 3
 # message codes
 MSG_CONVERGED, MSG_HALF, MSG_NONFINITE, MSG_NOCONV = 0, 1, 2, 3
 
@@ -206,6 +221,8 @@ def traj_acceleration(P, EX, TR, t):
 def g_at(code, P, EX, TR, s, t):
     if code == 0:
         return TR[0] - abs(force_at(P, EX, t) - TR[1])
+    if code == 2:
+        return _g_numeric(P, EX, TR, s, t)
     return s * traj_velocity(P, EX, TR, t)
 
 
@@ -213,6 +230,8 @@ def g_at(code, P, EX, TR, s, t):
 def dg_at(code, P, EX, TR, s, t):
     if code == 0:
         return -math.copysign(1.0, force_at(P, EX, t) - TR[1]) * dforce_at(P, EX, t)
+    if code == 2:
+        return _dg_numeric(P, EX, TR, s, t)
     return s * traj_acceleration(P, EX, TR, t)
 
 
@@ -396,6 +415,370 @@ def first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs):
     return False, t1
 
 
+
+# --------------------------------------------------------------------------- numerical slip
+# :class:`fdlab.simulation.phases.NumericSlip`: the scaled state
+# [x/X, v/V, E_friction/E, W_input/E, E_damper/E, exponent], DOP853 step by step until
+# s v <= 0 at a step's end, then the crossing by bracketed Newton on re-integrations
+# from the last step (event code 2: TR[0] = t_prev, TR[1:7] = physical state there,
+# TR[7] = step budget, TR[8] = error flag, TR[9] = t and TR[10:16] = state of the
+# last re-integration, for the derivative at the same instant).
+
+
+@njit(cache=True)
+def stribeck_at(P, speed):
+    """``g(speed)`` of Eq. 16 and its slope (:class:`fdlab.friction.laws._StribeckCurve`)."""
+    Fs, gamma, vs, delta = P[I_FS], P[I_GAMMA], P[I_VS], P[I_DELTA]
+    sn = speed / vs
+    if sn >= P[I_SCUT]:
+        return Fs * gamma, 0.0
+    if delta == 1.0:
+        e = math.exp(-sn)
+        return Fs * (gamma + (1.0 - gamma) * e), -Fs * (1.0 - gamma) * e / vs
+    e = math.exp(-(sn**delta))
+    g = Fs * (gamma + (1.0 - gamma) * e)
+    if sn > 0:
+        return g, -Fs * (1.0 - gamma) * delta * sn ** (delta - 1.0) * e / vs
+    return g, 0.0
+
+
+@njit(cache=True)
+def slip_rhs(P, EX, s, t, y, out):
+    """:func:`fdlab.simulation.phases._slip_rhs` (scaled)."""
+    X, V, E = P[I_XS], P[I_V0], P[I_ES]
+    m, k, c, visc = P[I_M], P[I_K], P[I_C], P[I_VISC]
+    v = y[1] * V
+    F = force_at(P, EX, t)
+    if P[I_DELTA] == 1.0:  # the reference's exponential fast path
+        Fd = P[I_FS] * P[I_GAMMA]
+        dF = P[I_FS] * (1.0 - P[I_GAMMA])
+        inv_vs = 1.0 / P[I_VS]
+        if s * v >= 0:
+            speed = v if v >= 0 else -v
+            e = dF * math.exp(-speed * inv_vs)
+            fr = s * (Fd + e + visc * speed)
+            expo = c + visc - e * inv_vs
+        else:
+            fr = s * P[I_FS] + visc * v
+            expo = c + visc - dF * inv_vs
+    else:
+        speed = v if v >= 0 else -v
+        if s * v >= 0:
+            g, _ = stribeck_at(P, speed)
+            fr = s * (g + visc * speed)
+        else:
+            g0, _ = stribeck_at(P, 0.0)
+            fr = s * g0 + visc * v
+        _, dg = stribeck_at(P, speed)
+        expo = c + dg + visc
+    out[0] = v / X
+    out[1] = (F - c * v - k * X * y[0] - fr) / (m * V)
+    out[2] = fr * v / E
+    out[3] = F * v / E
+    out[4] = c * v * v / E
+    out[5] = expo
+
+
+@njit(cache=True)
+def _rms(a, scale):
+    acc = 0.0
+    for i in range(a.size):
+        q = a[i] / scale[i]
+        acc += q * q
+    return math.sqrt(acc / a.size)
+
+
+@njit(cache=True)
+def dop_first_step(P, EX, s, t0, y0, f0, t_bound, rtol, atol):
+    """``scipy.integrate._ivp.common.select_initial_step`` for DOP853."""
+    n = y0.size
+    interval = abs(t_bound - t0)
+    if interval == 0.0:
+        return 0.0
+    scale = np.empty(n)
+    for i in range(n):
+        scale[i] = atol + abs(y0[i]) * rtol
+    d0 = _rms(y0, scale)
+    d1 = _rms(f0, scale)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, interval)
+    direction = 1.0 if t_bound > t0 else -1.0
+    y1 = np.empty(n)
+    for i in range(n):
+        y1[i] = y0[i] + h0 * direction * f0[i]
+    f1 = np.empty(n)
+    slip_rhs(P, EX, s, t0 + h0 * direction, y1, f1)
+    for i in range(n):
+        y1[i] = f1[i] - f0[i]
+    d2 = _rms(y1, scale) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / (DOP_ORDER + 1))
+    return min(100 * h0, h1, interval)
+
+
+@njit(cache=True)
+def dop_step(P, EX, s, t, y, f, h, K, y_new, f_new, ytmp):
+    """One DOP853 step (``scipy.integrate._ivp.rk.rk_step``): the error norm of
+    ``DOP853._estimate_error_norm`` without the scale (returned: err5 and err3 per
+    component in ``K[DOP_N + 1]``, ``K[DOP_N + 2]``)."""
+    n = y.size
+    for i in range(n):
+        K[0, i] = f[i]
+    for st in range(1, DOP_N):
+        for i in range(n):
+            acc = 0.0
+            for j in range(st):
+                acc += K[j, i] * DOP_A[st, j]
+            ytmp[i] = y[i] + acc * h
+        slip_rhs(P, EX, s, t + DOP_C[st] * h, ytmp, K[st])
+    for i in range(n):
+        acc = 0.0
+        for j in range(DOP_N):
+            acc += K[j, i] * DOP_B[j]
+        y_new[i] = y[i] + h * acc
+    slip_rhs(P, EX, s, t + h, y_new, f_new)
+    for i in range(n):
+        K[DOP_N, i] = f_new[i]
+    for i in range(n):
+        e5 = 0.0
+        e3 = 0.0
+        for j in range(DOP_N + 1):
+            e5 += K[j, i] * DOP_E5[j]
+            e3 += K[j, i] * DOP_E3[j]
+        K[DOP_N + 1, i] = e5
+        K[DOP_N + 2, i] = e3
+
+
+@njit(cache=True)
+def dop_run(P, EX, s, t0, y0, t1, rtol, atol, stop, max_steps, y_out, t_prev, y_prev):
+    """Integrate the scaled slip state from ``t0`` to ``t1`` by DOP853 as
+    ``solve_ivp(method="DOP853")`` steps; with ``stop``, until a step ends with
+    ``s v <= 0`` (after ``t0``). Returns (status, t reached, steps, stopped); ``y_out`` the
+    state there, ``t_prev[0]``/``y_prev`` the step before (``t0``/``y0`` for one step).
+    Steps are counted as the reference's solout calls (the start point included)."""
+    n = y0.size
+    K = np.empty((DOP_N + 3, n))
+    y = y0.copy()
+    f = np.empty(n)
+    y_new = np.empty(n)
+    f_new = np.empty(n)
+    ytmp = np.empty(n)
+    slip_rhs(P, EX, s, t0, y, f)
+    t = t0
+    t_prev[0] = t0
+    y_prev[:] = y0
+    steps = 1
+    if t1 == t0:
+        y_out[:] = y
+        return OK, t, steps, False
+    h_abs = dop_first_step(P, EX, s, t0, y, f, t1, rtol, atol)
+    exponent = -1.0 / (DOP_ORDER + 1)
+    while True:
+        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs < min_step:
+            h_abs = min_step
+        accepted = False
+        rejected = False
+        while not accepted:
+            if h_abs < min_step:
+                y_out[:] = y
+                return ERR_STIFF, t, steps, False
+            t_new = t + h_abs
+            if t_new - t1 > 0:
+                t_new = t1
+            h = t_new - t
+            h_abs = abs(h)
+            dop_step(P, EX, s, t, y, f, h, K, y_new, f_new, ytmp)
+            e5n = 0.0
+            e3n = 0.0
+            for i in range(n):
+                sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+                a = K[DOP_N + 1, i] / sc
+                b = K[DOP_N + 2, i] / sc
+                e5n += a * a
+                e3n += b * b
+            if e5n == 0 and e3n == 0:
+                err = 0.0
+            else:
+                err = h_abs * e5n / math.sqrt((e5n + 0.01 * e3n) * n)
+            if err < 1:
+                if err == 0:
+                    factor = DOP_MAX_FACTOR
+                else:
+                    factor = min(DOP_MAX_FACTOR, DOP_SAFETY * err**exponent)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                accepted = True
+            elif err != err:  # NaN: the state overflowed
+                y_out[:] = y_new
+                return ERR_NONFINITE, t, steps, False
+            else:
+                h_abs *= max(DOP_MIN_FACTOR, DOP_SAFETY * err**exponent)
+                rejected = True
+        t_prev[0] = t
+        y_prev[:] = y
+        t = t_new
+        for i in range(n):
+            y[i] = y_new[i]
+            f[i] = f_new[i]
+        steps += 1
+        if stop and s * y[1] <= 0:
+            y_out[:] = y
+            return OK, t, steps, True
+        if steps > max_steps:
+            y_out[:] = y
+            return ERR_STIFF, t, steps, False
+        if t == t1:
+            y_out[:] = y
+            return OK, t, steps, False
+
+
+@njit(cache=True)
+def _scaled(P, y, out):
+    out[0], out[1] = y[0] / P[I_XS], y[1] / P[I_V0]
+    out[2], out[3], out[4] = y[2] / P[I_ES], y[3] / P[I_ES], y[4] / P[I_ES]
+    out[5] = y[5]
+
+
+@njit(cache=True)
+def _physical(P, y, out):
+    out[0], out[1] = y[0] * P[I_XS], y[1] * P[I_V0]
+    out[2], out[3], out[4] = y[2] * P[I_ES], y[3] * P[I_ES], y[4] * P[I_ES]
+    out[5] = y[5]
+
+
+@njit(cache=True)
+def state_from(P, EX, s, t_a, y_a, t_b, max_steps, out):
+    """The physical slip state at ``t_b`` from ``y_a`` at ``t_a`` (a fresh DOP853 run,
+    as the reference's ``NumericSlip._state_from``); returns the status."""
+    if t_b == t_a:
+        out[:] = y_a
+        return OK
+    ya = np.empty(6)
+    _scaled(P, y_a, ya)
+    yb = np.empty(6)
+    tp = np.empty(1)
+    yp = np.empty(6)
+    st, _, _, _ = dop_run(P, EX, s, t_a, ya, t_b, P[I_RTOL], P[I_RTOL], False, max_steps, yb, tp, yp)
+    _physical(P, yb, out)
+    return st
+
+
+@njit(cache=True)
+def slip_dv_dt(P, EX, s, t, y):
+    """Physical dv/dt of the physical slip state ``y``."""
+    ys = np.empty(6)
+    _scaled(P, y, ys)
+    out = np.empty(6)
+    slip_rhs(P, EX, s, t, ys, out)
+    return out[1] * P[I_V0]
+
+
+@njit(cache=True)
+def _g_numeric(P, EX, TR, s, t):
+    y = np.empty(6)
+    st = state_from(P, EX, s, TR[0], TR[1:7], t, int(TR[7]), y)
+    if st != OK:
+        TR[8] = st
+    TR[9] = t
+    TR[10:16] = y
+    return s * y[1]
+
+
+@njit(cache=True)
+def _dg_numeric(P, EX, TR, s, t):
+    if TR[9] != t:
+        _g_numeric(P, EX, TR, s, t)
+    return s * slip_dv_dt(P, EX, s, t, TR[10:16])
+
+
+@njit(cache=True)
+def hermite_root(g0, d0, g1, d1):
+    """:func:`fdlab.simulation.phases._hermite_root`."""
+    u = g0 / (g0 - g1)
+    for _ in range(8):
+        h00, h10 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u
+        h01, h11 = -2 * u**3 + 3 * u**2, u**3 - u**2
+        p = h00 * g0 + h10 * d0 + h01 * g1 + h11 * d1
+        dp = ((6 * u**2 - 6 * u) * g0 + (3 * u**2 - 4 * u + 1) * d0 + (6 * u - 6 * u**2) * g1
+              + (3 * u**2 - 2 * u) * d1)
+        if dp == 0:
+            break
+        u_new = u - p / dp
+        if not 0.0 < u_new < 1.0:
+            break
+        if abs(u_new - u) < 1e-15:
+            u = u_new
+            break
+        u = u_new
+    return min(max(u, 1e-12), 1 - 1e-12)
+
+
+@njit(cache=True)
+def numeric_slip(P, EX, s, t0, x0, v0, t_end, max_steps, xtol, y_end):
+    """:meth:`fdlab.simulation.phases.NumericSlip.run`: (status, stopped, t_end, steps);
+    the physical end state (energies and exponent of the phase) in ``y_end``."""
+    max_steps = max(int(max_steps), 1)
+    rtol = P[I_RTOL]
+    y0p = np.array([x0, v0, 0.0, 0.0, 0.0, 0.0])
+    y0 = np.empty(6)
+    _scaled(P, y0p, y0)
+    ys = np.empty(6)
+    tp = np.empty(1)
+    yp = np.empty(6)
+    st, t_last, steps, crossed = dop_run(P, EX, s, t0, y0, t_end, rtol, rtol, True, max_steps, ys, tp, yp)
+    if st != OK:
+        return st, False, t0, steps
+    if not crossed:
+        _physical(P, ys, y_end)
+        return OK, False, t_end, steps
+    y_last = np.empty(6)
+    _physical(P, ys, y_last)
+    t_prev = tp[0]
+    y_prev = np.empty(6)
+    _physical(P, yp, y_prev)
+    if t_prev == t0:
+        # the first step crossed: a point after t0 still moving in the direction s
+        found = False
+        for kk in range(1, 60):
+            tk = t0 + (t_last - t0) * 2.0 ** (-kk)
+            if tk <= t0:
+                break
+            yk = np.empty(6)
+            st = state_from(P, EX, s, t0, y0p, tk, max_steps, yk)
+            if st != OK:
+                return st, False, t0, steps
+            if s * yk[1] > 0:
+                t_prev = tk
+                y_prev[:] = yk
+                found = True
+                break
+        if not found:  # no motion away from v = 0 at all
+            y_end[:] = y0p
+            return OK, True, t0, steps
+    TR = np.zeros(16)
+    TR[0] = t_prev
+    TR[1:7] = y_prev
+    TR[7] = max_steps
+    TR[9] = np.nan
+    h = t_last - t_prev
+    start = hermite_root(s * y_prev[1], s * slip_dv_dt(P, EX, s, t_prev, y_prev) * h,
+                         s * y_last[1], s * slip_dv_dt(P, EX, s, t_last, y_last) * h)
+    tc = newton_bracketed(2, P, EX, TR, s, t_prev, t_last, xtol, t_prev + h * start, True)
+    if TR[8] != 0.0:
+        return int(TR[8]), False, t0, steps
+    if TR[9] != tc:
+        _g_numeric(P, EX, TR, s, tc)
+        if TR[8] != 0.0:
+            return int(TR[8]), False, t0, steps
+    y_end[:] = TR[10:16]
+    y_end[1] = 0.0
+    return OK, True, tc, steps
+
+
 # --------------------------------------------------------------------------- period map
 
 
@@ -414,9 +797,13 @@ def integrate(P, EX, PH, NPH, slot, t0, x0, v0, t1):
     """:func:`fdlab.simulation.event_driven.integrate` (keep=True, with the sensitivity
     ``dv1/dv0`` for scenes without spring): (status, x1, v1, sens, sens_defined).
     The phases go to ``PH[slot]``, their number to ``NPH[slot]``."""
-    TR = np.empty(8)
+    TR = np.empty(16)
     ts = np.empty(130)
     gs = np.empty(130)
+    YN = np.empty(6)
+    numeric = P[I_NUMERIC] != 0.0
+    # the DOP853 step budget of the numerical slip phases over [t0, t1]
+    steps_left = int(P[I_STEPS] * max(1.0, (t1 - t0) / P[I_T]))
     k, Fs, Fd, m, c = P[I_K], P[I_FS], P[I_FD], P[I_M], P[I_C]
     h, xtol, T = P[I_H], P[I_XTOL], P[I_T]
     neutral = P[I_NEUTRAL] != 0.0
@@ -459,11 +846,28 @@ def integrate(P, EX, PH, NPH, slot, t0, x0, v0, t1):
             direction = 1.0 if applied > 0 else -1.0
         else:
             direction = 1.0 if v > 0 else -1.0
-        traj_init(P, EX, TR, t, x, v, direction * Fd)
-        found, tc = first_nonpositive(1, P, EX, TR, direction, t, t1, h, xtol, ts, gs)
-        t_end = tc if found else t1
-        x1, v1 = traj_state(P, EX, TR, t_end)
-        _record(PH, slot, nph, 1.0, t, t_end, direction, x, v)
+        if numeric:
+            if steps_left <= 0:
+                NPH[slot] = nph
+                return ERR_STIFF, x, v, sens, sens_ok
+            st, found, t_end, steps = numeric_slip(P, EX, direction, t, x, v, t1, steps_left, xtol, YN)
+            if st != OK:
+                NPH[slot] = nph
+                return st, x, v, sens, sens_ok
+            steps_left -= steps
+            _record(PH, slot, nph, 1.0, t, t_end, direction, x, v)
+            PH[slot, nph, C_E], PH[slot, nph, C_W], PH[slot, nph, C_CE] = YN[2], YN[3], YN[4]
+            PH[slot, nph, C_EXPO] = YN[5]
+            x1, v1 = YN[0], YN[1]
+            expo = YN[5]
+        else:
+            traj_init(P, EX, TR, t, x, v, direction * Fd)
+            found, t_end = first_nonpositive(1, P, EX, TR, direction, t, t1, h, xtol, ts, gs)
+            if not found:
+                t_end = t1
+            x1, v1 = traj_state(P, EX, TR, t_end)
+            _record(PH, slot, nph, 1.0, t, t_end, direction, x, v)
+            expo = c * (t_end - t)
         nph += 1
         x = x1
         v = 0.0 if found else v1
@@ -471,7 +875,7 @@ def integrate(P, EX, PH, NPH, slot, t0, x0, v0, t1):
             NPH[slot] = nph
             return ERR_NONFINITE, x, v, sens, sens_ok
         if neutral and sens_ok and sens != 0.0:
-            sens *= math.exp(-(c * (t_end - t)) / m)
+            sens *= math.exp(-expo / m)
         t = t_end
     NPH[slot] = nph
     return OK, x, v, sens, sens_ok
@@ -767,7 +1171,7 @@ def _gl_pieces(P, t_start, t_end):
 @njit(cache=True)
 def energies(P, EX, GL, PH, slot, nph):
     """E_d, W_in and E_damper of the phases (:func:`fdlab.simulation.periodic._phase_energies`)."""
-    TR = np.empty(8)
+    TR = np.empty(16)
     E = W = C = 0.0
     Fd, c = P[I_FD], P[I_C]
     for i in range(nph):
@@ -775,6 +1179,11 @@ def energies(P, EX, GL, PH, slot, nph):
             continue
         t0, t1 = PH[slot, i, C_T0], PH[slot, i, C_T1]
         if t1 - t0 <= 0:
+            continue
+        if P[I_NUMERIC] != 0.0:  # integrated with the phase
+            E += PH[slot, i, C_E]
+            W += PH[slot, i, C_W]
+            C += PH[slot, i, C_CE]
             continue
         d = PH[slot, i, C_DIR]
         traj_init(P, EX, TR, t0, PH[slot, i, C_X], PH[slot, i, C_V], d * Fd)
@@ -897,7 +1306,7 @@ def solve_curve(PS, EX, TF, GL, fr, monotone, continuation, use_symmetry, tol, m
     ``PS[i]`` the scene scalars at level ``fr[i]``, rows ``RS[i]`` the results. With
     ``continuation`` and a ``monotone`` law Newton starts from the state extrapolated
     from the preceding continuous-sliding levels (as the reference does)."""
-    PH = np.empty((3, CAP, 6))
+    PH = np.empty((3, CAP, N_COL))
     full0 = np.zeros(2)
     run_f = np.empty(3)
     run_z = np.empty((3, 2))
