@@ -30,7 +30,6 @@ A scene file is TOML::
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 

@@ -73,9 +73,68 @@ BASELINE = {
 REFERENCE = Tolerances(rtol=1e-13, atol=1e-15, steady=1e-11, max_step_vs=10.0, max_periods=50000)
 
 
+class _Phases:
+    """The user's phase loop: ``solve_ivp`` (DOP853) slip by slip with a terminal event at
+    ``v = 0``, a stick check there (``|F_ex| <= Fs``: stick until ``|F_ex|`` reaches
+    ``Fs``, located by a second event); the friction energy integrated as a state."""
+
+    def __init__(self, Fs: float, slip_force: Callable[[float], float], tol: Tolerances,
+                 vs: float | None):
+        self.Fs, self.tol = Fs, tol
+        self.max_step = math.inf if tol.max_step_vs is None or vs is None else tol.max_step_vs * M * vs / F0
+
+        def breakaway(t, y):  # |F_ex| reaches Fs
+            return abs(self.force(t)) - Fs
+
+        breakaway.terminal, breakaway.direction = True, 1.0
+        self.breakaway = breakaway
+
+        def slip_rhs(s):
+            def rhs(t, y):
+                fr = s * slip_force(abs(y[0]))
+                return [(self.force(t) - fr) / M, fr * y[0]]
+
+            def stop(t, y):
+                return y[0]
+
+            stop.terminal, stop.direction = True, -s
+            return rhs, stop
+
+        self.slips = {1.0: slip_rhs(1.0), -1.0: slip_rhs(-1.0)}
+
+    @staticmethod
+    def force(t: float) -> float:
+        return F0 * math.sin(W0 * t)
+
+    def run(self, t: float, t_end: float, v: float, energy: float) -> tuple[float, float]:
+        """(v, friction energy) at ``t_end`` from ``v`` at ``t``."""
+        tol = self.tol
+        while t < t_end:
+            if v == 0.0:
+                if abs(self.force(t)) <= self.Fs:  # stick check
+                    # a zero right-hand side lets the step grow: cap it so that the window
+                    # where |F_ex| > Fs (2 arccos(Fs/F0)/w0, 0.2 s at f_r = 0.995) is not skipped
+                    sol = solve_ivp(lambda t, y: [0.0], (t, t_end), [0.0], events=self.breakaway,
+                                    max_step=PERIOD / 100)
+                    if sol.status != 1:
+                        return 0.0, energy
+                    t = float(sol.t_events[0][0])
+                s = 1.0 if self.force(t) > 0 else -1.0
+            else:
+                s = 1.0 if v > 0 else -1.0
+            rhs, stop = self.slips[s]
+            sol = solve_ivp(rhs, (t, t_end), [v, energy], method="DOP853", events=stop,
+                            rtol=tol.rtol, atol=tol.atol, max_step=self.max_step)
+            t, v, energy = float(sol.t[-1]), float(sol.y[0, -1]), float(sol.y[1, -1])
+            if sol.status == 1:
+                v = 0.0
+        return v, energy
+
+
 def baseline_ed(Fs: float, slip_force: Callable[[float], float], tol: Tolerances,
                 vs: float | None = None) -> tuple[float, int]:
-    """e_d of the periodic solution reached from rest, the straightforward way.
+    """e_d of the periodic solution reached from rest, the straightforward way: the
+    phase loop (:class:`_Phases`) period after period until e_d settles.
 
     Parameters
     ----------
@@ -93,57 +152,54 @@ def baseline_ed(Fs: float, slip_force: Callable[[float], float], tol: Tolerances
     (float, int)
         e_d of the last period and the number of periods run.
     """
-
-    def force(t: float) -> float:
-        return F0 * math.sin(W0 * t)
-
-    def rest(t, y):
-        return [0.0]
-
-    def breakaway(t, y):  # |F_ex| reaches Fs
-        return abs(force(t)) - Fs
-
-    breakaway.terminal, breakaway.direction = True, 1.0
-
-    def slip_rhs(s):
-        def rhs(t, y):
-            fr = s * slip_force(abs(y[0]))
-            return [(force(t) - fr) / M, fr * y[0]]
-
-        def stop(t, y):
-            return y[0]
-
-        stop.terminal, stop.direction = True, -s
-        return rhs, stop
-
-    slips = {1.0: slip_rhs(1.0), -1.0: slip_rhs(-1.0)}
-    max_step = math.inf if tol.max_step_vs is None or vs is None else tol.max_step_vs * M * vs / F0
-    t, v = 0.0, 0.0
+    loop = _Phases(Fs, slip_force, tol, vs)
+    v = 0.0
     previous = math.nan
     for k in range(tol.max_periods):
-        t_end = (k + 1) * PERIOD
-        energy = 0.0
-        while t < t_end:
-            if v == 0.0:
-                if abs(force(t)) <= Fs:  # stick check
-                    # a zero right-hand side lets the step grow: cap it so that the window
-                    # where |F_ex| > Fs (2 arccos(Fs/F0)/w0, 0.2 s at f_r = 0.995) is not skipped
-                    sol = solve_ivp(rest, (t, t_end), [0.0], events=breakaway, max_step=PERIOD / 100)
-                    t = float(sol.t_events[0][0]) if sol.status == 1 else t_end
-                    if sol.status != 1:
-                        break
-                s = 1.0 if force(t) > 0 else -1.0
-            rhs, stop = slips[s]
-            sol = solve_ivp(rhs, (t, t_end), [v, energy], method="DOP853", events=stop,
-                            rtol=tol.rtol, atol=tol.atol, max_step=max_step)
-            t, v, energy = float(sol.t[-1]), float(sol.y[0, -1]), float(sol.y[1, -1])
-            if sol.status == 1:
-                v = 0.0
+        v, energy = loop.run(k * PERIOD, (k + 1) * PERIOD, v, 0.0)
         e_d = M * W0**2 * energy / F0**2  # Eq. 10
         if k >= 2 and abs(e_d - previous) < tol.steady:
             return e_d, k + 1
         previous = e_d
     raise RuntimeError(f"baseline: no steady state after {tol.max_periods} periods (Fs = {Fs})")
+
+
+#: shooting baseline: stop when |G(v) - v| <= SHOOT_TOL v0 on the half-period map
+SHOOT_TOL = 1e-11
+
+
+def shooting_ed(Fs: float, slip_force: Callable[[float], float], tol: Tolerances,
+                vs: float | None = None) -> tuple[float, int]:
+    """e_d by shooting, what a competent user writes: the half-period map
+    ``G(v) = -v(T/2)`` from ``v(0) = v`` (the phase loop of :class:`_Phases`; the laws are
+    odd and the force half-wave symmetric), its fixed point by the secant method from
+    rest (``v = 0`` and ``G(0)``), ``e_d`` twice the half period's friction energy.
+    Returns (e_d, half-period maps run)."""
+    loop = _Phases(Fs, slip_force, tol, vs)
+
+    def G(v):
+        v1, energy = loop.run(0.0, 0.5 * PERIOD, v, 0.0)
+        return -v1, energy
+
+    va = 0.0
+    ga, ea = G(va)
+    ra = ga - va
+    if abs(ra) <= SHOOT_TOL * F0 / (M * W0):
+        return 2 * M * W0**2 * ea / F0**2, 1
+    vb = ga
+    gb, eb = G(vb)
+    rb = gb - vb
+    n = 2
+    while abs(rb) > SHOOT_TOL * F0 / (M * W0):
+        if n > 60:
+            raise RuntimeError(f"shooting baseline: no convergence (Fs = {Fs})")
+        vc = vb - rb * (vb - va) / (rb - ra) if rb != ra else gb
+        va, ra = vb, rb
+        vb = vc
+        gb, eb = G(vb)
+        rb = gb - vb
+        n += 1
+    return 2 * M * W0**2 * eb / F0**2, n
 
 
 # --------------------------------------------------------------------------- cases
@@ -179,14 +235,17 @@ def make_cases(n_fig2: int, n_fig4: int, vs_list: list[float]) -> list[Case]:
     return cases
 
 
-def run_baseline(case: Case, tol: Tolerances) -> tuple[np.ndarray, float, int]:
+def run_baseline(case: Case, tol: Tolerances, method=None) -> tuple[np.ndarray, float, int]:
+    """The baseline on the case's levels: ``method`` :func:`baseline_ed` (run from rest,
+    the default) or :func:`shooting_ed`."""
+    method = baseline_ed if method is None else method
     out = np.empty(case.fr.size)
     periods = 0
     t0 = _clock()
     for i, f in enumerate(case.fr):
         Fs = f * F0
         g = coulomb_force(Fs) if case.law == "coulomb" else stribeck_force(Fs, **case.params)
-        out[i], n = baseline_ed(Fs, g, tol, case.params.get("vs"))
+        out[i], n = method(Fs, g, tol, case.params.get("vs"))
         periods += n
     return out, _clock() - t0, periods
 
@@ -260,10 +319,13 @@ def run_curve(case: Case, compiled: bool) -> tuple[np.ndarray, float, bool]:
     return table["e_d"].to_numpy(dtype=float), dt, bool(table["converged"].all())
 
 
-def compiled_report(cases: list[Case], repeat: int) -> None:
-    """Compiled kernels against the pure-Python reference (issue 13 targets)."""
+def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> None:
+    """Compiled kernels against the pure-Python reference (issue 13 targets), and both
+    baselines (run from rest; shooting on the half-period map) per level on
+    ``baseline_levels`` of the case's levels (the baselines take seconds per level)."""
     print(f"{'case':<28} {'n':>5} {'reference s':>12} {'compiled s':>11} {'ratio':>7} "
           f"{'err ref':>9} {'err comp':>9} {'|comp-ref|':>10}")
+    per_level = []
     for case in cases:
         ref_vals, name = reference(case)
         run_curve(case, True)  # load (or compile) the kernels outside the timing
@@ -277,6 +339,24 @@ def compiled_report(cases: list[Case], repeat: int) -> None:
               f"{np.max(np.abs(e_ref - ref_vals)):>9.1e} {np.max(np.abs(e_jit - ref_vals)):>9.1e} "
               f"{np.max(np.abs(e_jit - e_ref)):>10.1e}  (converged: {ok_ref and ok_jit}; error against {name})",
               flush=True)
+        if baseline_levels:
+            sub = Case(case.name, case.law, case.params,
+                       case.fr[np.linspace(0, case.fr.size - 1, min(baseline_levels, case.fr.size)).astype(int)],
+                       case.bound)
+            tol = BASELINE["fig2" if case.law == "coulomb" else "fig4a"]
+            sub_ref = reference(sub)[0]
+            _, t_run, _ = run_baseline(sub, tol)
+            e_sh, t_sh, _ = run_baseline(sub, tol, shooting_ed)
+            per_level.append((case.name, sub.fr.size, t_run / sub.fr.size, t_sh / sub.fr.size,
+                              float(np.max(np.abs(e_sh - sub_ref))), t_ref / case.fr.size,
+                              t_jit / case.fr.size))
+    if per_level:
+        print()
+        print(f"{'per level (s)':<28} {'n':>5} {'run-from-rest':>14} {'shooting':>10} {'err shoot':>10} "
+              f"{'reference':>10} {'compiled':>10} {'rest/comp':>10} {'shoot/comp':>10}")
+        for name, n, tr, ts, es, tref, tj in per_level:
+            print(f"{name:<28} {n:>5} {tr:>14.4f} {ts:>10.4f} {es:>10.1e} {tref:>10.2e} {tj:>10.2e} "
+                  f"{tr / tj:>10.0f} {ts / tj:>10.0f}")
 
 
 def reference(case: Case) -> tuple[np.ndarray, str]:
@@ -300,15 +380,26 @@ def main(argv: list[str] | None = None) -> int:
                     help="runs of each side, interleaved; the quickest of each is reported "
                          "(the same for both sides; default 3)")
     ap.add_argument("--compiled", action="store_true",
-                    help="compiled kernels against the pure-Python reference only (energy_curve "
-                         "in process; Coulomb 2000 levels unless --levels)")
+                    help="compiled kernels against the pure-Python reference (energy_curve in "
+                         "process; Coulomb 2000 levels and the fig4a set, unless --levels), and "
+                         "both baselines per level")
+    ap.add_argument("--baseline-levels", type=int, default=10,
+                    help="with --compiled: levels (spread over each case) on which both baselines "
+                         "run, for their per-level time (default 10; 0: none)")
     args = ap.parse_args(argv)
     global _clock
     _clock = _CLOCK[args.clock]
     print(f"times: {args.clock} seconds", file=sys.stderr)
+    n2 = args.levels or 200
+    n4 = args.levels or 100
     if args.compiled:
         cases = [Case("coulomb e_d curve", "coulomb", {}, levels(args.levels or 2000), 1e-12)]
-        compiled_report(cases, args.repeat)
+        cases += [Case(c.name, c.law, c.params, c.fr, 1e-9) for c in make_cases(n2, n4, args.vs)[1:]]
+        if args.only == "fig2":
+            cases = cases[:1]
+        elif args.only == "fig4a":
+            cases = cases[1:]
+        compiled_report(cases, args.repeat, args.baseline_levels)
         return 0
 
     n2 = args.levels or 200
