@@ -30,12 +30,17 @@ RIG_FILE = "rig.toml"
 MANIFEST_FILE = "manifest.csv"
 FORMAT_DOC = "docs/campaign-format.md"
 REQUIRED_ROLES = ("force", "acceleration", "velocity")
+#: the processing modes of a campaign (``[rig] mode``): the shaker-driven free mass of the
+#: paper (Eqs. 18-21), or a displacement-driven damper's force-displacement loops
+MODES = ("free-mass", "loop")
+#: the roles each mode needs
+MODE_ROLES = {"free-mass": REQUIRED_ROLES, "loop": ("force", "displacement")}
 MANIFEST_COLUMNS = ("file", "series", "excitation_hz", "drive_v", "direction", "sequence")
 DIRECTIONS = ("up", "down")
 
 #: the tables and keys of rig.toml; anything else is a misspelling and refused
 RIG_TABLES = ("rig", "channels", "sensitivity", "csv")
-RIG_KEYS = ("sledge_mass_kg",)
+RIG_KEYS = ("sledge_mass_kg", "mode")
 #: [csv]: the sample rate of CSV/TSV records without a time column
 CSV_KEYS = ("sample_rate_hz",)
 SENSITIVITY_KEYS = ("value", "unit")
@@ -106,7 +111,8 @@ class Rig:
     ----------
     path : Path
     mass_kg : float
-        The moving mass m of Eq. 18.
+        The moving mass m of Eq. 18; 0 in loop mode without ``sledge_mass_kg`` (no mass
+        between the load cell and the damper).
     roles : dict
         role -> channel label.
     sensitivity : dict
@@ -124,6 +130,8 @@ class Rig:
     sensitivity: dict[str, Sensitivity] = field(default_factory=dict)
     text: str = ""
     csv_sample_rate: float | None = None
+    #: ``[rig] mode``: ``free-mass`` (default) or ``loop``
+    mode: str = "free-mass"
 
     @property
     def reader_options(self) -> dict[str, float]:
@@ -244,12 +252,16 @@ def load_rig(path: str | os.PathLike) -> Rig:
     if blanks:
         raise CampaignBlanks(path.parent, blanks)
     require_keys(rig, f"{path}: [rig]", RIG_KEYS)
-    if "sledge_mass_kg" not in rig:
+    mode = require_choice(rig.get("mode", MODES[0]), f"{path}: [rig]", "mode", MODES)
+    if "sledge_mass_kg" not in rig and mode == "loop":
+        mass = 0.0  # a displacement-driven damper: the load cell's force is the damper's
+    elif "sledge_mass_kg" not in rig:
         raise FdlabInputError(
             f"{path}: [rig] sledge_mass_kg is missing; add the moving mass in kg "
             "(sledge + friction head + force-cell half)"
         )
-    mass = require_physical("sledge_mass_kg", rig["sledge_mass_kg"], f"{path}: [rig]")
+    else:
+        mass = require_physical("sledge_mass_kg", rig["sledge_mass_kg"], f"{path}: [rig]")
 
     if "channels" not in doc:
         raise FdlabInputError(f"{path}: [channels] is missing; map the roles "
@@ -261,10 +273,12 @@ def load_rig(path: str | os.PathLike) -> Rig:
         if not isinstance(label, str):
             raise FdlabInputError(f"{path}: [channels] {role}: expected a channel label "
                                   f"string, got {label!r}")
-    for role in REQUIRED_ROLES:
+    for role in MODE_ROLES[mode]:
         if role not in channels:
             raise FdlabInputError(f"{path}: [channels] {role} is missing; give the label of "
-                                  f"the {role} channel as written in ChanLabel")
+                                  f"the {role} channel as written in ChanLabel"
+                                  + (" (mode = \"loop\" needs force and displacement)"
+                                     if mode == "loop" else ""))
     roles = {role: channels[role].strip() for role in ROLES if role in channels}
     labels = list(roles.values())
     for role, label in roles.items():
@@ -293,7 +307,7 @@ def load_rig(path: str | os.PathLike) -> Rig:
     csv_rate = (require_physical("sample_rate_hz", csv_table["sample_rate_hz"],
                                  f"{path}: [csv]") if "sample_rate_hz" in csv_table else None)
     return Rig(path=path, mass_kg=mass, roles=roles, sensitivity=sens, text=text,
-               csv_sample_rate=csv_rate)
+               csv_sample_rate=csv_rate, mode=mode)
 
 
 def _line_ranges(lines: list[int]) -> str:

@@ -147,6 +147,7 @@ def ingest(
     meta = CampaignMeta(
         source_folder=str(src), sledge_mass_kg=rig.mass_kg, roles=dict(rig.roles),
         rig_toml=rig.text, manifest_csv=campaign.manifest.text, strict=strict,
+        mode=rig.mode,
     )
     existed = output.exists()
     # the run file holds every sample as float64, about the size of the binary records

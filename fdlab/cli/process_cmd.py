@@ -22,15 +22,26 @@ def _run_process(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
     from fdlab.processing.record import ProcessParams
 
     params = ProcessParams(periods_per_block=periods, keep_flagged=keep_flagged)
-    bar = progress_bar(1, "process", enabled=not quiet)
-    with bar:
+    command = _command(run_file, out_dir, pdf, periods, keep_flagged, no_plots)
+    return _with_progress("process", quiet, lambda progress: process_run(
+        run_file, out_dir, params, progress=progress,
+        extra=_outputs(pdf, plots=not no_plots, command=command)))
+
+
+def _with_progress(label: str, quiet: bool, run):
+    """``run(progress)`` under a progress bar whose length the first call sets."""
+    with progress_bar(1, label, enabled=not quiet) as bar:
         def progress(done: int, total: int) -> None:
             bar.length = total
             bar.update(1)
 
-        command = _command(run_file, out_dir, pdf, periods, keep_flagged, no_plots)
-        return process_run(run_file, out_dir, params, progress=progress,
-                           extra=_outputs(pdf, plots=not no_plots, command=command))
+        return run(progress)
+
+
+def _echo_plots(files: list[Path]) -> None:
+    plots = [p for p in files if p.parent.name == "plots"]
+    if plots:
+        click.echo(f"plots:  {plots[0].parent}/ ({len(plots)} files)")
 
 
 def _command(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
@@ -64,6 +75,46 @@ def _outputs(pdf: bool, plots: bool, command: str):
     return draw
 
 
+def _mode(run_file: Path, mode: str | None) -> str:
+    """The processing mode: the one asked for, else the campaign's; free-mass processing
+    of a loop campaign (no acceleration and velocity) is refused."""
+    if not run_file.is_file():
+        return mode or "free-mass"  # process_run names the missing file
+    from fdlab.runfile import open_run
+
+    with open_run(run_file) as run:
+        campaign_mode = run.campaign.mode
+    if mode == "free-mass" and campaign_mode == "loop":
+        raise FdlabInputError(
+            f"{run_file}: the campaign is a displacement-driven damper (rig.toml mode = "
+            "\"loop\"): its records have no acceleration and velocity for the free-mass mode; "
+            "process it with --mode loop")
+    return mode or campaign_mode
+
+
+def _process_loop(run_file: Path, out_dir: Path | None, pdf: bool, keep_flagged: bool,
+                  no_plots: bool, quiet: bool) -> None:
+    from fdlab.processing.loop_run import process_loop_run, summary_lines
+
+    def plots(folder: Path, result) -> list[Path]:
+        from fdlab.plots.loop_plots import make_loop_plots
+
+        return make_loop_plots(folder, result, pdf=pdf)
+
+    result = _with_progress("process --mode loop", quiet, lambda progress: process_loop_run(
+        run_file, out_dir, keep_flagged=keep_flagged, extra=None if no_plots else plots,
+        progress=progress))
+    for line in summary_lines(result):
+        click.echo(line)
+    click.echo(f"report: {result.out_dir / 'loop.md'}")
+    click.echo(f"tables: {result.out_dir / 'loops.csv'}, {result.out_dir / 'cycles.csv'}")
+    _echo_plots(result.files)
+    if result.n_ok == 0:
+        click.echo("error: no record could be processed; see the status column of loops.csv",
+                   err=True)
+        raise SystemExit(1)
+
+
 def _print_result(result) -> None:
     from fdlab.processing.report import summary_lines
 
@@ -73,9 +124,7 @@ def _print_result(result) -> None:
     if any(p.name == "report.html" for p in result.files):
         click.echo(f"html:   {result.out_dir / 'report.html'} (tables, plots, provenance)")
     click.echo(f"table:  {result.out_dir / 'records.csv'} (and results.h5)")
-    plots = [p for p in result.files if p.parent.name == "plots"]
-    if plots:
-        click.echo(f"plots:  {plots[0].parent}/ ({len(plots)} files)")
+    _echo_plots(result.files)
 
 
 @click.command("process")
@@ -88,11 +137,20 @@ def _print_result(result) -> None:
 @click.option("--keep-flagged", is_flag=True,
               help="Process records with an overloaded or clipped channel instead of rejecting them.")
 @click.option("--no-plots", is_flag=True, help="Skip the plots (tables and report only).")
+@click.option("--mode", type=click.Choice(["free-mass", "loop"]), default=None,
+              help="free-mass: the shaker-driven sledge (threshold report); loop: the "
+                   "force-displacement loops of a displacement-driven damper [default: the "
+                   "campaign's rig.toml [rig] mode].")
 @click.option("-q", "--quiet", "--no-progress", "quiet", is_flag=True, help="No progress bar.")
 @user_errors
 def process_cmd(run_file: Path, out_dir: Path | None, pdf: bool, periods_per_block: int,
-                keep_flagged: bool, no_plots: bool, quiet: bool) -> None:
-    """Process RUN_FILE (from `fdlab ingest`): E_d, F0, regime, threshold, e_d against f_r."""
+                keep_flagged: bool, no_plots: bool, mode: str | None, quiet: bool) -> None:
+    """Process RUN_FILE (from `fdlab ingest`): E_d, F0, regime, threshold, e_d against f_r;
+    with --mode loop (or rig.toml mode = "loop"), the force-displacement loops."""
+    mode = _mode(run_file, mode)
+    if mode == "loop":
+        _process_loop(run_file, out_dir, pdf, keep_flagged, no_plots, quiet)
+        return
     result = _run_process(run_file, out_dir, pdf, periods_per_block, keep_flagged, no_plots, quiet)
     _print_result(result)
     if result.summary["n_ok"] == 0:

@@ -32,9 +32,21 @@ def _print_keys(ctx: click.Context, _param: click.Parameter, value: bool) -> Non
 @user_errors
 def synth(scene_file: Path, out_dir: Path, seed: int | None, overwrite: bool,
           no_progress: bool) -> None:
-    """Generate a synthetic SigLab campaign from SCENE_FILE (see synthetic/*.toml)."""
+    """Generate a synthetic SigLab campaign from SCENE_FILE (see synthetic/*.toml); a
+    [damper] scene (synthetic/damper.toml) gives a displacement-driven loop campaign."""
+    from fdlab.synth.damper import is_damper_scene, load_damper_scene
     from fdlab.synth.generate import generate_campaign, plan_campaign
     from fdlab.synth.scene_file import load_scene
+    from fdlab.tomlfile import read_toml
+
+    if scene_file.is_file() and is_damper_scene(read_toml(scene_file, "scene file")):
+        from fdlab.synth.damper import generate_damper_campaign
+
+        n = generate_damper_campaign(load_damper_scene(scene_file), out_dir, seed,
+                                     overwrite=overwrite)
+        click.echo(f"wrote {n} loop records (displacement-driven damper) to {out_dir}; "
+                   f"ground truth: {out_dir / 'truth.csv'}")
+        return
 
     scene = load_scene(scene_file)
     n = len(plan_campaign(scene))

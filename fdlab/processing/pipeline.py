@@ -35,6 +35,7 @@ from fdlab.checks import nonfinite_samples
 from fdlab.errors import FdlabInputError
 from fdlab.jsontext import dumps
 from fdlab.normalise import normalised_energy, normalised_friction
+from fdlab.processing.outdir import default_out_dir  # noqa: F401  (re-exported)
 from fdlab.processing.plausibility import apply_checks
 from fdlab.processing.record import ProcessParams, process_batch
 from fdlab.processing.status import OK, Drop, status_counts
@@ -67,16 +68,6 @@ class ProcessResult:
     #: every rejected record and dropped block, in the order it happened
     drop_log: list[Drop] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
-
-
-def default_out_dir(run_path: str | os.PathLike) -> Path:
-    """The folder beside the run file, named after it: ``run.h5`` -> ``run.results/``.
-
-    The ``.results`` suffix keeps it apart from the campaign folder, which is often
-    named like the run file (``fdlab ingest P -o P.h5``): the default can never be it.
-    """
-    run_path = Path(run_path)
-    return run_path.with_name(run_path.stem + ".results")
 
 
 def file_sha256(path: str | os.PathLike, chunk: int = 1 << 20) -> str:

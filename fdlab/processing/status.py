@@ -44,6 +44,9 @@ STATUS_CODES: dict[str, str] = {
                             "inverted (check the sign of its EU value)",
     "nonfinite": "the result named after the colon is NaN or Inf (e.g. an EU value so large "
                  "that F0 overflows)",
+    "no_steady_cycles": "loop mode: fewer than 3 steady cycles (the others are ramp-up, "
+                        "ramp-down, unsteady or unsettled cycles, listed in cycles.csv); "
+                        "record more steady cycles",
 }
 
 #: code -> what it means, for a block dropped from a record that is kept (its other blocks
@@ -52,6 +55,32 @@ BLOCK_CODES: dict[str, str] = {
     "transient": "the force amplitude changes within the block by more than steady_tol "
                  "(between the means of its first and second half periods)",
 }
+
+#: loop mode (``process --mode loop``): why a cycle is left out of its record's results
+#: (column ``reason`` of cycles.csv)
+LOOP_CYCLE_REASONS: dict[str, str] = {
+    "ramp_up": "before the record's steady cycles, at a smaller amplitude (the drive was "
+               "still ramping up)",
+    "ramp_down": "after the record's steady cycles, at a smaller amplitude (the drive was "
+                 "ramping down)",
+    "unsteady": "between steady cycles, at a smaller amplitude (the drive or the contact "
+                "changed within the record)",
+    "unsettled": "at the steady amplitude, but the loop does not close (the force ends more "
+                 "than 2 % of its amplitude away from its start): the first cycle after the "
+                 "amplitude changed, the contact not yet in its steady loop",
+}
+
+#: loop mode: what flags a record that stays ``ok`` (column ``flag`` of loops.csv)
+LOOP_FLAGS: dict[str, str] = {
+    "scatter": "scatter: the steady cycles' E_d spread {spread:.1%} > {bound:.0%}",
+}
+
+
+def loop_cycle_reason(code: str, detail: str = "") -> str:
+    """A cycle's reason ``CODE[: detail]``; ``code`` must be in :data:`LOOP_CYCLE_REASONS`."""
+    if code not in LOOP_CYCLE_REASONS:
+        raise KeyError(f"unknown cycle reason {code!r}")
+    return code + (f": {detail}" if detail else "")
 
 #: why a processed record's regime is ``undecided`` (column ``regime_reason``): code ->
 #: meaning. The record stays ``ok`` (its E_d and F0 are sound) but takes no side in its
@@ -159,5 +188,6 @@ def status_counts(statuses) -> dict[str, int]:
     return {c: counts[c] for c in order if c in counts}
 
 
-__all__ = ["BLOCK_CODES", "FINITE_WHEN_OK", "OK", "REJECTED", "STATUS_CODES", "UNDECIDED_REASONS",
-           "Drop", "rejected", "status_code", "status_counts", "undecided"]
+__all__ = ["BLOCK_CODES", "FINITE_WHEN_OK", "LOOP_CYCLE_REASONS", "LOOP_FLAGS", "OK", "REJECTED",
+           "STATUS_CODES", "UNDECIDED_REASONS", "Drop", "loop_cycle_reason", "rejected",
+           "status_code", "status_counts", "undecided"]

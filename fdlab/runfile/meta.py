@@ -11,7 +11,7 @@ from dataclasses import dataclass
 class CampaignMeta:
     """What the run file records about the campaign.
 
-    The first six fields are what the ingest knows and :func:`~fdlab.runfile.write_run`
+    The first seven fields are what the ingest knows and :func:`~fdlab.runfile.write_run`
     stores; the others are what the run file itself adds (its fdlab version, creation
     time, format version, number of records and the refusals and warnings of the
     ingest), filled in by the reader and ignored by the writer, which writes its own.
@@ -23,6 +23,9 @@ class CampaignMeta:
     rig_toml: str
     manifest_csv: str
     strict: bool = False
+    #: ``[rig] mode`` of the campaign: ``free-mass`` or ``loop`` (a run file without the
+    #: attribute is free-mass)
+    mode: str = "free-mass"
     fdlab_version: str = ""
     created_utc: str = ""
     format_version: str = ""

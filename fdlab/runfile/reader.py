@@ -25,7 +25,7 @@ import h5py
 import numpy as np
 from h5py import h5a, h5d, h5g, h5s, h5t
 
-from fdlab.campaign import DIRECTIONS
+from fdlab.campaign import DIRECTIONS, MODE_ROLES
 from fdlab.checks import in_physical_range, require_physical
 from fdlab.errors import FdlabInputError
 from fdlab.record import RunRecord
@@ -151,9 +151,14 @@ class RunFile:
         a, c = h5.attrs, h5["campaign"].attrs
         mass = c["sledge_mass_kg"]
         mass = mass.item() if isinstance(mass, np.generic) else mass
-        if not in_physical_range("sledge_mass_kg", mass):
+        mode = _text(c.get("mode", "free-mass"))
+        # loop mode: a mass of 0 says no mass sits between the load cell and the damper
+        if not in_physical_range("sledge_mass_kg", mass) and not (mode == "loop"
+                                                                 and mass == 0):
             require_physical("sledge_mass_kg", mass, f"{self.path}: /campaign")
+        self._required = MODE_ROLES.get(mode, MODE_ROLES["free-mass"])
         return CampaignMeta(
+            mode=mode,
             sledge_mass_kg=float(mass),
             source_folder=_text(c["source_folder"]),
             roles={r: _text(c[f"role_{r}"]) for r in ROLES if _text(c.get(f"role_{r}", ""))},
@@ -226,9 +231,10 @@ class RunFile:
         return out
 
     def _check_channels(self, name: str, g, n: int) -> None:
-        """Refuse a record whose force, acceleration or velocity is not a dataset of ``n``
-        numbers (what :meth:`read_record` would find when it reads the samples)."""
-        for role in ("force", "acceleration", "velocity"):
+        """Refuse a record whose force, acceleration or velocity (loop mode: force and
+        displacement) is not a dataset of ``n`` numbers (what :meth:`read_record` would
+        find when it reads the samples)."""
+        for role in self._required:
             key = role.encode()
             if key not in g:
                 raise FdlabInputError(f"{self.path}: record {name}: no {role} channel; "
@@ -289,7 +295,7 @@ class RunFile:
             clipped = {role: bool(cal[role]["clipped"]) for role in present}
         else:
             overload = clipped = dict.fromkeys(present, False)
-        for role in ("force", "acceleration", "velocity"):
+        for role in self._required:
             if role not in channels:
                 raise FdlabInputError(f"{self.path}: record {name}: no {role} channel; "
                                       f"{_SEE_VALIDATE}")
@@ -299,8 +305,8 @@ class RunFile:
             sequence=int(sequence),
             manifest_index=int(r["manifest_index"]),
             sample_rate=float(r["sample_rate_hz"]), t0=float(r["t0_s"]),
-            force=channels["force"], acceleration=channels["acceleration"],
-            velocity=channels["velocity"], displacement=channels.get("displacement"),
+            force=channels["force"], acceleration=channels.get("acceleration"),
+            velocity=channels.get("velocity"), displacement=channels.get("displacement"),
             overload=overload, clipped=dict(clipped),
         )
 

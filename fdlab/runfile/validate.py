@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 import h5py
 import numpy as np
 
+from fdlab.campaign import MODE_ROLES
 from fdlab.checks import in_physical_range, nonfinite_samples, require_physical
 from fdlab.errors import FdlabInputError
 from fdlab.runfile.schema import H5_READ_ERRORS, describe, load_schema, merged_fields
@@ -123,8 +124,14 @@ def consistency_problems(description: dict) -> list[str]:
     if "n_records" in camp and camp["n_records"] != len(records):
         out.append(f"/campaign: n_records is {camp['n_records']} but /records holds "
                    f"{len(records)} groups")
-    if "sledge_mass_kg" in camp:
+    mode = camp.get("mode", "free-mass")
+    if "sledge_mass_kg" in camp and not (mode == "loop" and camp["sledge_mass_kg"] == 0):
         out += value_problems("/campaign", camp, ("sledge_mass_kg",))
+    required = MODE_ROLES.get(mode, MODE_ROLES["free-mass"])
+    for role in required:
+        if camp.get(f"role_{role}", None) == "":
+            out.append(f"/campaign: role_{role} is empty but {mode} mode needs a {role} "
+                       "channel")
     seen_index: dict = {}
     for name, rec in records.items():
         a = merged_fields(rec.get("attrs", {}))
@@ -144,6 +151,9 @@ def consistency_problems(description: dict) -> list[str]:
                 t0, trig / fs, rel_tol=1e-12, abs_tol=1e-15):
             out.append(f"/records/{name}: t0_s {t0} != trig_delay_samples / sample_rate_hz "
                        f"({trig / fs})")
+        for role in required:
+            if role not in rec.get("datasets", {}):
+                out.append(f"/records/{name}: '{role}' is a required channel in {mode} mode")
         any_over = any_clip = 0
         channels = list(rec.get("datasets", {}).items()) + [
             (f"extra/{k}", v)

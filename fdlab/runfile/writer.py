@@ -315,6 +315,7 @@ def write_run(
                 "manifest_csv_sha256":
                     hashlib.sha256(campaign.manifest_csv.encode()).hexdigest(),
                 "strict": np.int8(campaign.strict),
+                "mode": campaign.mode,
                 "n_records": np.int64(summary.n_records),
             }))
             _lines(camp, camp_node, "refused", refused)
