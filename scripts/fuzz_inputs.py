@@ -67,9 +67,11 @@ REPO = Path(__file__).resolve().parents[1]
 OUTCOMES = ["accepted", "refused", "unclear", "overrefused", "silent_wrong", "traceback", "hang"]
 SEVERITY = {o: i for i, o in enumerate(OUTCOMES)}
 FAILING = {"traceback", "hang", "silent_wrong"}
-FAMILIES = ["control", "mat", "mat2", "txt", "manifest", "rig", "runfile", "cli", "outputs"]
+FAMILIES = ["control", "mat", "mat2", "txt", "formats", "manifest", "rig", "runfile", "cli",
+            "outputs"]
 #: share of the cases per family (a family with fewer candidates takes all of them)
-WEIGHTS = {"control": 0.02, "mat": 0.14, "mat2": 0.12, "txt": 0.14, "manifest": 0.11, "rig": 0.07,
+WEIGHTS = {"control": 0.02, "mat": 0.14, "mat2": 0.12, "txt": 0.14, "formats": 0.06,
+           "manifest": 0.11, "rig": 0.07,
            "runfile": 0.2, "cli": 0.17, "outputs": 0.03}
 
 TINY_SCENE = """\
@@ -1481,6 +1483,139 @@ def gen_txt(rng: random.Random) -> list[Case]:
     return out
 
 
+# ---- issue 15: the same record as CSV, TDMS or UFF58 (written with the csv module, npTDMS
+# and pyuff), under the text record's name (the format is sniffed from the content), then
+# a fault in it
+
+def _source_channels(path: Path):
+    """(fs, t0, [(label, unit, values in that unit)]) of the text record ``path``."""
+    from fdlab.io import read_record
+
+    rec = read_record(path)
+    chans = [(c.label, c.source_unit, c.data / c.scale_to_si) for c in rec.channels]
+    return rec.sample_rate, rec.t0, chans
+
+
+def _write_csv(path: Path, fs, t0, chans, fault: str) -> None:
+    import csv as _csv
+    import io as _io
+
+    n = chans[0][2].size
+    header = ["Time (s)"] + [f"{lab} ({unit})" for lab, unit, _ in chans]
+    rows = [[repr(t0 + k / fs)] + [repr(float(v[k])) for _, _, v in chans] for k in range(n)]
+    if fault == "no_unit":
+        header[1] = chans[0][0]
+    elif fault == "unknown_unit":
+        header[1] = f"{chans[0][0]} (furlong)"
+    elif fault == "dup_label":
+        header[2] = header[1]
+    elif fault == "nan":
+        rows[n // 2][1] = "nan"
+    elif fault == "text":
+        rows[n // 2][2] = "abc"
+    elif fault == "ragged":
+        rows[n // 3].append("1.0")
+    elif fault == "short_row":
+        rows[n // 3] = rows[n // 3][:-1]
+    elif fault == "skip_sample":
+        del rows[n // 2]
+    elif fault == "header_only":
+        rows = []
+    buf = _io.StringIO()
+    w = _csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows(rows)
+    text = buf.getvalue()
+    if fault == "truncate":
+        text = text[: len(text) // 2]
+    path.write_text(text, encoding="utf-8")
+
+
+def _write_tdms(path: Path, fs, t0, chans, fault: str) -> None:
+    from nptdms import ChannelObject, TdmsWriter
+
+    objs = []
+    for i, (lab, unit, v) in enumerate(chans):
+        props = {"wf_increment": 1.0 / fs, "wf_start_offset": t0, "unit_string": unit}
+        if i == 1 and fault == "no_unit":
+            del props["unit_string"]
+        if i == 1 and fault == "no_increment":
+            del props["wf_increment"]
+        if i == 1 and fault == "other_rate":
+            props["wf_increment"] = 2.0 / fs
+        data = v[:-5] if i == 1 and fault == "short_channel" else v
+        objs.append(ChannelObject("rig", lab, data, properties=props))
+    with TdmsWriter(str(path)) as w:
+        w.write_segment(objs)
+    if fault.startswith("truncate"):
+        raw = path.read_bytes()
+        path.write_bytes(raw[: int(len(raw) * float(fault.split("@")[1]))])
+
+
+def _write_uff(path: Path, fs, t0, chans, fault: str) -> None:
+    import numpy as np
+    import pyuff
+
+    specs = {"force": 13, "acceleration": 12, "velocity": 11, "displacement": 8}
+    from fdlab.units import lookup_unit
+
+    sets = []
+    for i, (lab, unit, v) in enumerate(chans):
+        q = (lookup_unit(unit) or ("", 1.0))[0]
+        d = dict(func_type=1, rsp_node=i + 1, rsp_dir=3, ref_node=0, ref_dir=0, id1=lab,
+                 data=v, x=t0 + np.arange(v.size) / fs, abscissa_spacing=1,
+                 abscissa_spec_data_type=17, abscissa_axis_units_lab="s",
+                 ordinate_spec_data_type=specs.get(q, 0), ordinate_axis_units_lab=unit,
+                 orddenom_spec_data_type=0, orddenom_axis_units_lab="",
+                 z_axis_spec_data_type=0, z_axis_axis_units_lab="", num_pts=v.size,
+                 load_case_id=1, binary=0)
+        if i == 1 and fault == "same_node":
+            d["rsp_node"] = 1
+        if i == 1 and fault == "frf":
+            d["func_type"] = 4
+        if i == 1 and fault == "no_unit":
+            d["ordinate_axis_units_lab"] = ""
+        if i == 1 and fault == "wrong_type":
+            d["ordinate_spec_data_type"] = 8 if q != "displacement" else 13
+        sets.append(pyuff.prepare_58(**d))
+    pyuff.UFF(str(path)).write_sets(sets, mode="overwrite")
+    if fault.startswith("truncate"):
+        raw = path.read_bytes()
+        path.write_bytes(raw[: int(len(raw) * float(fault.split("@")[1]))])
+
+
+def m_other_format(work: Path, file: str, fmt: str, fault: str = "") -> None:
+    """Replace ``file`` by the same record in ``fmt`` (csv, tdms, uff), with ``fault``."""
+    path = work / "campaign" / file
+    fs, t0, chans = _source_channels(path)
+    {"csv": _write_csv, "tdms": _write_tdms, "uff": _write_uff}[fmt](path, fs, t0, chans, fault)
+
+
+FORMAT_FAULTS = {
+    "csv": ["no_unit", "unknown_unit", "dup_label", "nan", "text", "ragged", "short_row",
+            "skip_sample", "header_only", "truncate"],
+    "tdms": ["no_unit", "no_increment", "other_rate", "short_channel", "truncate@0.5",
+             "truncate@0.9", "truncate@0.999"],
+    "uff": ["same_node", "frf", "no_unit", "wrong_type", "truncate@0.3", "truncate@0.8",
+            "truncate@0.999"],
+}
+
+
+def gen_formats(rng: random.Random) -> list[Case]:
+    out = []
+    for fmt, faults in FORMAT_FAULTS.items():
+        # the record in another format, no fault: read as it is (CSV: the same numbers;
+        # TDMS: the same doubles; UFF58 writes 12 digits and the increment with 6)
+        out.append(Case("formats", f"formats:{TXT}:as={fmt}", "campaign", "m_other_format",
+                        {"file": TXT, "fmt": fmt}, expect="accept", names=(TXT,),
+                        same_data=fmt in ("csv", "tdms")))
+        for fault in faults:
+            out.append(Case("formats", f"formats:{TXT}:as={fmt}:{fault}", "campaign",
+                            "m_other_format", {"file": TXT, "fmt": fmt, "fault": fault},
+                            expect="refuse", names=(TXT,)))
+    return out
+
+
 MANIFEST_COLS = ["file", "series", "excitation_hz", "drive_v", "direction", "sequence"]
 
 
@@ -2036,7 +2171,8 @@ def post_no_stale(work: Path, argv: list) -> list[str]:
     return [f"stale-outputs: {left[:4]} left from the previous run in o3"] if left else []
 
 
-GENERATORS = {"control": gen_control, "mat": gen_mat, "mat2": gen_mat_v2, "txt": gen_txt, "manifest": gen_manifest,
+GENERATORS = {"control": gen_control, "mat": gen_mat, "mat2": gen_mat_v2, "txt": gen_txt,
+              "formats": gen_formats, "manifest": gen_manifest,
               "rig": gen_rig, "runfile": gen_runfile, "cli": gen_cli, "outputs": gen_outputs}
 
 

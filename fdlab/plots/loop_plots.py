@@ -15,7 +15,8 @@ from fdlab.processing.status import OK
 
 def loops_figure(snippets: dict[str, dict[str, np.ndarray]], records: list[dict],
                  columns: int = 3) -> Figure:
-    """Force against displacement of every processed record, one panel each (mm, N)."""
+    """Force against displacement of every processed record, one panel each (mm, N): the
+    steady cycles in colour over all cycles in grey."""
     names = [r["file"] for r in records if r["file"] in snippets]
     rows = max(1, -(-len(names) // columns))
     fig = new_figure((3.2 * columns, 2.6 * rows), 100)
@@ -23,7 +24,9 @@ def loops_figure(snippets: dict[str, dict[str, np.ndarray]], records: list[dict]
     for k, name in enumerate(names):
         ax = fig.add_subplot(rows, columns, k + 1)
         s, r = snippets[name], by_file[name]
-        ax.plot(s["displacement"] * 1e3, s["force"], lw=0.7,
+        x_mm, force = s["displacement"] * 1e3, s["force"]
+        ax.plot(x_mm, force, lw=0.5, color="0.7")  # every cycle, ramps included
+        ax.plot(np.where(s["steady"], x_mm, np.nan), force, lw=0.9,
                 color="C0" if r["status"] == OK and not r["flag"] else "C3")
         ed = r.get("Ed_J")
         ax.set_title(f"{name}" + (f"\nE_d {ed:.4g} J" if ed == ed and ed is not None else ""),
@@ -34,7 +37,8 @@ def loops_figure(snippets: dict[str, dict[str, np.ndarray]], records: list[dict]
             ax.set_ylabel("force [N]", fontsize=8)
         if k >= len(names) - columns:
             ax.set_xlabel("displacement [mm]", fontsize=8)
-    fig.suptitle("force-displacement loops (red: rejected or flagged)", fontsize=9)
+    fig.suptitle("force-displacement loops: steady cycles in colour (red: rejected or "
+                 "flagged), the cycles left out in grey", fontsize=9)
     fig.tight_layout()
     return fig
 

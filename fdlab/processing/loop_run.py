@@ -83,9 +83,17 @@ def _reject_reason(rec, keep_flagged: bool) -> str | None:
     return None
 
 
-def _snippet(force: np.ndarray, disp: np.ndarray) -> dict[str, np.ndarray]:
+def _snippet(force: np.ndarray, disp: np.ndarray, rec, cycles) -> dict[str, np.ndarray]:
+    """Every ``step``-th sample of the loop, with ``steady``: in a cycle that is used."""
     step = max(1, force.size // SNIPPET_POINTS)
-    return {"force": force[::step].copy(), "displacement": disp[::step].copy()}
+    t = rec.t0 + np.arange(0, force.size, step) / rec.sample_rate
+    steady = np.zeros(t.size, dtype=bool)
+    period = 1.0 / rec.excitation_hz
+    for c in cycles:
+        if c.used:
+            steady |= (t >= c.t_start) & (t <= c.t_start + period)
+    return {"force": force[::step].copy(), "displacement": disp[::step].copy(),
+            "steady": steady}
 
 
 def process_loop_records(records, mass: float, keep_flagged: bool = False,
@@ -110,7 +118,7 @@ def process_loop_records(records, mass: float, keep_flagged: bool = False,
                                    "F_amp_N": c.force_amp_N, "Ed_J": c.Ed_J,
                                    "friction_N": c.friction_N, "k_sec_N_m": c.k_sec_N_m,
                                    "zeta_eq": c.zeta_eq})
-            snippets[meta["file"]] = _snippet(force, rec.displacement)
+            snippets[meta["file"]] = _snippet(force, rec.displacement, rec, res.cycles)
         else:
             rows.append({**meta, "status": reason, "flag": ""})
         if progress is not None:
