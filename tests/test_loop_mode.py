@@ -144,6 +144,8 @@ def test_process_mode_loop_on_the_synthetic_damper_within_1_percent(tmp_path):
     report = (out / "loop.md").read_text()
     assert "does not apply" in report and "F0|threshold" in report
     assert not (out / "threshold.md").exists()
+    r = cli.invoke(main, ["report", str(out)])
+    assert r.exit_code == 0 and "does not apply" in r.output
     assert (out / "plots" / "loops.png").stat().st_size > 0
     assert (out / "plots" / "Ed_vs_amplitude.png").stat().st_size > 0
     # the campaign's mode is the default; free-mass processing of it is refused in one line

@@ -164,7 +164,12 @@ def process_cmd(run_file: Path, out_dir: Path | None, pdf: bool, periods_per_blo
 @click.option("--markdown", is_flag=True, help="Print the whole threshold.md instead of the summary.")
 @user_errors
 def report_cmd(out_dir: Path, markdown: bool) -> None:
-    """Print the summary of a folder written by `fdlab process`, without reprocessing."""
+    """Print the summary of a folder written by `fdlab process`, without reprocessing
+    (a loop-mode folder: its loop.md)."""
+    loop_md = out_dir / "loop.md"
+    if loop_md.is_file() and not (out_dir / "threshold.json").exists():
+        click.echo(loop_md.read_text(encoding="utf-8"), nl=False)
+        return
     from fdlab.processing.report import report_text
 
     click.echo(report_text(out_dir, markdown), nl=False)
