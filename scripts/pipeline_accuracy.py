@@ -66,9 +66,11 @@ def solutions(levels) -> dict[float, object]:
     return out
 
 
-def record(sol, rate: float, ppb: int, noise: float, rng: np.random.Generator) -> dict:
-    """Sampled, noisy, quantised record of a periodic solution (SI arrays)."""
-    n = int(np.ceil((2 * ppb + 1) * rate / F_HZ))
+def record(sol, rate: float, ppb: int, noise: float, rng: np.random.Generator,
+           periods: float | None = None) -> dict:
+    """Sampled, noisy, quantised record of a periodic solution (SI arrays): ``periods``
+    periods (default two blocks and one period)."""
+    n = int(np.ceil((2 * ppb + 1 if periods is None else periods) * rate / F_HZ))
     t = rng.uniform(0, sol.period) + np.arange(n) / rate
     s = sol.sample(t)
     clean = {"force": s["force"], "acceleration": s["a"], "velocity": s["v"], "displacement": s["x"] - s["x"].mean()}
@@ -111,7 +113,10 @@ def run(mode: str, seed: int, log) -> pd.DataFrame:
                         sweep_rows.append(row)
                 thr = find_threshold([r["F0_N"] for r in sweep_rows], [r["regime"] for r in sweep_rows],
                                      [r["stick_fraction"] for r in sweep_rows],
-                                     [r["regime_confidence"] for r in sweep_rows]) if sweep_rows else None
+                                     [r["regime_confidence"] for r in sweep_rows],
+                                     stick_se=[r["stick_fraction_se"] for r in sweep_rows],
+                                     stick_estimate=[r["stick_estimate"] for r in sweep_rows]
+                                     ) if sweep_rows else None
                 fr_err = abs(thr.friction_N / FS - 1) if thr is not None and thr.scaled else np.nan
                 rows.append({"sample_rate_hz": rate, "samples_per_period": rate / F_HZ,
                              "periods_per_block": ppb, "noise_rel": noise,
@@ -150,17 +155,141 @@ def plot(df: pd.DataFrame, path: Path) -> None:
     plt.close(fig)
 
 
+#: true stick fractions of the detection test (the Coulomb curve inverted for f_r), and
+#: the f_r of continuous records just above the threshold (Eq. 6: 0.53703)
+STICKS = (0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.02, 0.05)
+CONTINUOUS_FR = (0.5368, 0.5360, 0.5340, 0.5300, 0.5000)
+DET_RATES = {"full": (512.0, 1280.0, 2560.0, 5120.0, 12800.0), "quick": (1280.0, 2560.0, 5120.0)}
+DET_NOISE = {"full": (1e-3, 3e-3, 1e-2), "quick": (3e-3, 1e-2)}
+DET_SEEDS = {"full": 4, "quick": 2}
+#: one block of the paper's 25 periods per record (and one period for the alignment)
+DET_PPB = 25
+
+
+def detection(mode: str, seed: int, log) -> pd.DataFrame:
+    """Regime and stick fraction of records of known stick fraction, per sample rate and
+    noise: one row per record."""
+    from fdlab.processing.threshold import _coulomb_stick_inverse
+
+    s_tab, f_tab = _coulomb_stick_inverse()
+    levels = [(float(np.interp(s, s_tab, f_tab)), s) for s in STICKS]
+    levels += [(fr, 0.0) for fr in CONTINUOUS_FR]
+    sols = solutions([fr for fr, _ in levels])
+    rows = []
+    for rate in DET_RATES[mode]:
+        for noise in DET_NOISE[mode]:
+            rng = np.random.default_rng([seed, int(rate), int(noise * 1e6), 12])
+            for fr, _ in levels:
+                true_s = float(sols[fr].stick_fraction)
+                for _ in range(DET_SEEDS[mode]):
+                    rec = record(sols[fr], rate, DET_PPB, noise, rng, periods=DET_PPB + 1)
+                    row, dt = process(rec, rate, DET_PPB)
+                    rows.append({"sample_rate_hz": rate, "samples_per_period": rate / F_HZ,
+                                 "noise_rel": noise, "f_r": fr, "true_stick": true_s,
+                                 "regime": row["regime"], "stick_fraction": row["stick_fraction"],
+                                 "stick_se": row["stick_fraction_se"],
+                                 "time_per_record_s": dt})
+            g = [r for r in rows if r["sample_rate_hz"] == rate and r["noise_rel"] == noise]
+            log(f"detection rate {rate:g} noise {noise:g}: floor "
+                f"{100 * detection_floor(pd.DataFrame(g)):.2f} %")
+    return pd.DataFrame(rows)
+
+
+def detection_floor(g: pd.DataFrame) -> float:
+    """Smallest tested true stick fraction from which every record is ``stick-slip``
+    (NaN when even the largest is missed, or when a continuous record is not
+    ``continuous``)."""
+    if (g.loc[g["true_stick"] == 0, "regime"] != "continuous").any():
+        return float("nan")
+    floor = float("nan")
+    for s in sorted(g.loc[g["true_stick"] > 0, "true_stick"].unique(), reverse=True):
+        if (g.loc[g["true_stick"] == s, "regime"] == "stick-slip").all():
+            floor = s
+        else:
+            break
+    return floor
+
+
+def detection_summary(df: pd.DataFrame) -> pd.DataFrame:
+    """Per sample rate and noise: the floor, the share of continuous records called
+    continuous, the worst stick-fraction error at >= 0.5 % and the largest record s.e."""
+    out = []
+    for (rate, noise), g in df.groupby(["sample_rate_hz", "noise_rel"]):
+        cont = g[g["true_stick"] == 0]
+        big = g[g["true_stick"] >= 0.005]
+        out.append({"sample_rate_hz": rate, "samples_per_period": rate / F_HZ,
+                    "noise_rel": noise, "floor": detection_floor(g),
+                    "continuous_ok": float((cont["regime"] == "continuous").mean()),
+                    "undecided": int((g["regime"] == "undecided").sum()),
+                    "max_err_ge_half_pct": float((big["stick_fraction"] - big["true_stick"]).abs().max()),
+                    "max_se": float(g["stick_se"].max())})
+    return pd.DataFrame(out)
+
+
+def plot_detection(summary: pd.DataFrame, path: Path) -> None:
+    """Detection floor against samples per period, one line per noise level."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.2, 3.6))
+    ax = fig.add_subplot()
+    for noise, g in summary.groupby("noise_rel"):
+        g = g.sort_values("samples_per_period")
+        ax.semilogx(g["samples_per_period"], 100 * g["floor"], "o-",
+                    label=f"noise {100 * noise:g} % of each channel's peak")
+    ax.axhline(0.5, color="0.5", ls="--", lw=0.8, label="issue 12 target: 0.5 %")
+    ax.set_xlabel("samples per period (13 Hz)")
+    ax.set_ylabel("detection floor: true stick fraction [%]")
+    ax.set_title("Smallest stick seen in every record (Coulomb, 25 periods)", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.subplots_adjust(left=0.14, bottom=0.14, right=0.97, top=0.9)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+
+
+def detection_markdown(summary: pd.DataFrame) -> list[str]:
+    md = ["# Stick detection floor (Coulomb free mass, 13 Hz, 25 periods, 16 bit)", "",
+          "| samples/period | noise | floor (true stick) | continuous called continuous "
+          "| undecided | worst stick error at >= 0.5 % | largest s.e. |",
+          "|---|---|---|---|---|---|---|"]
+    for r in summary.itertuples():
+        floor = "-" if not np.isfinite(r.floor) else f"{100 * r.floor:.2f} %"
+        md.append(f"| {r.samples_per_period:.0f} | {100 * r.noise_rel:g} % | {floor} | "
+                  f"{100 * r.continuous_ok:.0f} % | {r.undecided} | "
+                  f"{100 * r.max_err_ge_half_pct:.2f} % | {100 * r.max_se:.2f} % |")
+    return md
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default="reports/pipeline_accuracy")
     ap.add_argument("--seed", type=int, default=6)
     ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--part", choices=("all", "accuracy", "detection"), default="all",
+                    help="the accuracy grid, the stick-detection floor, or both")
+    ap.add_argument("--docs", default=None,
+                    help="also write the detection-floor figure here (e.g. docs)")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
-    df = run("quick" if a.quick else "full", a.seed,
-             (lambda m: None) if a.quiet else (lambda m: print(m, file=sys.stderr, flush=True)))
+    log = (lambda m: None) if a.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
     out = Path(a.out)
+    if a.part in ("all", "detection"):
+        det = detection("quick" if a.quick else "full", a.seed, log)
+        summary = detection_summary(det)
+        with atomic_path(out / "detection.csv") as tmp:
+            det.to_csv(tmp, index=False, float_format="%.6g")
+        md = detection_markdown(summary)
+        write_text_atomic(out / "detection.md", "\n".join(md) + "\n")
+        plot_detection(summary, out / "detection_floor.png")
+        if a.docs:
+            plot_detection(summary, Path(a.docs) / "detection_floor.png")
+        print("\n".join(md))
+    if a.part == "detection":
+        print(f"wrote {out}/ in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+        return 0
+    df = run("quick" if a.quick else "full", a.seed,
+             log)
     with atomic_path(out / "pipeline_accuracy.csv") as tmp:
         df.to_csv(tmp, index=False, float_format="%.6g")
     md = ["# Pipeline accuracy (Coulomb free mass, 13 Hz, truth from the closed form)", "",

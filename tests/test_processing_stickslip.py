@@ -51,7 +51,7 @@ def analyse(f_r: float, F0: float = 1.0, noise: float = 0.003, seed: int = 0):
     (block,) = plan_blocks(grid, F_HZ, 25, align_time=upward_zero_crossing(force, grid, F_HZ))
     q = block_quantities(force, a, v, M, grid, block, peak_halfwidth=5)
     s = block.sample_slice(grid)
-    r = classify_regime(a[s] - q.accel_mean, v[s] - q.velocity_mean, FS / F_HZ)
+    r = classify_regime(a[s] - q.accel_mean, v[s] - q.velocity_mean, FS / F_HZ, sample_rate=FS)
     return q, r
 
 
@@ -79,9 +79,10 @@ def test_regime_and_stick_fraction_of_coulomb_records(f_r, regime):
     if regime == "stick":
         return
     truth = theory.coulomb_stick_fraction(f_r)
-    # the noise band widens each rest run by about a_tol / (da/dt) at its ends: with 4
-    # sigma of 0.3 % noise on a smoothed signal, under 2 % of the period (measured <1 %)
-    assert abs(r.stick_fraction - truth) < 0.02
+    # the timed rest per passage: measured within 0.05 % of the period up to 10 % stick
+    # and 1.1 % at 57 % (f_r = 0.9, where the slow arrival makes the cubic fit of the
+    # arrival bend): 1.5 % leaves room for the noise
+    assert abs(r.stick_fraction - truth) < 0.015
     # E_d against the closed form, Eq. 10 inverted: the Coulomb motion has kinks where the
     # rest starts and ends, so the exact-boundary rule has O(h^2) local errors there, and
     # the noise averages down over 25 periods: 0.5 % covers both (measured < 0.1 %)
@@ -127,16 +128,42 @@ def test_threshold_of_a_coulomb_sweep():
         [r.stick_fraction for _, r in rows],
         [r.confidence for _, r in rows],
         drive_v=F0s,
+        stick_se=[r.stick_se for _, r in rows],
+        stick_estimate=[r.stick_estimate for _, r in rows],
     )
     true_thr = friction / theory.THRESHOLD
     assert sweep.status == "transition"
     assert sweep.misclassified == 0
-    # the record just below the threshold has a stick of ~1.4 samples per half period,
-    # below the detector's 3-sample resolution: the split may be one step low, no more
-    assert sweep.F0_low < true_thr < sweep.F0_high * 1.04 * 1.001
-    assert sweep.method.startswith("Coulomb stick-fraction curve through 3")
-    # the interpolation error is the bias of the measured stick fractions (< 0.01, i.e.
-    # < 1 % of f_r at slope 1.31 of the Coulomb curve) and their noise: 2 % (the issue
-    # asks 5 %)
-    assert_allclose(sweep.F0_threshold, true_thr, rtol=0.02)
-    assert_allclose(sweep.friction_N, friction, rtol=0.02)
+    # the timed stick fractions see the stick of the record just below the threshold
+    # (1.4 samples per half period): the bracket holds the truth
+    assert sweep.F0_low < true_thr < sweep.F0_high
+    assert sweep.method.startswith("interpolated") and "straight line" in sweep.method
+    assert sweep.F0_threshold_lo <= sweep.F0_threshold <= sweep.F0_threshold_hi
+    assert sweep.F0_low <= sweep.F0_threshold_lo and sweep.F0_threshold_hi <= sweep.F0_high
+    # the stick fractions' bias near the threshold is < 0.05 % (test above), 0.04 % of
+    # f_r at slope 1.31 of the Coulomb curve; with their noise the root is measured
+    # 0.04 % off: 0.5 % is the issue's target
+    assert_allclose(sweep.F0_threshold, true_thr, rtol=0.005)
+    assert_allclose(sweep.friction_N, friction, rtol=0.005)
+    assert sweep.F0_threshold_lo <= true_thr <= sweep.F0_threshold_hi
+
+
+@pytest.mark.parametrize("f_r", [0.5395, 0.541, 0.545, 0.55, 0.56, 0.575])
+def test_short_sticks_are_seen_and_timed(f_r):
+    # true stick fractions 0.30 .. 3.2 % of the closed-form Coulomb motion, 197 samples
+    # per period: 0.3-3 samples of rest per half period, below any count of samples
+    truth = float(theory.coulomb_stick_fraction(f_r))
+    _, r = analyse(f_r, seed=11)
+    assert r.regime == "stick-slip"
+    # the issue's 0.3 % (absolute); measured within 0.05 % (0.3 % noise on all channels)
+    assert abs(r.stick_fraction - truth) < 0.003
+    assert r.stick_se < 0.001  # 0.02 % measured per 25-period block
+
+
+@pytest.mark.parametrize("f_r", [0.537, 0.536, 0.53, 0.5])
+def test_continuous_just_above_the_threshold(f_r):
+    # f_r = 0.537 lies 2e-5 below Eq. 6: continuous sliding with the force passing the
+    # friction force 0.01 % of a period before the velocity's zero
+    _, r = analyse(f_r, seed=12)
+    assert r.regime == "continuous" and r.stick_fraction == 0.0
+    assert r.stick_estimate < 0.0025  # below the decision level, with 10 s.e. margin

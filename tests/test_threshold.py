@@ -46,4 +46,4 @@ def test_optimum_of_the_analytical_curve():
     f = np.linspace(0.35, 0.55, 5)
     opt = measured_optimum(f, theory.coulomb_ed(f), theory.ED_MAX, theory.F_OPT)
     assert abs(opt.f_r_opt_error_pct) < 3.0 and abs(opt.e_d_max_error_pct) < 0.3
-    assert opt.method.startswith("parabola")
+    assert opt.method.startswith("interpolated")

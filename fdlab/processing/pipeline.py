@@ -39,16 +39,23 @@ from fdlab.processing.outdir import default_out_dir  # noqa: F401  (re-exported)
 from fdlab.processing.plausibility import apply_checks
 from fdlab.processing.record import ProcessParams, process_batch
 from fdlab.processing.status import OK, Drop, status_counts
-from fdlab.processing.threshold import find_threshold, measured_optimum, scaled_friction
+from fdlab.processing.stickslip import REGIMES
+from fdlab.processing.threshold import (
+    direct_friction,
+    find_threshold,
+    optimum_entry,
+    scaled_friction,
+)
 from fdlab.record import RunRecord
 from fdlab.runfile import open_run
 from fdlab.runfile.results import SnippetWriter, write_drop_log, write_results_table
-from fdlab.theory import ED_MAX, F_OPT, PHASE_OPT, THRESHOLD
+from fdlab.theory import THRESHOLD
 
 #: the columns of records.csv, in order (more may follow)
 COLUMNS = (
     "file", "series", "excitation_hz", "direction", "drive_v", "sequence",
-    "F0_N", "F0_std_N", "Ed_J", "Ed_std_J", "e_d", "f_r", "f_r_scaling", "f_r_direct",
+    "F0_N", "F0_std_N", "Ed_J", "Ed_std_J", "e_d", "f_r", "f_r_lo", "f_r_hi", "f_r_scaling",
+    "f_r_direct",
     "regime", "stick_fraction", "regime_confidence", "crossing_accel",
     "stick_fraction_se", "stick_estimate", "regime_reason",
     "phase_rad", "phase_friction_rad", "friction_N_direct",
@@ -282,33 +289,34 @@ def _summarise(table: pd.DataFrame, mass: float, run_path: Path, sha: str,
     # assignment per sweep costs ~0.5 ms); the columns as arrays (a DataFrame column
     # lookup per sweep and column costs ~30 us)
     f_r_all = table["f_r"].to_numpy(dtype=float, copy=True)
+    f_r_lo_all = np.full(len(table), np.nan)
+    f_r_hi_all = np.full(len(table), np.nan)
     scaling_all = table["f_r_scaling"].to_numpy(dtype=object, copy=True)
     col = {c: table[c].to_numpy() for c in (
         "F0_N", "regime", "stick_fraction", "regime_confidence", "drive_v", "file",
-        "crossing_accel", "e_d", "phase_friction_rad", "friction_N_direct")}
+        "crossing_accel", "e_d", "phase_friction_rad", "friction_N_direct",
+        "stick_fraction_se", "stick_estimate")}
     for key, rows in _sweeps(table):
         sub = {c: v[rows] for c, v in col.items()}
         th = find_threshold(sub["F0_N"], sub["regime"], sub["stick_fraction"],
                             sub["regime_confidence"], sub["drive_v"], sub["file"],
-                            sub["crossing_accel"])
+                            sub["crossing_accel"], stick_se=sub["stick_fraction_se"],
+                            stick_estimate=sub["stick_estimate"])
         f_r = scaled_friction(sub["F0_N"], th)
         f_r_all[rows] = f_r
+        if th.scaled:
+            F0 = sub["F0_N"].astype(float)
+            f_r_lo_all[rows] = th.friction_lo_N / F0
+            f_r_hi_all[rows] = th.friction_hi_N / F0
         scaling_all[rows] = "threshold" if th.scaled else "unscaled"
         entry = {**key, "n_records": int(len(rows)), **th.to_dict()}
         if th.scaled:
-            opt = measured_optimum(f_r, sub["e_d"], ED_MAX, F_OPT)
-            k = int(np.nanargmax(sub["e_d"].astype(float)))
-            entry["optimum"] = {
-                **opt.__dict__,
-                "e_d_theory": ED_MAX,
-                "f_r_theory": F_OPT,
-                "phase_friction_at_max_rad": float(sub["phase_friction_rad"][k]),
-                "phase_theory_rad": PHASE_OPT,
-            }
-        direct = sub["friction_N_direct"].astype(float)
-        entry["friction_N_direct_median"] = float(np.nanmedian(direct)) if np.isfinite(direct).any() else math.nan
+            entry["optimum"] = optimum_entry(f_r, sub["e_d"], sub["phase_friction_rad"], th)
+        entry.update(direct_friction(sub["friction_N_direct"]))
         sweeps.append(entry)
     table["f_r"] = f_r_all
+    table["f_r_lo"] = f_r_lo_all
+    table["f_r_hi"] = f_r_hi_all
     table["f_r_scaling"] = scaling_all
     n_ok = int((table["status"] == OK).sum())
     return {
@@ -320,8 +328,11 @@ def _summarise(table: pd.DataFrame, mass: float, run_path: Path, sha: str,
         "n_ok": n_ok,
         "n_rejected": int(len(table) - n_ok),
         "status_counts": status_counts(table["status"]),
-        "regimes": {r: int((table["regime"] == r).sum()) for r in ("stick", "stick-slip", "continuous")},
+        "regimes": {r: int((table["regime"] == r).sum()) for r in REGIMES},
         "drop_log": [d.to_dict() for d in drop_log],
+        "undecided_records": [{"file": str(f), "reason": str(r)} for f, r in zip(
+            table.loc[table["regime"] == "undecided", "file"],
+            table.loc[table["regime"] == "undecided", "regime_reason"], strict=True)],
         "sweeps": sweeps,
     }
 

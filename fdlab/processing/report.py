@@ -14,7 +14,7 @@ from pathlib import Path
 
 from fdlab.errors import FdlabInputError
 from fdlab.jsontext import nan_for_null
-from fdlab.processing.status import STATUS_CODES
+from fdlab.processing.status import STATUS_CODES, UNDECIDED_REASONS
 from fdlab.report.numbers import fmt, fmt_range
 
 
@@ -84,6 +84,15 @@ def _pct(x) -> str:
     return fmt(x, "error_pct", unit=True)
 
 
+def _interval(sw: dict, lo: str, hi: str, quantity: str) -> str:
+    """``lo - hi`` of a sweep's interval in the quantity's format, or ``-`` where the
+    summary has none (a threshold.json of an older fdlab)."""
+    a, b = sw.get(lo), sw.get(hi)
+    if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)):
+        return "-"
+    return fmt_range(a, b, quantity)
+
+
 def _title(sw: dict) -> str:
     return f"series {sw['series']}, {sw['excitation_hz']:g} Hz, {sw['direction']}"
 
@@ -121,9 +130,11 @@ def summary_lines(summary: dict) -> list[str]:
         line = (head + f"threshold between {fmt(sw['drive_low'], 'drive_v')} and "
                 f"{fmt(sw['drive_high'], 'drive_v')} V "
                 f"(F0 {fmt_range(sw['F0_low'], sw['F0_high'], 'F0_N')} N), "
-                f"F0|thr = {fmt(sw['F0_threshold'], 'F0_N')} N, "
+                f"F0|thr = {fmt(sw['F0_threshold'], 'F0_N')} N "
+                f"({_interval(sw, 'F0_threshold_lo_N', 'F0_threshold_hi_N', 'F0_N')} N), "
                 f"friction {fmt(sw['friction_N'], 'friction_N')} N "
-                f"(direct {fmt(sw['friction_N_direct_median'], 'friction_N')} N)")
+                f"({_interval(sw, 'friction_lo_N', 'friction_hi_N', 'friction_N')} N; "
+                f"direct {fmt(sw['friction_N_direct_median'], 'friction_N')} N)")
         opt = sw.get("optimum")
         if opt:
             line += (f"; e_d max {fmt(opt['e_d_max'], 'e_d')} ({_pct(opt['e_d_max_error_pct'])} vs 4/pi)"
@@ -145,20 +156,26 @@ def render_markdown(summary: dict) -> str:
         "",
         *summary_lines(summary)[:1],
         "",
-        "Per sweep: the bracketing drive levels, F0|threshold interpolated with the Coulomb "
-        "stick-fraction curve, the friction force f_r|threshold x F0|threshold (Eq. 21), and "
-        "the measured maximum of e_d against theory (Eqs. 8, 9).",
+        "Per sweep: the bracketing drive levels, F0|threshold (the drive level where the "
+        "stick fraction reaches 0; each sweep's method says whether it is interpolated or "
+        "extrapolated) with its interval, the friction force f_r|threshold x F0|threshold "
+        "(Eq. 21) with the interval that follows, beside the friction force read directly "
+        "from F_r while sliding, and the measured maximum of e_d against theory (Eqs. 8, 9).",
         "",
-        "| sweep | status | bracket drive (V) | bracket F0 (N) | F0\\|thr (N) | friction (N) "
-        "| direct friction (N) | e_d max | vs 4/pi | f_r opt | vs sqrt(2)/pi |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| sweep | status | bracket drive (V) | bracket F0 (N) | F0\\|thr (N) | F0\\|thr interval (N) "
+        "| friction (N) | friction interval (N) | direct friction (N) | e_d max | vs 4/pi "
+        "| f_r opt | vs sqrt(2)/pi |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for sw in summary["sweeps"]:
         opt = sw.get("optimum") or {}
         out.append(
             f"| {_title(sw)} | {sw['status']} | {fmt_range(sw['drive_low'], sw['drive_high'], 'drive_v')} "
             f"| {fmt_range(sw['F0_low'], sw['F0_high'], 'F0_N')} | {fmt(sw['F0_threshold'], 'F0_N')} "
-            f"| {fmt(sw['friction_N'], 'friction_N')} | {fmt(sw['friction_N_direct_median'], 'friction_N')} "
+            f"| {_interval(sw, 'F0_threshold_lo_N', 'F0_threshold_hi_N', 'F0_N')} "
+            f"| {fmt(sw['friction_N'], 'friction_N')} "
+            f"| {_interval(sw, 'friction_lo_N', 'friction_hi_N', 'friction_N')} "
+            f"| {fmt(sw['friction_N_direct_median'], 'friction_N')} "
             f"| {fmt(opt.get('e_d_max'), 'e_d')} | {_pct(opt.get('e_d_max_error_pct', math.nan))} "
             f"| {fmt(opt.get('f_r_opt'), 'f_r')} | {_pct(opt.get('f_r_opt_error_pct', math.nan))} |"
         )
@@ -172,6 +189,11 @@ def render_markdown(summary: dict) -> str:
             continue
         out.append(f"Method: {sw['method']}. Records on the wrong side of the split: "
                    f"{sw['misclassified']}.")
+        for r in sw.get("relabelled", []):
+            out.append(f"- relabelled: {r['file']} (F0 {fmt(r['F0_N'], 'F0_N')} N, {r['regime']}) "
+                       f"taken as {r['as']}: {r['reason']}.")
+        if sw.get("undecided"):
+            out.append("Undecided records (no side taken): " + ", ".join(sw["undecided"]) + ".")
         gap = friction_gap(sw)
         if gap is not None and abs(gap) > FRICTION_GAP_WARN:
             out.append(f"**Note:** the Eq. 21 friction force ({fmt(sw['friction_N'], 'friction_N')} N) differs by "
@@ -184,21 +206,30 @@ def render_markdown(summary: dict) -> str:
         if opt:
             out.append(f"Maximum e_d {fmt(opt['e_d_max'], 'e_d')} at f_r {fmt(opt['f_r_opt'], 'f_r')} "
                        f"({opt['method']}); theory {fmt(opt['e_d_theory'], 'e_d')} at "
-                       f"{fmt(opt['f_r_theory'], 'f_r')}. Friction-force phase lag at the maximum "
+                       f"{fmt(opt['f_r_theory'], 'f_r')}. Friction-force phase lag at the optimum "
                        f"{fmt(opt['phase_friction_at_max_rad'], 'phase_rad')} rad "
                        f"(theory pi/4 = {fmt(opt['phase_theory_rad'], 'phase_rad')}).")
         out += ["", "Evidence near the threshold:", "",
-                "| file | drive (V) | F0 (N) | side | regime | stick fraction (%) | confidence "
-                "| min accel at crossing / peak | implied friction (N) |",
-                "|---|---|---|---|---|---|---|---|---|"]
+                "| file | drive (V) | F0 (N) | side | regime | stick fraction (%) | s.e. (%) "
+                "| confidence | min accel at crossing / peak | implied friction (N) | used |",
+                "|---|---|---|---|---|---|---|---|---|---|---|"]
         for e in sw["evidence"]:
             out.append(f"| {e['file']} | {fmt(e['drive_v'], 'drive_v')} | {fmt(e['F0_N'], 'F0_N')} "
                        f"| {e['side']} | {e['regime']} | {fmt(e['stick_fraction'], 'stick_fraction')} "
+                       f"| {fmt(e.get('stick_fraction_se'), 'stick_fraction_se')} "
                        f"| {fmt(e['confidence'], 'confidence')} "
                        f"| {fmt(e['crossing_accel'], 'crossing_accel')} "
-                       f"| {fmt(e['implied_friction_N'], 'implied_friction_N')} |")
+                       f"| {fmt(e['implied_friction_N'], 'implied_friction_N')} "
+                       f"| {'yes' if e.get('used') else 'no'} |")
     drops = summary.get("drop_log", [])
     out += ["", "## Record status", "", *(status_table(summary) or ["No status recorded."])]
+    undecided = summary.get("undecided_records", [])
+    if undecided:
+        out += ["", "## Undecided regimes", "",
+                "Processed (status ok) but neither stick-slip nor continuous: they take no side "
+                "in their sweep's threshold.", "", "| file | reason |", "|---|---|"]
+        out += [f"| {u['file']} | {u['reason']} |" for u in undecided]
+        out += ["", *(f"- `{code}`: {text}" for code, text in UNDECIDED_REASONS.items())]
     out += ["", "## Drop log", ""]
     out += [f"- {d['file']}: {d['reason']}" for d in drops] or ["Nothing was dropped."]
     return "\n".join(out) + "\n"

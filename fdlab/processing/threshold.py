@@ -3,36 +3,42 @@
 A *sweep* is the records of one series, one excitation frequency and one direction
 (``up``: drive increasing, ``down``: decreasing). Along a sweep the excitation force
 amplitude F0 changes while the friction force stays put, so the regime changes from
-stick-slip (low F0) to continuous sliding (high F0) at ``F0|threshold``, where
-``F_r / F0`` equals the Coulomb threshold of Eq. 6.
+stick-slip (low F0) to continuous sliding (high F0) at ``F0|threshold``, the drive level
+where the stick fraction reaches 0 and ``F_r / F0`` equals the threshold of Eq. 6.
 
 * **Bracket.** Records are ordered by F0 and the split between the two regimes is the
   one that misclassifies the least confidence-weighted records (a clean sweep has a
-  split with no misclassification; a noisy one is reported as non-monotone). The bracket
-  is the F0 (and drive voltage) of the records on either side of the split.
-* **Interpolation.** Eq. 21 rests on the Coulomb model (Eq. 6), and so does the
-  interpolation: the Coulomb stick fraction ``s(f_r)`` of the period
-  (``fdlab.theory.coulomb_stick_fraction``) rises from 0 at the threshold, steeply and
-  with some curvature (slope 1.31 at the threshold, 1.43 at ``f_r = 0.73``). Each
-  stick-slip record near the split with ``0 < s < 0.6`` gives, through the inverse of
-  that curve, the friction force ``F_r = s^-1(s_meas) F0`` that its stick fraction
-  implies; the median over the (up to) three records closest to the split is the
-  friction force and ``F0|threshold = F_r / f_r|threshold``. (A straight line through
-  two stick fractions at ``f_r`` = 0.73 and 0.64, the curvature ignored, would miss by
-  6 %.) The result may lie beyond the bracket's records when those have a low regime
-  confidence (a stick of one or two samples per half period is below what the detector
-  resolves), but not beyond a confident record: there it is clamped. Without a usable
-  stick-slip record the threshold is the middle of the bracket (in ``1 / F0``). The
-  method used is recorded, with the friction force implied by each record.
-* **Scaling.** The friction force is ``f_r|threshold * F0|threshold`` and each record
-  gets ``f_r = friction / F0`` (Eq. 21). A sweep without a visible transition (all
-  stick-slip, or all continuous as in the paper's Fig. 10d) is reported so and its
-  records' ``f_r`` stays unscaled (NaN) instead of being guessed.
+  split with no misclassification; the records on the wrong side are listed as
+  relabelled, with the reason). ``undecided`` records take no side. The bracket is the
+  F0 (and drive voltage) of the records on either side of the split.
+* **Estimate.** Near the threshold the stick fraction grows linearly with ``1 / F0``
+  (for the Coulomb free mass with slope ``ds/df_r`` = 1.31 at the threshold, 1.43 at
+  ``f_r = 0.73``, ``fdlab.theory.coulomb_stick_fraction``). A straight line
+  ``s = alpha + beta / F0``, weighted by each record's stick-fraction error, through the
+  (up to :data:`N_FIT`) stick-slip records nearest the split with ``s <`` :data:`S_FIT`
+  gives ``F0|threshold = -beta / alpha`` where it reaches 0, with the error of that root.
+  With one such record the Coulomb curve takes the line's place (the record's friction
+  force ``F_r = s^-1(s_meas) F0``); with none, the middle of the bracket (in ``1 / F0``)
+  with the bracket as its interval.
+* **Consistency.** The estimate must lie in the bracket. A continuous record below the
+  estimate whose own stick estimate agrees with the line (a stick under the 0.25 % the
+  detector calls stick-slip) is relabelled stick-slip for the threshold and the bracket
+  moves past it; otherwise the estimate is clamped to the bracket. Both are reported.
+* **Interval.** ``F0_threshold_lo_N .. F0_threshold_hi_N`` is the estimate +- 2 standard
+  errors (the records' stick-fraction errors, with a floor of :data:`S_BIAS` for the
+  detector's bias) intersected with the bracket.
+  ``method`` says "interpolated" when the estimate lies between the bracket's records,
+  "extrapolated" otherwise.
+* **Scaling.** The friction force is ``f_r|threshold * F0|threshold`` (with the interval
+  that follows) and each record gets ``f_r = friction / F0`` (Eq. 21). A sweep without
+  a visible transition (all stick-slip, or all continuous as in the paper's Fig. 10d)
+  is reported so and its records' ``f_r`` stays unscaled (NaN) instead of being guessed.
 """
 
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,14 +46,23 @@ from numpy.typing import ArrayLike
 
 from fdlab.theory import THRESHOLD, coulomb_stick_fraction
 
-#: how many stick-slip records nearest the split the interpolation uses
-N_INTERPOLATE = 3
-#: stick fractions above this are too far from the threshold to interpolate from
+#: how many stick-slip records nearest the split the line through the stick fractions uses
+N_FIT = 4
+#: stick fractions up to this lie on the straight line in 1 / F0 (the Coulomb curve's
+#: slope changes by 3 % between s = 0 and 5 %)
+S_FIT = 0.05
+#: stick fractions above this are too far from the threshold for the Coulomb curve
 MAX_STICK = 0.6
+#: how many stick-slip records the Coulomb-curve fallback uses
+N_INTERPOLATE = 3
 #: how many records either side of the split are listed as evidence
 N_EVIDENCE = 3
-#: regime confidence from which a record limits the interpolated threshold
-CONFIDENT = 0.5
+#: floor of a record's stick-fraction error: the largest bias of the timed stick fraction
+#: measured on synthetic Coulomb and Stribeck records (0.11 %, README detection table),
+#: as one standard error
+S_BIAS = 0.001
+#: standard errors either side of the estimate in its interval
+K_INTERVAL = 2.0
 
 
 @dataclass
@@ -60,20 +75,30 @@ class SweepThreshold:
         ``transition``, ``no transition: all continuous``, ``no transition: all
         stick-slip`` or ``no transition: no usable record``.
     F0_low, F0_high : float
-        F0 of the records on either side of the split (stick-slip side, sliding side), N.
+        F0 of the records on either side of the split (stick-slip side, sliding side)
+        after any relabelling, N.
     drive_low, drive_high : float
         Their drive voltages, V.
     F0_threshold : float
-        Interpolated excitation amplitude at the transition, N (NaN without transition).
-    friction_N : float
-        ``THRESHOLD * F0_threshold`` (Eqs. 6 and 21), N.
+        Excitation amplitude where the stick fraction reaches 0, N (NaN without
+        transition); also as ``F0_threshold_N`` in :meth:`to_dict`.
+    F0_threshold_lo, F0_threshold_hi : float
+        Its interval (see the module docstring), N.
+    friction_N, friction_lo_N, friction_hi_N : float
+        ``THRESHOLD * F0_threshold`` and its interval (Eqs. 6 and 21), N.
     method : str
-        How ``F0_threshold`` was obtained.
+        How ``F0_threshold`` was obtained ("interpolated ..." or "extrapolated ...").
     misclassified : int
         Records on the wrong side of the chosen split (0 for a monotone sweep).
+    relabelled : list of dict
+        Records whose regime the threshold does not follow: file, F0_N, regime, as
+        (the side taken), reason.
+    undecided : list of str
+        Files of the ``undecided`` records (no side taken).
     evidence : list of dict
         The records nearest the split: file, drive_v, F0_N, regime, stick_fraction,
-        confidence, crossing_accel, implied_friction_N (NaN where not used), side.
+        stick_fraction_se, confidence, crossing_accel, implied_friction_N (NaN where
+        not used), used (in the estimate), side.
     """
 
     status: str
@@ -82,9 +107,15 @@ class SweepThreshold:
     drive_low: float = float("nan")
     drive_high: float = float("nan")
     F0_threshold: float = float("nan")
+    F0_threshold_lo: float = float("nan")
+    F0_threshold_hi: float = float("nan")
     friction_N: float = float("nan")
+    friction_lo_N: float = float("nan")
+    friction_hi_N: float = float("nan")
     method: str = ""
     misclassified: int = 0
+    relabelled: list[dict] = field(default_factory=list)
+    undecided: list[str] = field(default_factory=list)
     evidence: list[dict] = field(default_factory=list)
 
     @property
@@ -92,10 +123,15 @@ class SweepThreshold:
         return self.status == "transition"
 
     def to_dict(self) -> dict:
-        """The fields as a dict (the evidence entries copied), as ``dataclasses.asdict``
-        gives them, without its recursive deep copy of every value."""
+        """The fields as a dict (lists copied), with the threshold also under the names
+        with units (``F0_threshold_N``, ``F0_threshold_lo_N``, ``F0_threshold_hi_N``)."""
         d = dict(self.__dict__)
         d["evidence"] = [dict(e) for e in self.evidence]
+        d["relabelled"] = [dict(e) for e in self.relabelled]
+        d["undecided"] = list(self.undecided)
+        d["F0_threshold_N"] = self.F0_threshold
+        d["F0_threshold_lo_N"] = self.F0_threshold_lo
+        d["F0_threshold_hi_N"] = self.F0_threshold_hi
         return d
 
 
@@ -135,6 +171,32 @@ def implied_friction(F0: ArrayLike, stick_fraction: ArrayLike) -> np.ndarray:
     return np.where(ok, np.interp(s, s_tab, f_tab) * F0, np.nan)
 
 
+def _coulomb_slope(s: np.ndarray) -> np.ndarray:
+    """``ds / df_r`` of the Coulomb curve at stick fraction ``s`` (from the table)."""
+    s_tab, f_tab = _coulomb_stick_inverse()
+    slope = np.gradient(s_tab, f_tab)
+    return np.interp(s, s_tab, slope)
+
+
+def line_root(x: np.ndarray, s: np.ndarray, se: np.ndarray) -> tuple[float, float]:
+    """Root ``x0`` of the weighted straight line ``s = alpha + beta x`` and its standard
+    error (delta method; the covariance scaled up by the reduced chi-square when the
+    points scatter more than their errors). NaN when the slope is not positive."""
+    w = 1.0 / se ** 2
+    X = np.stack([np.ones_like(x), x], axis=1)
+    cov = np.linalg.inv(X.T @ (X * w[:, None]))
+    alpha, beta = cov @ (X.T @ (w * s))
+    if not beta > 0:
+        return math.nan, math.nan
+    dof = len(x) - 2
+    if dof > 0:
+        chi2 = float(np.sum(w * (s - alpha - beta * x) ** 2)) / dof
+        cov = cov * max(1.0, chi2)
+    x0 = -alpha / beta
+    g = np.array([-1.0 / beta, alpha / beta ** 2])  # d x0 / d(alpha, beta)
+    return float(x0), float(math.sqrt(max(g @ cov @ g, 0.0)))
+
+
 def find_threshold(
     F0: ArrayLike,
     regime: ArrayLike,
@@ -144,6 +206,8 @@ def find_threshold(
     files: ArrayLike | None = None,
     crossing_accel: ArrayLike | None = None,
     threshold: float = THRESHOLD,
+    stick_se: ArrayLike | None = None,
+    stick_estimate: ArrayLike | None = None,
 ) -> SweepThreshold:
     """Find the stick-slip / continuous transition of one sweep (section 4.2, Eq. 21).
 
@@ -152,8 +216,8 @@ def find_threshold(
     F0 : array_like
         Force amplitude of each accepted record (Eq. 20), N.
     regime : array_like of str
-        ``stick``, ``stick-slip`` or ``continuous`` per record; ``stick`` counts on the
-        stick-slip side.
+        ``stick``, ``stick-slip``, ``continuous`` or ``undecided`` per record; ``stick``
+        counts on the stick-slip side, ``undecided`` on neither.
     stick_fraction : array_like
         Fraction of the period at rest per record.
     confidence : array_like, optional
@@ -162,6 +226,12 @@ def find_threshold(
         Reported with the bracket and the evidence.
     threshold : float
         Normalised friction force at the transition (Eq. 6 for Coulomb friction).
+    stick_se : array_like, optional
+        Standard error of each stick fraction (0 when omitted; :data:`S_BIAS` is the floor).
+    stick_estimate : array_like, optional
+        The signed stick estimate (negative in continuous sliding) of each record, used
+        to decide whether a continuous record below the estimate may be relabelled
+        (the stick fraction when omitted).
     """
     F0 = np.asarray(F0, dtype=float)
     n = len(F0)
@@ -171,44 +241,117 @@ def find_threshold(
     drive = np.full(n, np.nan) if drive_v is None else np.asarray(drive_v, dtype=float)
     names = np.array([""] * n, dtype=object) if files is None else np.asarray(files, dtype=object)
     xacc = np.full(n, np.nan) if crossing_accel is None else np.asarray(crossing_accel, dtype=float)
+    se = np.zeros(n) if stick_se is None else np.asarray(stick_se, dtype=float)
+    est = sf.copy() if stick_estimate is None else np.asarray(stick_estimate, dtype=float)
+    decided = np.isin(regime, ("stick", "stick-slip", "continuous"))
     usable = np.isfinite(F0) & (F0 > 0)
+    undecided = [str(x) for x in names[usable & ~decided]]
+    usable &= decided
     if not usable.any():
-        return SweepThreshold("no transition: no usable record")
+        return SweepThreshold("no transition: no usable record", undecided=undecided)
     order = np.argsort(np.where(usable, F0, np.inf), kind="stable")[: int(usable.sum())]
     F0, regime, sf, conf = F0[order], regime[order], sf[order], conf[order]
-    drive, names, xacc = drive[order], names[order], xacc[order]
+    drive, names, xacc, se, est = drive[order], names[order], xacc[order], se[order], est[order]
+    se_eff = np.sqrt(np.where(np.isfinite(se), se, 0.0) ** 2 + S_BIAS ** 2)
     sliding = regime == "continuous"
     if sliding.all():
-        return SweepThreshold("no transition: all continuous")
+        return SweepThreshold("no transition: all continuous", undecided=undecided)
     if not sliding.any():
-        return SweepThreshold("no transition: all stick-slip")
+        return SweepThreshold("no transition: all stick-slip", undecided=undecided)
     # weight: a record of zero confidence still counts a little, so a split always exists
-    j, cost = _split(F0, sliding, 0.05 + 0.95 * np.clip(conf, 0.0, 1.0))
-    misclassified = int((sliding[:j]).sum() + (~sliding[j:]).sum())
-    lo, hi = j - 1, j
-    F0_low, F0_high = float(F0[lo]), float(F0[hi])
+    j, _ = _split(F0, sliding, 0.05 + 0.95 * np.clip(np.nan_to_num(conf), 0.0, 1.0))
+    idx = np.arange(len(F0))
+    wrong = np.flatnonzero((sliding & (idx < j)) | (~sliding & (idx >= j)))
+    relabelled = [{"file": str(names[i]), "F0_N": float(F0[i]), "regime": str(regime[i]),
+                   "as": "stick-slip" if i < j else "continuous",
+                   "reason": "on the other side of the split that misclassifies the least "
+                             "confidence-weighted records (a non-monotone sweep)"}
+                  for i in wrong]
     implied = np.full(len(F0), np.nan)
-    stick_side = np.flatnonzero((regime[:j] == "stick-slip") & (sf[:j] > 0) & (sf[:j] < MAX_STICK))
-    stick_side = stick_side[-N_INTERPOLATE:]
-    implied[stick_side] = implied_friction(F0[stick_side], sf[stick_side])
-    F0_thr = float(np.median(implied[stick_side])) / threshold if len(stick_side) else None
-    # the interpolation may pass an unconfident record next to the split (a stick run of
-    # a sample or two is below what the detector can resolve), not a confident one
-    sure = conf >= CONFIDENT
-    sure_high = np.flatnonzero(sliding & sure & (np.arange(len(F0)) >= j))
-    sure_low = np.flatnonzero(~sliding & sure & (np.arange(len(F0)) < j))
-    limit_high = float(F0[sure_high[0]]) if len(sure_high) else F0_high
-    limit_low = float(F0[sure_low[-1]]) if len(sure_low) else F0_low
-    if F0_thr is None:
-        F0_thr = 2.0 / (1.0 / F0_low + 1.0 / F0_high)
-        method = "middle of the bracket (no stick-slip record to interpolate from)"
-    elif F0_thr < limit_low:
-        F0_thr, method = limit_low, "stick fraction extrapolated below the bracket; clamped"
-    elif F0_thr > limit_high:
-        F0_thr, method = limit_high, "stick fraction extrapolated beyond the first confident sliding record; clamped"
+    used = np.zeros(len(F0), dtype=bool)
+    cand = np.flatnonzero((idx < j) & (regime == "stick-slip") & (sf > 0))
+    near = cand[sf[cand] < S_FIT][-N_FIT:]
+    F0_thr, sigma = math.nan, math.nan
+    how = ""
+    if len(near) >= 2:
+        x0, sx = line_root(1.0 / F0[near], sf[near], se_eff[near])
+        if math.isfinite(x0) and x0 > 0:
+            F0_thr, sigma = 1.0 / x0, sx / x0 ** 2
+            used[near] = True
+            how = f"straight line through the stick fractions of {len(near)} record(s)"
+    if not math.isfinite(F0_thr):
+        pick = cand[sf[cand] < MAX_STICK][-N_INTERPOLATE:]
+        if len(pick):
+            implied[pick] = implied_friction(F0[pick], sf[pick])
+            F0_thr = float(np.median(implied[pick])) / threshold
+            # the error of one record's s through the curve's slope, over sqrt(records)
+            dfr = se_eff[pick] / _coulomb_slope(sf[pick])
+            sigma = float(np.median(dfr * F0[pick]) / threshold / math.sqrt(len(pick)))
+            used[pick] = True
+            how = f"Coulomb stick-fraction curve through {len(pick)} record(s)"
+    lo_i, hi_i = j - 1, j
+    if not math.isfinite(F0_thr):
+        F0_lo, F0_hi = float(F0[lo_i]), float(F0[hi_i])
+        F0_thr = 2.0 / (1.0 / F0_lo + 1.0 / F0_hi)
+        return _result(F0, drive, names, regime, sf, se, conf, xacc, implied, used, j, lo_i,
+                       hi_i, F0_thr, F0_lo, F0_hi, threshold,
+                       "interpolated: middle of the bracket (no stick-slip record to fit); "
+                       "interval: the bracket", relabelled, undecided, wrong)
+    note = ""
+    # a continuous record below the estimate: relabelled when its own stick estimate
+    # agrees with the line (a stick too short for the detector's 0.25 %), else a clamp
+    if used.any() and how.startswith("straight"):
+        slope_s = _line(1.0 / F0[near], sf[near], se_eff[near])
     else:
-        method = f"Coulomb stick-fraction curve through {len(stick_side)} record(s)"
-    window = range(max(0, j - N_EVIDENCE), min(len(F0), j + N_EVIDENCE))
+        slope_s = None
+    while hi_i < len(F0) and F0_thr > F0[hi_i] and sliding[hi_i]:
+        pred = slope_s(1.0 / F0[hi_i]) if slope_s is not None else math.nan
+        if math.isfinite(pred) and abs(est[hi_i] - pred) <= 3.0 * se_eff[hi_i]:
+            relabelled.append({"file": str(names[hi_i]), "F0_N": float(F0[hi_i]),
+                               "regime": "continuous", "as": "stick-slip",
+                               "reason": f"its stick estimate {100 * est[hi_i]:.2f} % agrees "
+                                         f"with the line's {100 * pred:.2f} % at its F0: a "
+                                         "stick below the 0.25 % the detector calls stick-slip"})
+            hi_i += 1
+            lo_i += 1
+            continue
+        note = (f"; clamped to the first continuous record ({names[hi_i]}, F0 "
+                f"{F0[hi_i]:.5g} N), which shows no stick where the fit puts one "
+                f"(the fit gave {F0_thr:.5g} N)")
+        F0_thr = float(F0[hi_i])
+        break
+    if hi_i >= len(F0):
+        return SweepThreshold("no transition: all stick-slip", undecided=undecided,
+                              relabelled=relabelled)
+    F0_lo, F0_hi = float(F0[lo_i]), float(F0[hi_i])
+    if F0_thr < F0_lo:
+        note = (f"; clamped to the last stick-slip record ({names[lo_i]}, F0 {F0_lo:.5g} N): "
+                f"the fit gave {F0_thr:.5g} N below it")
+        F0_thr = F0_lo
+    inside = F0_lo <= F0_thr <= F0_hi
+    word = "interpolated" if inside else "extrapolated"
+    lo = max(F0_thr - K_INTERVAL * sigma, F0_lo) if math.isfinite(sigma) else F0_lo
+    hi = min(F0_thr + K_INTERVAL * sigma, F0_hi) if math.isfinite(sigma) else F0_hi
+    method = (f"{word} (within the bracket): {how}, to stick fraction 0{note}; interval "
+              f"+-{K_INTERVAL:g} s.e. ({sigma:.3g} N) within the bracket")
+    return _result(F0, drive, names, regime, sf, se, conf, xacc, implied, used, j, lo_i, hi_i,
+                   F0_thr, min(lo, F0_thr), max(hi, F0_thr), threshold, method, relabelled,
+                   undecided, wrong)
+
+
+def _line(x: np.ndarray, s: np.ndarray, se: np.ndarray):
+    """The weighted straight line ``s(x)`` through the points, as a function."""
+    w = 1.0 / se ** 2
+    X = np.stack([np.ones_like(x), x], axis=1)
+    alpha, beta = np.linalg.solve(X.T @ (X * w[:, None]), X.T @ (w * s))
+    return lambda xx: float(alpha + beta * xx)
+
+
+def _result(F0, drive, names, regime, sf, se, conf, xacc, implied, used, j, lo_i, hi_i,
+            F0_thr, F0_lo_int, F0_hi_int, threshold, method, relabelled, undecided,
+            wrong) -> SweepThreshold:
+    """The :class:`SweepThreshold` of a sweep with a transition, its evidence listed."""
+    window = range(max(0, lo_i + 1 - N_EVIDENCE), min(len(F0), hi_i + N_EVIDENCE))
     evidence = [
         {
             "file": str(names[i]),
@@ -216,23 +359,31 @@ def find_threshold(
             "F0_N": float(F0[i]),
             "regime": str(regime[i]),
             "stick_fraction": float(sf[i]),
+            "stick_fraction_se": float(se[i]),
             "confidence": float(conf[i]),
             "crossing_accel": float(xacc[i]),
             "implied_friction_N": float(implied[i]),
-            "side": "stick-slip" if i < j else "sliding",
+            "used": bool(used[i]),
+            "side": "stick-slip" if i <= lo_i else "sliding",
         }
         for i in window
     ]
     return SweepThreshold(
         status="transition",
-        F0_low=F0_low,
-        F0_high=F0_high,
-        drive_low=float(drive[lo]),
-        drive_high=float(drive[hi]),
+        F0_low=float(F0[lo_i]),
+        F0_high=float(F0[hi_i]),
+        drive_low=float(drive[lo_i]),
+        drive_high=float(drive[hi_i]),
         F0_threshold=float(F0_thr),
+        F0_threshold_lo=float(F0_lo_int),
+        F0_threshold_hi=float(F0_hi_int),
         friction_N=float(threshold * F0_thr),
+        friction_lo_N=float(threshold * F0_lo_int),
+        friction_hi_N=float(threshold * F0_hi_int),
         method=method,
-        misclassified=misclassified,
+        misclassified=len(wrong),
+        relabelled=relabelled,
+        undecided=undecided,
         evidence=evidence,
     )
 
@@ -247,46 +398,103 @@ def scaled_friction(F0: ArrayLike, sweep: SweepThreshold) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Optimum:
-    """Measured maximum of e_d over f_r in one sweep and its comparison with theory."""
+    """Measured maximum of e_d over f_r in one sweep and its comparison with theory.
+
+    ``phase_at_opt_rad`` is the friction force's phase lag at ``f_r_opt``, from a
+    straight line through the phases of the same records as the parabola (NaN without
+    phases); ``method`` says whether the values are interpolated.
+    """
 
     e_d_max: float
     f_r_opt: float
     e_d_max_error_pct: float
     f_r_opt_error_pct: float
     method: str
+    phase_at_opt_rad: float = float("nan")
 
 
-def measured_optimum(f_r: ArrayLike, e_d: ArrayLike, e_d_theory: float, f_r_theory: float) -> Optimum:
+def measured_optimum(f_r: ArrayLike, e_d: ArrayLike, e_d_theory: float, f_r_theory: float,
+                     phase: ArrayLike | None = None) -> Optimum:
     """Maximum e_d and the f_r where it occurs, against theory (Eqs. 8 and 9) in percent.
 
     A parabola through the largest e_d and its two neighbours on either side in f_r
     (least squares, up to five points) gives the vertex when it is concave and lies
-    inside those points; otherwise the largest measured point is taken.
+    inside those points ("interpolated"); otherwise the largest measured point is taken
+    (the vertex would be extrapolated, or the points are not concave). The phase at the
+    optimum is interpolated likewise, on a straight line through the same points.
     """
     f = np.asarray(f_r, dtype=float)
     e = np.asarray(e_d, dtype=float)
+    ph = np.full(f.shape, np.nan) if phase is None else np.asarray(phase, dtype=float)
     ok = np.isfinite(f) & np.isfinite(e)
-    f, e = f[ok], e[ok]
+    f, e, ph = f[ok], e[ok], ph[ok]
     if len(f) == 0:
         nan = float("nan")
         return Optimum(nan, nan, nan, nan, "no scaled record")
     order = np.argsort(f)
-    f, e = f[order], e[order]
+    f, e, ph = f[order], e[order], ph[order]
     k = int(np.argmax(e))
-    e_max, f_opt, method = float(e[k]), float(f[k]), "largest measured point"
+    e_max, f_opt = float(e[k]), float(f[k])
+    phase_opt = float(ph[k])
+    method = "largest measured point (fewer than 3 points around it)"
     sel = slice(max(0, k - 2), min(len(f), k + 3))
-    fs, es = f[sel], e[sel]
+    fs, es, ps = f[sel], e[sel], ph[sel]
     if len(np.unique(fs)) >= 3:
+        method = "largest measured point (the points around it are not concave)"
         c2, c1, c0 = np.polyfit(fs, es, 2)
         if c2 < 0:
             vertex = -c1 / (2 * c2)
             if fs[0] <= vertex <= fs[-1]:
                 e_max = float(c0 - c1 * c1 / (4 * c2))
-                f_opt, method = float(vertex), f"parabola through {len(fs)} points"
+                f_opt, method = float(vertex), f"interpolated: parabola through {len(fs)} points"
+                good = np.isfinite(ps)
+                if good.sum() >= 2:
+                    b1, b0 = np.polyfit(fs[good], ps[good], 1)
+                    phase_opt = float(b0 + b1 * vertex)
+            else:
+                method = ("largest measured point (the parabola's vertex lies outside the "
+                          "points: it would be extrapolated)")
     return Optimum(
         e_d_max=e_max,
         f_r_opt=f_opt,
         e_d_max_error_pct=100.0 * (e_max / e_d_theory - 1.0),
         f_r_opt_error_pct=100.0 * (f_opt / f_r_theory - 1.0),
         method=method,
+        phase_at_opt_rad=phase_opt,
     )
+
+
+def optimum_entry(f_r: ArrayLike, e_d: ArrayLike, phase: ArrayLike,
+                  sweep: SweepThreshold) -> dict:
+    """The ``optimum`` of a scaled sweep's summary: e_d max, f_r opt and the phase at
+    the optimum (:func:`measured_optimum`) against theory (Eqs. 8, 9 and pi/4), and the
+    interval of f_r opt that the threshold's interval gives (f_r scales with the
+    friction force, Eq. 21)."""
+    from fdlab.theory import ED_MAX, F_OPT, PHASE_OPT
+
+    opt = measured_optimum(f_r, e_d, ED_MAX, F_OPT, phase)
+    scale_lo = sweep.friction_lo_N / sweep.friction_N if sweep.friction_N else math.nan
+    scale_hi = sweep.friction_hi_N / sweep.friction_N if sweep.friction_N else math.nan
+    return {
+        **opt.__dict__,
+        "f_r_opt_lo": opt.f_r_opt * scale_lo,
+        "f_r_opt_hi": opt.f_r_opt * scale_hi,
+        "e_d_theory": ED_MAX,
+        "f_r_theory": F_OPT,
+        "phase_friction_at_max_rad": opt.phase_at_opt_rad,
+        "phase_theory_rad": PHASE_OPT,
+    }
+
+
+def direct_friction(friction_direct: ArrayLike) -> dict:
+    """The friction force read directly from F_r while sliding (Eq. 18), over a sweep's
+    records: median and the interval of the middle 95 % of the records (NaN without)."""
+    x = np.asarray(friction_direct, dtype=float)
+    x = x[np.isfinite(x)]
+    if not len(x):
+        nan = math.nan
+        return {"friction_N_direct_median": nan, "friction_direct_lo_N": nan,
+                "friction_direct_hi_N": nan}
+    lo, med, hi = np.percentile(x, [2.5, 50.0, 97.5])
+    return {"friction_N_direct_median": float(med), "friction_direct_lo_N": float(lo),
+            "friction_direct_hi_N": float(hi)}

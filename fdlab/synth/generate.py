@@ -155,13 +155,21 @@ def _stamp_mat5_header(path: Path, when: _dt.datetime) -> None:
         fh.write(text.encode("ascii").ljust(116, b" "))
 
 
-def render_record(scene: SynthScene, rec: PlannedRecord, sol, seed: int, folder: Path) -> dict:
-    """Sample, acquire and write one record into ``folder``; return its truth row."""
+def acquire_record(scene: SynthScene, rec: PlannedRecord, sol, seed: int):
+    """The acquired channels of one record (random trigger phase, sensors, 16-bit
+    converter), the sample instants and the trigger time, as :func:`render_record`
+    writes them."""
     rng = record_rng(seed, rec.index)
     acq = scene.acquisition
     trigger = float(rng.uniform(0.0, sol.period))  # random phase of the trigger
     t = trigger + acq.tvec()
-    channels = acquire(clean_signals(scene, sol, t), t, scene.sensors, acq.mains_hz, rng)
+    return acquire(clean_signals(scene, sol, t), t, scene.sensors, acq.mains_hz, rng), t, trigger
+
+
+def render_record(scene: SynthScene, rec: PlannedRecord, sol, seed: int, folder: Path) -> dict:
+    """Sample, acquire and write one record into ``folder``; return its truth row."""
+    acq = scene.acquisition
+    channels, t, trigger = acquire_record(scene, rec, sol, seed)
     specs = [c.sensor.channel_spec(c.volts, c.overload) for c in channels]
     path = folder / rec.file
     if rec.format == "txt":
@@ -300,6 +308,7 @@ def generate_campaign(
 
 
 __all__ = [
-    "CampaignSummary", "PlannedRecord", "generate_campaign", "plan_campaign", "record_rng",
+    "CampaignSummary", "PlannedRecord", "acquire_record", "generate_campaign", "plan_campaign",
+    "record_rng",
     "render_record", "rig_toml_text", "solve_record",
 ]

@@ -95,3 +95,36 @@ def record_truth(sol, rig: Rig, law: FrictionLaw, f: float, drive_v: float) -> d
         "converged": bool(sol.converged),
         "residual": float(sol.residual),
     }
+
+
+def threshold_drive(rig: Rig, law: FrictionLaw, f: float, stick_v: float, slide_v: float,
+                    rel_tol: float = 1e-5) -> dict[str, float]:
+    """The true stick-slip / continuous threshold of one rig, law and frequency.
+
+    Bisection on the drive amplitude between ``stick_v`` (a level whose periodic solution
+    sticks) and ``slide_v`` (one that slides continuously) on the simulator's regime,
+    until the bracket is narrower than ``rel_tol`` of it: the level where the stick
+    fraction reaches 0 (section 2). Returns ``drive_v``, ``F0_N`` (Eq. 20 on the
+    noise-free force-cell signal there, as :func:`record_truth`) and ``f_r`` (``Fs / F0``).
+    """
+    from fdlab.errors import FdlabConvergenceError
+    from fdlab.simulation import find_periodic_solution
+
+    def solve(v: float):
+        sol = find_periodic_solution(rig.scene(v, f, law), tol=1e-10)
+        if not sol.converged:
+            raise FdlabConvergenceError(f"no periodic solution at {f:g} Hz, {v:g} V")
+        return sol
+
+    lo, hi = float(stick_v), float(slide_v)
+    if solve(lo).stick_fraction <= 0 or solve(hi).stick_fraction > 0:
+        raise ValueError(f"{lo:g} V must stick and {hi:g} V slide continuously at {f:g} Hz")
+    while abs(hi - lo) > rel_tol * abs(hi):
+        mid = 0.5 * (lo + hi)
+        if solve(mid).stick_fraction > 0:
+            lo = mid
+        else:
+            hi = mid
+    sol = solve(hi)
+    F0 = eq20_amplitude(lambda s: rig.force_cell(sol.sample(s)), sol.period)
+    return {"drive_v": hi, "F0_N": F0, "f_r": law.static_force / F0}
