@@ -47,3 +47,64 @@ def test_optimum_of_the_analytical_curve():
     opt = measured_optimum(f, theory.coulomb_ed(f), theory.ED_MAX, theory.F_OPT)
     assert abs(opt.f_r_opt_error_pct) < 3.0 and abs(opt.e_d_max_error_pct) < 0.3
     assert opt.method.startswith("interpolated")
+
+
+def _line_sweep(F0_cont):
+    """A sweep whose stick fraction is exactly s = 0.7 (1 / F0 - 1) (threshold at F0 = 1)
+    on the stick side, with continuous records at ``F0_cont``; each stick-slip record
+    has a stick-fraction error of 0.02 %."""
+    F0_stick = np.array([0.95, 0.97, 0.99])
+    F0 = np.concatenate([F0_stick, F0_cont])
+    sf = np.concatenate([0.7 * (1 / F0_stick - 1), np.zeros(len(F0_cont))])
+    regime = ["stick-slip"] * 3 + ["continuous"] * len(F0_cont)
+    return find_threshold(F0, regime, sf, files=[f"r{i}" for i in range(len(F0))],
+                          stick_se=np.full(len(F0), 2e-4))
+
+
+def test_a_continuous_record_with_a_too_short_stick_is_relabelled():
+    # at F0 = 0.997 the line's stick is 0.21 %, under the detector's 0.25 %: the record
+    # is relabelled, and the root of the exact line (1.0) lies in the moved bracket
+    sweep = _line_sweep([0.997, 1.01, 1.03])
+    assert [r["file"] for r in sweep.relabelled] == ["r3"]
+    assert (sweep.F0_low, sweep.F0_high) == (0.997, 1.01)
+    assert_allclose(sweep.F0_threshold, 1.0, rtol=1e-9)  # an exact line: its root
+    assert sweep.method.startswith("interpolated") and "clamped" not in sweep.method
+    assert sweep.F0_threshold_lo < 1.0 < sweep.F0_threshold_hi
+
+
+def test_a_continuous_record_where_a_stick_must_show_clamps_the_estimate():
+    # at F0 = 0.992 the line's stick is 0.56 %, which the detector sees: not relabelled,
+    # the estimate is clamped to that record and the method says so
+    sweep = _line_sweep([0.992, 1.01])
+    assert sweep.relabelled == []
+    assert sweep.F0_threshold == 0.992 and "clamped" in sweep.method
+    assert sweep.F0_low <= sweep.F0_threshold <= sweep.F0_high
+
+
+def test_undecided_records_take_no_side():
+    F0 = [0.95, 0.97, 0.99, 1.0, 1.01, 1.03]
+    regime = ["stick-slip", "stick-slip", "stick-slip", "undecided", "continuous", "continuous"]
+    sf = [0.7 * (1 / 0.95 - 1), 0.7 * (1 / 0.97 - 1), 0.7 * (1 / 0.99 - 1), 0.0, 0.0, 0.0]
+    sweep = find_threshold(F0, regime, sf, files=[f"r{i}" for i in range(6)])
+    assert sweep.undecided == ["r3"] and sweep.misclassified == 0
+    assert (sweep.F0_low, sweep.F0_high) == (0.99, 1.01)
+
+
+def test_optimum_says_when_it_does_not_interpolate():
+    # the points rise to the last one: the parabola's vertex lies beyond them
+    f = np.linspace(0.30, 0.40, 5)
+    opt = measured_optimum(f, theory.coulomb_ed(f), theory.ED_MAX, theory.F_OPT)
+    assert opt.f_r_opt == 0.40 and not opt.method.startswith("interpolated")
+    assert "extrapolated" in opt.method
+
+
+def test_phase_at_the_optimum_is_interpolated():
+    # the closed-form friction phase lag arccos(pi f_r / 2) of Coulomb sliding, on a
+    # least-squares line through five points 0.025 apart: the curve's curvature leaves
+    # 3.1e-3 rad (measured), so 5e-3; the phase of the record at the largest e_d (0.45,
+    # 0.009 from the vertex, slope -2.2 rad per unit f_r) would be 0.02 rad off
+    f = np.linspace(0.40, 0.50, 5)
+    phase = theory.coulomb_phase_shift(f)
+    opt = measured_optimum(f, theory.coulomb_ed(f), theory.ED_MAX, theory.F_OPT, phase)
+    assert opt.method.startswith("interpolated")
+    assert_allclose(opt.phase_at_opt_rad, theory.coulomb_phase_shift(opt.f_r_opt), atol=5e-3)

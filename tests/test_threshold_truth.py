@@ -5,7 +5,8 @@ default noise and the 16-bit converter, 2560 Hz) at drive levels just below and 
 the true threshold, which is found independently by bisection on the simulator's regime
 (:func:`fdlab.synth.truth.threshold_drive`). The truth of each record is the
 simulator's stick fraction (``truth.csv``'s column). Coulomb (Fs = Fd) at 13 Hz and
-Stribeck friction at 18 Hz: the ends of the paper's frequency range.
+Stribeck friction at 18 Hz, the ends of the paper's frequency range, and Coulomb with
+Fs > Fd at 15 Hz.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from fdlab.synth.truth import threshold_drive
 LAWS = {
     "coulomb": ({"law": "coulomb"}, 13.0),
     "stribeck": ({"law": "stribeck", "gamma": 0.7, "vs": 0.01, "delta": 1.0}, 18.0),
+    # Fs = Fd / 0.9: the acceleration jumps at the departure (a different timing)
+    "coulomb-fs>fd": ({"law": "coulomb", "gamma": 0.9}, 15.0),
 }
 #: drive levels relative to the true threshold's: true stick fractions of about 0.25 to
 #: 5 % below it (the Coulomb rig: 0.7 % per 1 % of drive), continuous sliding above

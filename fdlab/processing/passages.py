@@ -6,20 +6,23 @@ the timing of the motion on either side of the passage (section 4.2: stick is "t
 acceleration zero where the velocity is zero"):
 
 * **Arrival** ``t1``: before the passage the sledge slides, ``v`` and ``a`` are smooth;
-  a cubic ``v(t)`` with ``a = dv/dt`` is fitted jointly to the last :data:`WINDOW`
+  a cubic ``v(t)`` with ``a = dv/dt`` is fitted jointly to the last ``WINDOW_PER_PERIOD`` of a period
   samples of both channels that lie clearly outside the velocity's noise band (each
   channel weighted by its noise), and ``t1`` is its zero. Its slope there is the
   deceleration, large near the threshold, so ``t1`` is a simple root and well defined.
-* **Departure** ``t2``: the same fit over the first :data:`WINDOW` samples where the
+* **Departure** ``t2``: the same fit over the first ``WINDOW_PER_PERIOD`` of a period samples where the
   motion has clearly resumed in the new direction (``|a|`` or ``|v|`` beyond 4 sigma of
-  its noise, after ``t1``). For Coulomb friction with ``Fs = Fd`` and for a Stribeck
-  curve the acceleration ramps up from zero at the departure, so ``t2`` is the zero of
-  the fitted acceleration (where the fitted velocity touches zero); with ``Fs > Fd`` the
-  acceleration jumps at the departure and ``t2`` is the fitted velocity's last zero.
-  Which of the two applies is decided from the samples between them: at rest (``v = a
-  = 0``) or on the fitted motion, whichever fits them better (a likelihood ratio); with
-  no sample between them, from whether the fitted velocity at the acceleration zero is
-  significantly on the rest side (two distinct zeros).
+  its noise, at least half a sample after ``t1``). For Coulomb friction with ``Fs = Fd``
+  and for a Stribeck curve the acceleration ramps up from zero at the departure (a
+  *ramp*), so ``t2`` is the zero of the fitted acceleration, where the fitted velocity
+  touches zero; with ``Fs > Fd`` the acceleration jumps at the departure (a *jump*) and
+  ``t2`` is the fitted velocity's last zero, kept between the last sample at rest and
+  the first moving one (the random trigger phase spreads the departures evenly over
+  that sample, so the clipping leaves the mean unbiased). Ramp or jump is the friction
+  law's, the same at every passage of a block, and is decided once per block: the mean
+  over its passages of a (clipped) likelihood ratio (the samples between the two candidate zeros
+  at rest or on the fitted motion, plus the miss of the fitted velocity at the
+  acceleration's zero; the jump pays :data:`JUMP_PENALTY` for its extra freedom).
 * The rest at the passage lasts ``d = t2 - t1``. In continuous sliding just above the
   threshold the acceleration after the passage is small but already past zero: its zero
   lies *before* ``t1`` and ``d`` is negative (the "virtual" stick, smooth through the
@@ -29,13 +32,12 @@ acceleration zero where the velocity is zero"):
 The stick fraction of a block is the (10-90 % trimmed) mean of ``d`` over its passages
 times the passages per sample; its standard error follows from the scatter of ``d``.
 
-Measured on synthetic records (2560 Hz, 13-16 Hz, 16-bit, the synthetic scenes' noise:
-0.5 % of the peak acceleration, 0.2 % of the peak velocity): the stick fraction within
-0.06 % of the truth for Coulomb (Fs = Fd) and Stribeck friction up to 7 % stick, a
-standard error of 0.02-0.04 % per 25-period block, continuous records at <= 0.02 %.
-With ``Fs > Fd`` (a jump of the acceleration at the departure of a few noise sigma) the
-choice between the two zeros is noisy and short sticks are underestimated (see the
-README's detection table).
+Measured on synthetic records of the rig (2560 Hz, 13-18 Hz, 16-bit, the synthetic
+scenes' noise: 0.5 % of the peak acceleration, 0.2 % of the peak velocity; README,
+"Stick detection"): the stick fraction within 0.15 % of the truth from 0.25 to 10 %
+stick for Coulomb (Fs = Fd and Fs = 1.1 Fd) and Stribeck friction, a standard error of
+0.02-0.05 % per 25-period block, every truly continuous record below the 0.25 %
+at which :func:`fdlab.processing.stickslip.decide` calls a record stick-slip.
 """
 
 from __future__ import annotations
@@ -54,6 +56,12 @@ K_SIGMA = 4.0
 SEARCH_BACK = 8.0
 #: resolution of that search, samples
 SEARCH_STEP = 0.01
+#: chi-square a departure with a jump of the acceleration pays for its extra parameter
+#: (a ramp's evidence averages 0.5: half the passages miss by chi-square(1), half not at
+#: all; a jump of 12 sigma of the acceleration, Fs = 1.1 Fd, averages 3-6)
+JUMP_PENALTY = 1.5
+#: the most one passage's evidence may weigh in its block's decision
+EVIDENCE_CLIP = 25.0
 #: fraction trimmed from each end of the passages' rest durations before the mean
 TRIM = 0.1
 
@@ -190,14 +198,17 @@ def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np
         with np.errstate(divide="ignore", invalid="ignore"):
             step = np.where(der != 0, val / der, 0.0)
         t1 = t1 - np.clip(step, -2.0, 2.0)
-    first = np.maximum(end + 1, p + np.floor(t1).astype(np.intp) + 1)
+    # half a sample after the arrival at least: a sample right at t1 may still be arriving
+    first = np.maximum(end + 1, p + np.ceil(t1 + 0.5).astype(np.intp))
     first = np.clip(first, start, stop - 1)
     jp = moving_pos[np.minimum(np.searchsorted(moving_pos, first), len(moving_pos) - 1)] \
         if len(moving_pos) else first
     jn = moving_neg[np.minimum(np.searchsorted(moving_neg, first), len(moving_neg) - 1)] \
         if len(moving_neg) else first
     j = np.where(s_new > 0, jp, jn)
-    valid = (j >= first) & (j + W <= stop) & np.isfinite(t1) & (np.abs(t1 - (end - p)) < 3)
+    # the arrival lies between the last clearly arriving sample and the band's far side
+    valid = ((j >= first) & (j + W <= stop) & np.isfinite(t1) & (t1 > end - p - 3)
+             & (t1 < q - p + 3))
     post = j[:, None] + np.arange(W)[None, :]
     post = np.clip(post, 0, len(v) - 1)
     c2, cov2 = _fit(v, a_s, post, p, sv, sa)
@@ -221,16 +232,39 @@ def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np
     lo_b = np.maximum(stc, t1)
     k = np.floor(lo_b).astype(np.intp) + 1 + np.arange(4)[:, None]  # (4, E) offsets from p
     k = k.T
-    rr = np.where(has_r, r, -np.inf)
+    # with a jump the departure lies after the last sample at rest, j - 1 where it was
+    # looked at (its acceleration is inside the band, a sample after a jump is not), and
+    # before j: the
+    # velocity's zero is kept in that sample (the trigger phase spreads the departures
+    # evenly over it, so the clipping leaves the mean unbiased)
+    lo_j = np.where(j > first, np.maximum(hi - 1.0, t1), t1)  # j - 1 checked: at rest
+    early = _pv(c2, lo_j[:, None])[:, 0] * s_new > 0  # the zero lies before j - 1
+    rr = np.where(has_r, np.clip(r, lo_j, hi), np.where(early, lo_j, hi))
+    has_r = np.ones_like(has_r)
+    r = rr
     inside = (k > lo_b[:, None]) & (k < rr[:, None])
     idx = np.clip(p[:, None] + k, 0, len(v) - 1)
     kt = k.astype(float)
     chi_rest = np.where(inside, (v[idx] / sv[:, None]) ** 2 + (a_s[idx] / sa[:, None]) ** 2, 0.0)
     chi_move = np.where(inside, ((v[idx] - _pv(c2, kt)) / sv[:, None]) ** 2
                         + ((a_s[idx] - _pa(c2, kt)) / sa[:, None]) ** 2, 0.0)
-    n_in = inside.sum(axis=1)
-    jump = np.where(n_in > 0, chi_rest.sum(axis=1) < chi_move.sum(axis=1),
-                    v_st < -2.0 * se_st)
+    # ramp (t2 at the acceleration's zero, where the fitted velocity must touch 0) or
+    # jump (t2 at the velocity's zero, the samples before it at rest): the smaller
+    # chi-square, the jump paying JUMP_PENALTY for its extra freedom
+    with np.errstate(divide="ignore", invalid="ignore"):
+        miss = np.where((v_st < 0) & (se_st > 0), (v_st / se_st) ** 2, 0.0)
+    # the kind of departure is the friction law's, the same at every passage of a block:
+    # decided once per block from the evidence of all its passages
+    # (the mean over its passages, each clipped to +-EVIDENCE_CLIP: a passage whose fit
+    # failed could weigh thousands)
+    evidence = np.clip(chi_move.sum(axis=1) + miss - chi_rest.sum(axis=1), -EVIDENCE_CLIP,
+                       EVIDENCE_CLIP)
+    nrow = int(row.max()) + 1 if len(row) else 0
+    total = np.bincount(row, weights=np.where(np.isfinite(evidence), evidence, 0.0),
+                        minlength=nrow)
+    count = np.bincount(row, minlength=nrow)
+    rows_jump = total > JUMP_PENALTY * count
+    jump = rows_jump[row]
     t2 = np.where(has_st, np.where(has_r & jump & (rr > stc), r, st),
                   np.where(has_r, r, hi))
     rest = t2 - t1

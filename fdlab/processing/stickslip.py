@@ -20,17 +20,22 @@ conditions are evaluated against the noise of the record:
   holds a run of rest, a sliding crossing otherwise. Its *margin* is the run length over
   ``min_run`` for a stick and ``min |a| / (k sigma_a)`` over the passage for a crossing.
 
-Bias of the stick fraction: where a stick ends with Fs = Fd the acceleration ramps up from
-zero, so each stick is lengthened by ``k sigma_a / (da/dt)``; with 1 % noise on the
-acceleration that is about 1.5 % of the period (0.3 % noise: 0.3 %), measured in
-``tests/test_processing_stickslip.py``. Sticks shorter than ``min_run`` samples are not
-seen at all: one drive step below the transition a record can read as continuous.
+With the sample rate (as the pipeline gives it) the regime and the stick fraction come
+from the sub-sample timing of each passage (:mod:`fdlab.processing.passages`: arrival
+and departure fitted on either side, the rest between them), which sees a stick of half
+a sample per passage; :func:`decide` calls a block or record ``stick-slip`` from a timed
+stick fraction of 0.25 %, ``continuous`` below (stick fraction 0), and ``undecided``
+(with a reason code of :data:`fdlab.processing.status.UNDECIDED_REASONS`) when the noise
+cannot tell a 0.5 % stick from none or too few passages were timed. ``stick`` (at rest
+through the block) is still decided from the runs of rest.
 
-The record is ``stick`` when the velocity never leaves its band (or rests for more than
+Without the sample rate the older decision from the runs of rest alone applies: the
+record is ``stick`` when the velocity never leaves its band (or rests for more than
 98 % of the block), otherwise ``stick-slip`` when most events are sticks and
 ``continuous`` when most are crossings. The confidence is the share of events that agree
-with that decision times ``min(1, median margin / 2)``: 1 for a clear record, small at
-the transition, where no measurement can tell the regimes apart.
+with that decision times ``min(1, median margin / 2)``. Its floor is ``min_run`` samples
+(2-4 % of the period at 100-250 samples per period), and the noise band lengthens each
+stick by ``k sigma_a / (da/dt)``.
 """
 
 from __future__ import annotations

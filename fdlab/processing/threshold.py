@@ -21,12 +21,15 @@ where the stick fraction reaches 0 and ``F_r / F0`` equals the threshold of Eq. 
   force ``F_r = s^-1(s_meas) F0``); with none, the middle of the bracket (in ``1 / F0``)
   with the bracket as its interval.
 * **Consistency.** The estimate must lie in the bracket. A continuous record below the
-  estimate whose own stick estimate agrees with the line (a stick under the 0.25 % the
-  detector calls stick-slip) is relabelled stick-slip for the threshold and the bracket
-  moves past it; otherwise the estimate is clamped to the bracket. Both are reported.
+  estimate where the line puts a stick too short for the detector (under the 0.25 % from
+  which it calls stick-slip, plus 3 standard errors) is relabelled stick-slip for the
+  threshold and the bracket moves past it; otherwise (a stick the detector should have
+  seen) the estimate is clamped to the bracket. Both are reported.
 * **Interval.** ``F0_threshold_lo_N .. F0_threshold_hi_N`` is the estimate +- 2 standard
-  errors (the records' stick-fraction errors, with a floor of :data:`S_BIAS` for the
-  detector's bias) intersected with the bracket.
+  errors (from the records' stick-fraction errors, with a floor of :data:`S_BIAS` for
+  the detector's bias, and the records' F0 accuracy :data:`F0_REL`) intersected with
+  the bracket widened by that F0 accuracy. The bracket-middle fallback's interval is the
+  bracket.
   ``method`` says "interpolated" when the estimate lies between the bracket's records,
   "extrapolated" otherwise.
 * **Scaling.** The friction force is ``f_r|threshold * F0|threshold`` (with the interval
@@ -44,6 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from fdlab.processing.stickslip import STICK_DECIDE
 from fdlab.theory import THRESHOLD, coulomb_stick_fraction
 
 #: how many stick-slip records nearest the split the line through the stick fractions uses
@@ -63,6 +67,10 @@ N_EVIDENCE = 3
 S_BIAS = 0.001
 #: standard errors either side of the estimate in its interval
 K_INTERVAL = 2.0
+#: relative standard error of a record's measured F0 (Eq. 20 on noisy, quantised data:
+#: within 0.1 % on the synthetic campaigns), in the interval and its margin beyond the
+#: bracket (the records' F0 bound the truth only to their own accuracy)
+F0_REL = 0.001
 
 
 @dataclass
@@ -298,20 +306,21 @@ def find_threshold(
                        "interpolated: middle of the bracket (no stick-slip record to fit); "
                        "interval: the bracket", relabelled, undecided, wrong)
     note = ""
-    # a continuous record below the estimate: relabelled when its own stick estimate
-    # agrees with the line (a stick too short for the detector's 0.25 %), else a clamp
+    # a continuous record below the estimate: relabelled when the line puts a stick
+    # there too short for the detector's 0.25 %, else (it should have been seen) a clamp
     if used.any() and how.startswith("straight"):
         slope_s = _line(1.0 / F0[near], sf[near], se_eff[near])
     else:
         slope_s = None
     while hi_i < len(F0) and F0_thr > F0[hi_i] and sliding[hi_i]:
         pred = slope_s(1.0 / F0[hi_i]) if slope_s is not None else math.nan
-        if math.isfinite(pred) and abs(est[hi_i] - pred) <= 3.0 * se_eff[hi_i]:
+        if math.isfinite(pred) and pred <= STICK_DECIDE + 3.0 * se_eff[hi_i]:
             relabelled.append({"file": str(names[hi_i]), "F0_N": float(F0[hi_i]),
                                "regime": "continuous", "as": "stick-slip",
-                               "reason": f"its stick estimate {100 * est[hi_i]:.2f} % agrees "
-                                         f"with the line's {100 * pred:.2f} % at its F0: a "
-                                         "stick below the 0.25 % the detector calls stick-slip"})
+                               "reason": f"the line puts a stick of {100 * pred:.2f} % at its "
+                                         f"F0, too short for the {100 * STICK_DECIDE:g} % from "
+                                         "which the detector calls stick-slip (its own "
+                                         f"estimate: {100 * est[hi_i]:.2f} %)"})
             hi_i += 1
             lo_i += 1
             continue
@@ -330,10 +339,13 @@ def find_threshold(
         F0_thr = F0_lo
     inside = F0_lo <= F0_thr <= F0_hi
     word = "interpolated" if inside else "extrapolated"
-    lo = max(F0_thr - K_INTERVAL * sigma, F0_lo) if math.isfinite(sigma) else F0_lo
-    hi = min(F0_thr + K_INTERVAL * sigma, F0_hi) if math.isfinite(sigma) else F0_hi
+    sigma = math.hypot(sigma, F0_REL * F0_thr) if math.isfinite(sigma) else math.nan
+    b_lo, b_hi = F0_lo * (1 - K_INTERVAL * F0_REL), F0_hi * (1 + K_INTERVAL * F0_REL)
+    lo = max(F0_thr - K_INTERVAL * sigma, b_lo) if math.isfinite(sigma) else b_lo
+    hi = min(F0_thr + K_INTERVAL * sigma, b_hi) if math.isfinite(sigma) else b_hi
     method = (f"{word} (within the bracket): {how}, to stick fraction 0{note}; interval "
-              f"+-{K_INTERVAL:g} s.e. ({sigma:.3g} N) within the bracket")
+              f"+-{K_INTERVAL:g} s.e. ({sigma:.3g} N, the fit and the F0 accuracy) within "
+              "the bracket")
     return _result(F0, drive, names, regime, sf, se, conf, xacc, implied, used, j, lo_i, hi_i,
                    F0_thr, min(lo, F0_thr), max(hi, F0_thr), threshold, method, relabelled,
                    undecided, wrong)
