@@ -64,9 +64,11 @@ def _summary():
 
 def test_threshold_md_and_summary_use_the_table():
     md = render_markdown(_summary())
-    assert "| 0.100 - 0.109 | 1.090 - 1.208 | 1.200 | 0.644 | 0.650 | 1.300 | +2.1 % " \
+    # (no interval in this summary: "-" in the interval columns)
+    assert "| 0.100 - 0.109 | 1.090 - 1.208 | 1.200 | - | 0.644 | - | 0.650 | 1.300 | +2.1 % " \
            "| 0.450 | +0.0 % |" in md
-    assert "| a.vos | 0.100 | 1.090 | stick-slip | stick-slip | 1.23 | 1.00 | 0.004 | 0.644 |" in md
+    assert "| a.vos | 0.100 | 1.090 | stick-slip | stick-slip | 1.23 | - | 1.00 | 0.004 | 0.644 " \
+           "| no |" in md
     assert "f_r|threshold = 0.5370 (Eq. 6)" in md
     line = summary_lines(_summary())[1]
     assert "between 0.100 and 0.109 V (F0 1.090 - 1.208 N), F0|thr = 1.200 N" in line

@@ -93,6 +93,12 @@ def _interval(sw: dict, lo: str, hi: str, quantity: str) -> str:
     return fmt_range(a, b, quantity)
 
 
+def _in_words(sw: dict, lo: str, hi: str, quantity: str) -> str:
+    """`` (interval lo - hi N)`` for a summary line, ``""`` without an interval."""
+    text = _interval(sw, lo, hi, quantity)
+    return "" if text == "-" else f" (interval {text} N)"
+
+
 def _title(sw: dict) -> str:
     return f"series {sw['series']}, {sw['excitation_hz']:g} Hz, {sw['direction']}"
 
@@ -130,11 +136,11 @@ def summary_lines(summary: dict) -> list[str]:
         line = (head + f"threshold between {fmt(sw['drive_low'], 'drive_v')} and "
                 f"{fmt(sw['drive_high'], 'drive_v')} V "
                 f"(F0 {fmt_range(sw['F0_low'], sw['F0_high'], 'F0_N')} N), "
-                f"F0|thr = {fmt(sw['F0_threshold'], 'F0_N')} N "
-                f"({_interval(sw, 'F0_threshold_lo_N', 'F0_threshold_hi_N', 'F0_N')} N), "
-                f"friction {fmt(sw['friction_N'], 'friction_N')} N "
-                f"({_interval(sw, 'friction_lo_N', 'friction_hi_N', 'friction_N')} N; "
-                f"direct {fmt(sw['friction_N_direct_median'], 'friction_N')} N)")
+                f"F0|thr = {fmt(sw['F0_threshold'], 'F0_N')} N"
+                f"{_in_words(sw, 'F0_threshold_lo_N', 'F0_threshold_hi_N', 'F0_N')}, "
+                f"friction {fmt(sw['friction_N'], 'friction_N')} N"
+                f"{_in_words(sw, 'friction_lo_N', 'friction_hi_N', 'friction_N')} "
+                f"(direct {fmt(sw['friction_N_direct_median'], 'friction_N')} N)")
         opt = sw.get("optimum")
         if opt:
             line += (f"; e_d max {fmt(opt['e_d_max'], 'e_d')} ({_pct(opt['e_d_max_error_pct'])} vs 4/pi)"
