@@ -190,6 +190,28 @@ def test_continuation_in_the_friction_force_of_the_free_mass_follows_the_closed_
     # e_d of Eqs. 5-9 in closed form (theory.py); exact slip phases: 1e-10
     assert np.allclose(table["e_d"], theory.coulomb_ed(table["fr"].to_numpy()), rtol=0, atol=1e-10)
     assert table["stable"].all()
+    # the same branch run downwards ends on 0.1 with the start's solution (1e-10: both
+    # are shot to 1e-12 on the one solution of a monotone law)
+    down = continue_periodic(at, 0.5, 0.1, "fr", max_dp=0.1)
+    assert down.complete and down.points[-1].p == 0.1
+    assert np.allclose(down.points[-1].state, branch.points[0].state, rtol=0, atol=1e-10)
+    assert all(b.p < a.p for a, b in zip(down.points[:-1], down.points[1:], strict=True))
+
+
+def test_a_smooth_law_converges_to_den_hartog_as_its_regularisation_tightens():
+    # tanh-regularised Coulomb friction, Fd tanh(v/eta), integrated by LSODA (not the
+    # event-driven path): its bias against the exact Coulomb solution is of first order
+    # in eta (measured 1.1e-3 at eta = 1e-2 and 1.1e-4 at 1e-3 relative in amplitude), so
+    # the error at 1e-3 is below 3e-4 and 5 to 20 times smaller than at 1e-2
+    errors = []
+    for eta in (1e-2, 1e-3):
+        _, table = frequency_response(_scene(1.3, law="tanh", fr=FD, eta=eta), 1.3, 1.6, 4,
+                                      max_step=0.3)
+        assert table["converged"].all() and table["stable"].all()
+        errors.append(max(abs(r["amplitude"] / den_hartog.steady_state(r["w0"], M, K, C, F0, FD)
+                              .amplitude - 1) for _, r in table.iterrows()))
+    assert errors[1] < 3e-4
+    assert 5 < errors[0] / errors[1] < 20
 
 
 def test_scene_family_varies_one_parameter_and_refuses_unknown_ones():

@@ -352,7 +352,7 @@ def continue_periodic(
                                     f"{parameter} = {p_start:g} ({sol0.message})")
     idx = shooting_indices(scene0)
     base = np.asarray(sol0.state0, dtype=float)
-    half = bool(use_symmetry and scene0.excitation.half_wave_symmetric and sol0.drift == 0.0
+    half = bool(use_symmetry and scene0.excitation.half_wave_symmetric
                 and _is_half_wave(scene_at, p_start, base, idx, rtol, method, tol_eff))
     tol_newton = 0.5 * tol_eff if half else tol_eff
     fres = _Residual(scene_at, base, rtol, method, half, idx)
