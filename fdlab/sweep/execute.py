@@ -192,6 +192,7 @@ def _run_dask(spec, blocks, plan, outcome, written, workers, scheduler, on_start
     if not blocks:
         return
     with dask_client(workers, scheduler) as client:
+        client.run(_prepare_worker)
         outcome.dashboard = _dashboard(client)
         if on_start is not None:
             on_start(outcome)
@@ -212,6 +213,14 @@ def _run_dask(spec, blocks, plan, outcome, written, workers, scheduler, on_start
                 written(result)
         finally:
             client.cancel([f for f in futures if not f.done()])
+
+
+def _prepare_worker() -> None:
+    """Import the simulator on a worker before its first task (seconds on a loaded
+    machine), so that the tasks' CPU times are the points' alone; a worker that joins
+    later pays it in its first task."""
+    import fdlab.simulation  # noqa: F401
+    import fdlab.sweep.points  # noqa: F401
 
 
 def _dashboard(client) -> str | None:
