@@ -235,9 +235,14 @@ def test_cli_sigint_then_rerun_computes_only_the_missing_chunks(tmp_path, sweepk
     done_files = sorted(done_dir.iterdir())
     stamps = {p.name: p.stat().st_mtime_ns for p in done_files}
 
-    res = _fdlab(sweepkit.env(), "sweep", sweep, "--serial", "--no-progress")
-    assert res.returncode == 0, res.stderr
-    assert f"{8 - state.n_done} chunks computed, {state.n_done} were complete" in res.stdout
+    # the same command again (in this process: the subprocess's imports cost seconds)
+    from click.testing import CliRunner
+
+    from fdlab.cli import main
+
+    res = CliRunner().invoke(main, ["sweep", str(sweep), "--serial", "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert f"{8 - state.n_done} chunks computed, {state.n_done} were complete" in res.output
     # the chunks complete before were not written again
     assert {p.name: p.stat().st_mtime_ns for p in done_files} == stamps
     ds = open_map(out).load()
@@ -270,3 +275,12 @@ def test_optimum_line_is_the_argmax_per_row():
 
     e = np.array([[0.1, 0.5, 0.2], [np.nan, np.nan, np.nan], [0.3, np.nan, 0.9]])
     assert list(optimum_line(e)) == [1, -1, 2]
+
+
+def test_the_cli_starts_without_dask_xarray_zarr(sweepkit):
+    # they cost seconds to import: only the sweep commands load them
+    code = ("import sys, fdlab.cli; print(sorted(m for m in ('dask', 'distributed', 'xarray', "
+            "'zarr') if m in sys.modules))")
+    res = subprocess.run([sys.executable, "-c", code], env=sweepkit.env(), capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 0 and res.stdout.strip() == "[]", res.stdout + res.stderr

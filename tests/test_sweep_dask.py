@@ -54,10 +54,10 @@ def test_local_cluster_map_equals_serial_and_the_closed_form(tmp_path, sweepkit)
 
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
-    """``dask scheduler`` and three ``dask worker`` processes on 127.0.0.1, without
+    """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, without
     nannies, so that a killed worker stays dead (one cluster for the module: starting
     one costs seconds)."""
-    with _cluster(tmp_path_factory.mktemp("cluster"), 3) as running:
+    with _cluster(tmp_path_factory.mktemp("cluster"), 2) as running:
         yield running
 
 
@@ -120,7 +120,7 @@ def test_a_worker_killed_mid_sweep_costs_only_its_tasks(tmp_path, sweepkit, clus
     done_dir = out / "chunk_done" / "c"
     address, workers = cluster
     alive = [w for w in workers if w.poll() is None]
-    assert len(alive) >= 2
+    assert len(alive) == 2
     proc = subprocess.Popen([sys.executable, "-m", "fdlab", "sweep", str(sweep), "-o", str(out),
                              "--scheduler", address, "--points-per-task", "1",
                              "--no-progress"], env=sweepkit.env(), stdout=subprocess.PIPE,

@@ -75,7 +75,7 @@ def _index(coord: np.ndarray, text: str, name: str) -> int:
 
 
 def _fmt(v) -> str:
-    return str(v) if not isinstance(v, (float, np.floating)) else f"{float(v):g}"
+    return str(v) if not isinstance(v, (float, np.floating)) else f"{float(v):.4g}"
 
 
 def _positions(coord: np.ndarray) -> tuple[np.ndarray, list[str] | None]:
@@ -105,6 +105,12 @@ def plot_sweep(ds, path: str | Path, *, x: str | None = None, y: str | None = No
         _curves(fig.add_subplot(1, 2, 2), sel, x, y, xs, xlabels, logs)
     n_bad = int((~sel["converged"].values).sum())
     title = "e_d = m w0^2 E_d / F0^2 of the periodic solutions"
+    try:
+        law = json.loads(ds.attrs.get("scene", "{}")).get("friction", {}).get("law")
+    except (ValueError, AttributeError):
+        law = None
+    if law and "law" not in ds["e_d"].dims:
+        title = f"{law} friction: {title}"
     if held:
         title += f"; {held}"
     if n_bad:

@@ -110,29 +110,43 @@ def plan_sweep(spec, out: str | Path, *, restart: bool = False, points_per_task:
     return Plan(chunk, todo, int(done.size), int(done.sum()), created, probe)
 
 
+#: Dask settings of the local cluster: its periodic work costs CPU by the second, not by
+#: the task (measured idle, 2 workers: the client process, which holds the scheduler and
+#: the nannies, 7.4 % of a core by default, 1.3 % with these; each worker 5 % by
+#: default, ~0 with these). The statistical profiler of the workers (100 samples per
+#: second) is off, the event loop's health tick every second instead of every 20 ms.
+QUIET_CLUSTER = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.tick.limit": "30s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "2s",
+    "distributed.scheduler.work-stealing-interval": "1s",
+}
+
+
 @contextlib.contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator:
     """A ``dask.distributed`` client: of a new LocalCluster with ``workers`` processes
     (one thread each), or of the scheduler at ``scheduler``."""
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout="20s")
+            with dask.config.set(QUIET_CLUSTER):  # this client's own ticks
+                client = Client(scheduler, timeout="20s")
         except (OSError, TimeoutError) as exc:
             raise FdlabInputError(f"--scheduler {scheduler}: cannot connect ({exc}); start the "
                                   "scheduler or check the address") from None
         with client:
             yield client
         return
-    try:
-        import bokeh  # noqa: F401  the dashboard needs it
-        dashboard = ":0"
-    except ImportError:
-        dashboard = None
     n = workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      dashboard_address=dashboard, silence_logs=logging.ERROR) as cluster, \
+    with dask.config.set(QUIET_CLUSTER), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                         # any free port (8787 may be taken; a dashboard with bokeh only)
+                         dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         yield client
 

@@ -119,16 +119,16 @@ class BlockResult:
 
     block: tuple[tuple[int, int], ...]  # (start, stop) per axis
     arrays: dict[str, np.ndarray]
-    cpu_s: float  # process CPU time of the task
+    cpu_s: float  # CPU time of the thread that ran the task (not a worker's other threads)
     wall_s: float
 
 
 def run_block(spec, block: tuple[tuple[int, int], ...]) -> BlockResult:
     """Solve every point of ``block`` (``(start, stop)`` per axis), in C order."""
-    cpu0, wall0 = time.process_time(), time.perf_counter()
+    cpu0, wall0 = time.thread_time(), time.perf_counter()
     shape = tuple(stop - start for start, stop in block)
     out = empty_block(shape, spec.n_multipliers)
     for local in np.ndindex(*shape):
         index = tuple(start + i for (start, _), i in zip(block, local, strict=True))
         solve_point(spec, index, out, local)
-    return BlockResult(block, out, time.process_time() - cpu0, time.perf_counter() - wall0)
+    return BlockResult(block, out, time.thread_time() - cpu0, time.perf_counter() - wall0)

@@ -47,7 +47,9 @@ def chunk_shape_for(shape: tuple[int, ...], points: int) -> tuple[int, ...]:
     out = []
     left = max(1, int(points))
     for n in reversed(shape):
-        c = max(1, min(n, left))
+        # the fewest pieces of at most ``left`` points, of equal length (32 at 23 points:
+        # 16 + 16, not 23 + 9)
+        c = n if left >= n else math.ceil(n / math.ceil(n / left))
         out.append(c)
         left = max(1, left // c)
     return tuple(reversed(out))
