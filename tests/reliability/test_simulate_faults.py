@@ -56,22 +56,39 @@ def test_weakest_allowed_spring_is_the_free_mass_within_its_effect():
         assert abs(sol.energy_mismatch) <= energy_tolerance(sol.scene, 1e-12)
 
 
-def test_energy_check_gates_converged(monkeypatch):
+@pytest.mark.parametrize("compiled", [False, True])
+def test_energy_check_gates_converged(monkeypatch, compiled):
     """A solution whose energy does not balance is never converged: break the damper's
     energy of the closed-form phases by 1e-6 of the input work and the same scene that
-    converges must come back not converged, with the reason."""
+    converges must come back not converged, with the reason. The reference (its energy
+    function broken) and the compiled kernel (its result broken) pass the same gate."""
+    if not compiled:
+        monkeypatch.setenv("FDLAB_NO_JIT", "1")
     scene = build_scene({"c": 0.1}, None, {"law": "coulomb", "fr": 0.3})
     good = find_periodic_solution(scene)
     assert good.converged and abs(good.energy_mismatch) < 1e-12
-    import fdlab.simulation.periodic as periodic
+    assert good.method == "event-driven (closed-form slip)"
+    if compiled:
+        from fdlab.simulation.jit import dispatch
 
-    real = periodic._phase_energies
+        real_solution = dispatch.periodic_solution
 
-    def broken(scene, phases):
-        E, W, C = real(scene, phases)
-        return E, W, C + 1e-6 * abs(W)
+        def broken_solution(*args, **kw):
+            sol = real_solution(*args, **kw)
+            sol.E_damper += 1e-6 * abs(sol.W_in)
+            return sol
 
-    monkeypatch.setattr(periodic, "_phase_energies", broken)
+        monkeypatch.setattr(dispatch, "periodic_solution", broken_solution)
+    else:
+        import fdlab.simulation.periodic as periodic
+
+        real = periodic._phase_energies
+
+        def broken(scene, phases):
+            E, W, C = real(scene, phases)
+            return E, W, C + 1e-6 * abs(W)
+
+        monkeypatch.setattr(periodic, "_phase_energies", broken)
     bad = find_periodic_solution(scene)
     assert bad.e_d == pytest.approx(good.e_d, rel=1e-12)  # same motion
     assert not bad.converged
