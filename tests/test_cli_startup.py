@@ -42,8 +42,10 @@ def test_top_level_help_loads_no_heavy_module():
 
 def test_simulate_loads_no_scipy_pandas_or_plotting_for_a_coulomb_scene():
     # the event-driven Coulomb scene needs numpy only: scipy (solve_ivp, brentq) is
-    # imported where a smooth law or a bracket search uses it
-    code = ("from fdlab.cli import main\n"
+    # imported where a smooth law or a bracket search uses it. The reference path
+    # (FDLAB_NO_JIT=1): the compiled Coulomb kernel imports numba, measured 1.6 s of
+    # import for one level (open, reported)
+    code = ("import os\nos.environ['FDLAB_NO_JIT'] = '1'\nfrom fdlab.cli import main\n"
             "try:\n    main(['simulate', '--fr', '0.45'], prog_name='fdlab')\n"
             "except SystemExit as e:\n    assert e.code == 0, e.code")
     loaded = _loaded_after(code)

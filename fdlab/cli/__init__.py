@@ -32,9 +32,11 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
                    "Heat map of e_d over two axes of a sweep map (regime boundaries, line of "
                    "optima) and the family of e_d curves over one axis."),
     "process": ("fdlab.cli.process_cmd", "process_cmd",
-                "Process RUN_FILE (from `fdlab ingest`): E_d, F0, regime, threshold, e_d against f_r."),
+                "Process RUN_FILE (from `fdlab ingest`): E_d, F0, regime, threshold, e_d against "
+                "f_r; with --mode loop (or rig.toml mode = \"loop\"), the force-displacement loops."),
     "report": ("fdlab.cli.process_cmd", "report_cmd",
-               "Print the summary of a folder written by `fdlab process`, without reprocessing."),
+               "Print the summary of a folder written by `fdlab process`, without reprocessing "
+               "(a loop-mode folder: its loop.md)."),
     "response": ("fdlab.cli.response_cmd", "response",
                  "Frequency response curve by pseudo-arclength continuation of the periodic solution."),
     "simulate": ("fdlab.cli.simulate_cmd", "simulate",
@@ -42,7 +44,8 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "sweep": ("fdlab.cli.sweep_cmd", "sweep",
               "Periodic solutions over a parameter grid: a map of e_d, regime, stability."),
     "synth": ("fdlab.cli.synth_cmd", "synth",
-              "Generate a synthetic SigLab campaign from SCENE_FILE (see synthetic/*.toml)."),
+              "Generate a synthetic SigLab campaign from SCENE_FILE (see synthetic/*.toml); a "
+              "[damper] scene (synthetic/damper.toml) gives a displacement-driven loop campaign."),
     "validate": ("fdlab.cli.ingest_cmd", "validate_cmd",
                  "Check a run file against raw_data_schema; list what is wrong."),
 }
