@@ -20,22 +20,20 @@ one dataset per channel. Two figures, both CPU time (the machine may be shared):
 Target (issue 11): ingest <= 1.5x the baseline. ``--profile`` prints where ingest's
 time goes (cProfile, the 25 largest own times).
 
-    python scripts/bench_ingest.py [--records 200] [--samples 8192] [--repeat 5] [--profile]
+    python scripts/bench_ingest.py [--records 200] [--samples 8192] [--repeat 5] [--profile] [--save]
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
-import os
 import pstats
-import resource
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import benchkit
 import numpy as np
 
 TXT_EVERY = 5  # every 5th record is a text export: 20 %
@@ -107,33 +105,14 @@ def fdlab_ingest(folder: Path, out: Path) -> None:
     assert report.ok and report.n_records == len(record_files(folder)), report.refused[:3]
 
 
-def _child_cpu() -> float:
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
-
-
-def run_child(args: list[str]) -> float:
-    """CPU time of one subprocess, start to exit.
-
-    Bytecode caches may be written (``PYTHONDONTWRITEBYTECODE`` is dropped), as after
-    ``pip install``: otherwise every module without a ``.pyc`` (a source checkout run
-    with that variable set) is compiled anew at each start, about 0.7 s for fdlab's.
-    """
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    before = _child_cpu()
-    subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   env=env)
-    return _child_cpu() - before
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--records", type=int, default=200)
     ap.add_argument("--samples", type=int, default=8192)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--profile", action="store_true", help="cProfile one ingest and print it")
-    ap.add_argument("--markdown", action="store_true",
-                    help="also print the README's benchmark-table row of these figures")
+    ap.add_argument("--save", action="store_true",
+                    help="write the README row to docs/benchmarks/ingest.json")
     ap.add_argument("--baseline-only", nargs=2, metavar=("DIR", "OUT"), type=Path,
                     help=argparse.SUPPRESS)  # the baseline as a whole script (figure 2)
     args = ap.parse_args()
@@ -165,31 +144,33 @@ def main() -> None:
                "--no-progress"]
         base_cmd = [sys.executable, str(Path(__file__).resolve()), "--baseline-only",
                     str(camp), str(tmp / "cli_baseline.h5")]
-        run_child(base_cmd), run_child(cmd)  # warm: page cache, bytecode caches
+        benchkit.run_command(base_cmd), benchkit.run_command(cmd)  # warm: caches
         whole = {"baseline": float("inf"), "ingest": float("inf")}
         for _ in range(max(1, args.repeat // 2)):
-            whole["baseline"] = min(whole["baseline"], run_child(base_cmd))
-            whole["ingest"] = min(whole["ingest"], run_child(cmd))
+            whole["baseline"] = min(whole["baseline"], benchkit.run_command(base_cmd).cpu_s)
+            whole["ingest"] = min(whole["ingest"], benchkit.run_command(cmd).cpu_s)
 
         print(f"{n} records ({n - n_txt} .vos version 2, {n_txt} text) x {args.samples} "
               f"samples x 4 channels, {mb:.1f} MB; CPU time, best of {args.repeat}")
         b, i = cpu["baseline"], cpu["ingest"]
-        print(f"kernel: ingest {i:.3f} s ({1e3 * i / n:.2f} ms/record) against "
-              f"loadmat/loadtxt + h5py {b:.3f} s ({1e3 * b / n:.2f} ms/record): "
-              f"ratio {i / b:.2f} (target <= 1.5)")
         wb, wi = whole["baseline"], whole["ingest"]
-        print(f"whole command: fdlab ingest {wi:.3f} s against the baseline script {wb:.3f} s "
-              f"(each a process, start to exit): ratio {wi / wb:.2f}")
-        if args.markdown:
-            load = os.getloadavg()[0]
-            print(f"| ingest, {n} records of {args.samples} x 4, {100 - 100 // TXT_EVERY} % "
-                  f"`.vos` version 2 and {100 // TXT_EVERY} % text export "
-                  "(`python scripts/bench_ingest.py`) | the same files read by "
-                  "scipy.io.loadmat / numpy.loadtxt, arrays written by h5py, no checks: "
-                  f"{1e3 * b / n:.1f} ms/record; as a script, start to exit: {wb:.2f} s "
-                  f"| `ingest` {1e3 * i / n:.1f} ms/record; `fdlab ingest` start to exit "
-                  f"{wi:.2f} s | {i / b:.2f}x (whole command: {wi / wb:.2f}x; load average "
-                  f"{load:.0f} on {os.cpu_count()} cores) | <= 1.5x |")
+        k = benchkit.print_pair("kernel:", i, b, f"ingest {1e3 * i / n:.2f} ms/record against "
+                                f"loadmat/loadtxt + h5py {1e3 * b / n:.2f} ms/record; "
+                                "target <= 1.5x")
+        w = benchkit.print_pair("whole command:", wi, wb,
+                                "fdlab ingest against the baseline script, start to exit")
+        if args.save:
+            benchkit.save_rows("ingest", f"python scripts/bench_ingest.py --records {n} --save", [{
+                "benchmark": f"ingest, {n} records of {args.samples} x 4: {n - n_txt} `.vos` "
+                             f"version 2, {n_txt} text exports",
+                "baseline": "the same files read by scipy.io.loadmat / numpy.loadtxt, arrays "
+                            f"written by h5py, no checks: {1e3 * b / n:.1f} ms/record; as a "
+                            f"script, start to exit: {wb:.2f} s",
+                "fdlab": f"`ingest` {1e3 * i / n:.1f} ms/record; `fdlab ingest` start to exit "
+                         f"{wi:.2f} s",
+                "ratio": f"kernel {k:.2f}x; whole command {w:.2f}x",
+                "target": "<= 1.5x (not met: SHA-256 and the schema's per-record attributes "
+                          "alone are ~1.66x; see issue notes)"}])
 
         if args.profile:
             prof = cProfile.Profile()

@@ -1,38 +1,41 @@
-"""Benchmark: ``fdlab process`` against plain h5py reading the same datasets.
+"""Benchmark: ``fdlab process`` against plain h5py reading the same datasets, and its
+peak memory against the size of the campaign.
 
-Writes a run file of N records (default 1000 records of 8192 samples x 4 channels) with
-fdlab's run-file writer (:func:`fdlab.runfile.write_run`), from the closed-form Coulomb
-motion of the free mass (``fdlab.theory.coulomb_velocity``) with noise: 4 series x 5
-frequencies x up/down sweeps. Then, in this one process and interleaved, it times
+Writes run files with fdlab's run-file writer (:func:`fdlab.runfile.write_run`) from the
+closed-form Coulomb motion of the free mass (``fdlab.theory.coulomb_velocity``) with
+noise: series of 5 frequencies x up/down sweeps of 10 drive levels, as many series as
+the size needs (the same mix of records at every size). Then it prints, CPU time
+throughout (the machine may be shared), best of ``--repeat``:
 
-(a) plain h5py: open the file and read every record's force, acceleration, velocity and
-    displacement datasets;
-(b) :func:`fdlab.processing.pipeline.process_run` without plots (tables, threshold
-    report, results.h5 with snippets; the input's SHA-256 included);
-(c) the same with the plots (reported, not part of the target; ``--plots``).
+1. kernel: :func:`fdlab.processing.process_run` in this process (tables, threshold
+   report, results.h5 with snippets, the input's SHA-256; no plots: the library call
+   writes none) against a plain h5py read of every record's four datasets, interleaved;
+   with a breakdown (h5py's low-level read, fdlab's reader, the SHA-256, the per-record
+   processing of :func:`fdlab.processing.record.process_batch`);
+2. whole command: ``python -m fdlab process RUN -o OUT`` as a user runs it, plots
+   included, start to exit, against the read as a whole script; and the same command
+   with ``--no-plots`` (target: plots <= 3x ``--no-plots``);
+3. with a comma list of sizes (``--records 100,1000,5000,20000``): the peak RSS of the
+   whole command ``fdlab process --no-plots`` at each size, and its slope in KB per
+   record (least squares; target <= 5 KB per record).
 
-Each is run ``--repeat`` times, interleaved, and the best wall and CPU
-(``time.process_time``) time is kept; the ratios (b)/(a) are printed for both (target
-<= 3; on a shared machine the CPU ratio is the steadier one). A breakdown of (b) follows,
-timed the same way: the raw data read through h5py's low-level API (what any reader must
-pay), fdlab's run-file reader, the SHA-256 of the input, and the per-record processing
-(:func:`fdlab.processing.record.process_batch`, timed around each call on batches of
-``BATCH_RECORDS`` records as the pipeline makes them). Peak memory of (b) is measured in
-a fresh subprocess (VmHWM and tracemalloc's peak; target < 500 MB), next to the peak RSS
-of a subprocess that only imports the pipeline.
+``--save`` writes the README rows (``docs/benchmarks/process*.json``, see
+``scripts/benchmark_table.py``); ``--keep DIR`` keeps the run files for another run
+(20,000 records of 8192 samples are 5.4 GB).
 
-    python scripts/bench_process.py [--records 1000] [--samples 8192] [--repeat 3] [--plots]
+    python scripts/bench_process.py [--records 1000] [--samples 8192] [--repeat 3]
+    python scripts/bench_process.py --records 100,1000,5000,20000 --keep /tmp/bench --save
 """
 
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import benchkit
 import h5py
 import numpy as np
 
@@ -45,42 +48,49 @@ ROLE_LABELS = {"force": ("Force", "N"), "acceleration": ("Accel", "m/s^2"),
                "velocity": ("LDV vel", "m/s"), "displacement": ("LDV disp", "m")}
 
 
+#: drive levels per sweep: a larger campaign has more sweeps, not finer ones, so that the
+#: mix of records (and so the work and memory per record) is the same at every size
+LEVELS_PER_SWEEP = 10
+
+
 def entries(n_records: int, n_samples: int, fs: float, mass: float):
-    """Yield RecordEntry objects one at a time (bounded memory while writing)."""
+    """Yield RecordEntry objects one at a time (bounded memory while writing): series of
+    5 frequencies x up/down sweeps of LEVELS_PER_SWEEP drive levels, as many series as
+    ``n_records`` needs."""
     rng = np.random.default_rng(7)
     freqs = (13.0, 14.0, 15.0, 16.0, 17.0)
-    per_sweep = max(2, n_records // (4 * len(freqs) * 2))
     t = np.arange(n_samples) / fs - 64 / fs
     i = 0
-    while i < n_records:
-        for series, friction in zip("ABCD", (0.5, 0.6, 0.7, 0.8), strict=True):
-            for f in freqs:
-                w = 2 * np.pi * f
-                F0s = friction / np.linspace(0.9, 0.25, per_sweep)
-                for direction, levels in (("up", F0s), ("down", F0s[::-1])):
-                    for F0 in levels:
-                        if i >= n_records:
-                            return
-                        tau = w * t + rng.uniform(0, 2 * np.pi)
-                        fr = friction / F0
-                        v = F0 / (mass * w) * theory.coulomb_velocity(tau, fr)
-                        force = F0 * np.sin(tau)
-                        a = np.where(v != 0, (force - friction * np.sign(v)) / mass, 0.0)
-                        x = np.cumsum(v) / fs
-                        data = {"force": force, "acceleration": a, "velocity": v, "displacement": x}
-                        chans = []
-                        for k, (role, y) in enumerate(data.items()):
-                            label, unit = ROLE_LABELS[role]
-                            peak = float(np.max(np.abs(y))) or 1.0
-                            y = y + 0.003 * peak * rng.standard_normal(n_samples)
-                            chans.append(Channel(label, k + 1, y, role, unit, True, 1.0, 1.0,
-                                                 10.0, False))
-                        name = f"{series}{int(f)}_{i + 1:05d}.vos"
-                        rec = Record(Path(name), "vos", fs, -64, tuple(chans), "0" * 64)
-                        row = ManifestRow(name, series, f, round(0.05 + 0.002 * (F0 / friction), 4),
-                                          direction, i + 1, i, i + 2)
-                        yield RecordEntry(rec, row, dict(zip(data, chans, strict=True)))
-                        i += 1
+    for s in range(n_records):
+        series = f"S{s + 1:04d}"
+        friction = (0.5, 0.6, 0.7, 0.8)[s % 4]
+        for f in freqs:
+            w = 2 * np.pi * f
+            F0s = friction / np.linspace(0.9, 0.25, LEVELS_PER_SWEEP)
+            for direction, levels in (("up", F0s), ("down", F0s[::-1])):
+                for F0 in levels:
+                    if i >= n_records:
+                        return
+                    tau = w * t + rng.uniform(0, 2 * np.pi)
+                    fr = friction / F0
+                    v = F0 / (mass * w) * theory.coulomb_velocity(tau, fr)
+                    force = F0 * np.sin(tau)
+                    a = np.where(v != 0, (force - friction * np.sign(v)) / mass, 0.0)
+                    x = np.cumsum(v) / fs
+                    data = {"force": force, "acceleration": a, "velocity": v, "displacement": x}
+                    chans = []
+                    for k, (role, y) in enumerate(data.items()):
+                        label, unit = ROLE_LABELS[role]
+                        peak = float(np.max(np.abs(y))) or 1.0
+                        y = y + 0.003 * peak * rng.standard_normal(n_samples)
+                        chans.append(Channel(label, k + 1, y, role, unit, True, 1.0, 1.0,
+                                             10.0, False))
+                    name = f"{series}{int(f)}_{i + 1:05d}.vos"
+                    rec = Record(Path(name), "vos", fs, -64, tuple(chans), "0" * 64)
+                    row = ManifestRow(name, series, f, round(0.05 + 0.002 * (F0 / friction), 4),
+                                      direction, i + 1, i, i + 2)
+                    yield RecordEntry(rec, row, dict(zip(data, chans, strict=True)))
+                    i += 1
 
 
 def make_run(path: Path, n_records: int, n_samples: int, fs: float = 2560.0, mass: float = 1.32) -> None:
@@ -166,14 +176,10 @@ def _flag_last(it):
     yield True, prev
 
 
-def process(path: Path, out: Path, plots: bool) -> None:
-    from fdlab.plots.process_plots import make_all_plots
-    from fdlab.processing.pipeline import process_run
+def process(path: Path, out: Path) -> None:
+    from fdlab.processing import process_run
 
-    def draw(folder: Path, result) -> list[Path]:  # what `fdlab process` draws
-        return make_all_plots(folder, result.records, folder / "results.h5")
-
-    process_run(path, out, extra=draw if plots else None)
+    process_run(path, out)
 
 
 def timed(fn, *args) -> tuple[float, float]:
@@ -183,73 +189,135 @@ def timed(fn, *args) -> tuple[float, float]:
     return time.perf_counter() - t, time.process_time() - c
 
 
-# VmHWM (peak resident set of this process image) rather than getrusage's ru_maxrss,
-# which Linux carries over across exec from the forking parent (this large process).
-_MEM = """
-import tracemalloc
-tracemalloc.start()
-{body}
-peak_py = tracemalloc.get_traced_memory()[1] / 2**20
-hwm = [ln for ln in open("/proc/self/status") if ln.startswith("VmHWM")][0].split()[1]
-print(int(hwm) / 1024, peak_py)
-"""
+def baseline_script(path: Path) -> None:
+    """The baseline as a whole program (``--baseline-only``): imports, then the read."""
+    plain_read(path)
 
 
-def peak_memory_mb(body: str) -> tuple[float, float]:
-    """(peak RSS, peak of memory traced by tracemalloc) of a fresh interpreter, MB."""
-    out = subprocess.run([sys.executable, "-c", _MEM.format(body=body)], check=True,
-                         capture_output=True, text=True)
-    rss, traced = out.stdout.strip().splitlines()[-1].split()
-    return float(rss), float(traced)
+def slope_kb(ns: list[int], peaks_mb: list[float]) -> float:
+    """Least-squares slope of peak RSS against the number of records, KB per record."""
+    if len(ns) < 2:
+        return float("nan")
+    return float(np.polyfit(np.asarray(ns, float), np.asarray(peaks_mb) * 1024, 1)[0])
+
+
+def run_file(folder: Path, n: int, n_samples: int) -> Path:
+    """The run file of ``n`` records in ``folder`` (written once, then reused)."""
+    path = folder / f"bench_{n}x{n_samples}.h5"
+    if not path.exists():
+        t = time.process_time()
+        make_run(path, n, n_samples)
+        print(f"wrote {path.stat().st_size / 1e6:.0f} MB run file, {n} records x {n_samples} "
+              f"samples x 4 channels, in {time.process_time() - t:.1f} s CPU", flush=True)
+    return path
+
+
+def timing(run: Path, tmp: Path, n: int, repeat: int) -> dict:
+    """The kernel and whole-command figures; returns them for the README row."""
+    cases = {
+        "h5py read": lambda: timed(plain_read, run),
+        "process": lambda: timed(process, run, tmp / "out"),
+        "  raw read (h5py low-level)": lambda: timed(raw_read, run),
+        "  fdlab run-file reader": lambda: timed(fdlab_read, run),
+        "  SHA-256 of the input": lambda: timed(sha256, run),
+        "  process_batch only": lambda: process_batches_only(run),
+    }
+    process(run, tmp / "warm")  # caches, lazy imports
+    best = {k: (np.inf, np.inf) for k in cases}
+    for _ in range(repeat):
+        for k, fn in cases.items():
+            w, c = fn()
+            best[k] = (min(best[k][0], w), min(best[k][1], c))
+    print(f"in process, best of {repeat}, interleaved:   wall      CPU   (per record)")
+    for k, (w, c) in best.items():
+        print(f"{k:>30}: {w:7.2f} s {c:7.2f} s   ({1e3 * w / n:.2f} / {1e3 * c / n:.2f} ms)")
+    rc, pc = best["h5py read"][1], best["process"][1]
+    rest_c = pc - sum(best[k][1] for k in list(cases)[3:])
+    print(f"  rest of process (tables, threshold report, results.h5, CSV): "
+          f"{rest_c:.2f} s CPU ({1e3 * rest_c / n:.2f} ms per record)")
+
+    me = [str(Path(__file__).resolve())]
+    base = [sys.executable, *me, "--baseline-only", str(run)]
+    with_plots = benchkit.fdlab_command("process", str(run), "-o", str(tmp / "cmd"))
+    no_plots = [*with_plots, "--no-plots"]
+    for argv in (base, with_plots, no_plots):  # warm-up: bytecode and font caches
+        benchkit.run_command(argv)
+    wb = benchkit.best_of(repeat, lambda: benchkit.run_command(base).cpu_s)
+    wp = benchkit.best_of(repeat, lambda: benchkit.run_command(with_plots).cpu_s)
+    wn = benchkit.best_of(repeat, lambda: benchkit.run_command(no_plots).cpu_s)
+    print(f"{n} records; CPU seconds, best of {repeat}; target: kernel <= 3x the read")
+    k = benchkit.print_pair("kernel:", pc, rc, "process_run against a plain h5py read")
+    w = benchkit.print_pair("whole command:", wp, wb,
+                            "fdlab process, plots included, against the read as a script")
+    q = benchkit.print_pair("  no plots:", wn, wb, "fdlab process --no-plots")
+    print(f"  plots: fdlab process {wp:.2f} s against --no-plots {wn:.2f} s: "
+          f"{wp / wn:.2f}x (target <= 3x)")
+    return {"n": n, "kernel": (pc, rc, k), "whole": (wp, wb, w), "no_plots": (wn, q)}
+
+
+def memory(folder: Path, tmp: Path, ns: list[int], n_samples: int) -> tuple[list, float]:
+    """Peak RSS of the whole command ``fdlab process --no-plots`` at each size."""
+    peaks = []
+    print("peak RSS of `fdlab process RUN -o OUT --no-plots` (whole process, from wait4):")
+    for n in ns:
+        run = run_file(folder, n, n_samples)
+        r = benchkit.run_command(benchkit.fdlab_command(
+            "process", str(run), "-o", str(tmp / f"mem{n}"), "--no-plots"))
+        peaks.append(r.peak_rss_mb)
+        print(f"  {n:>6} records: {r.peak_rss_mb:7.1f} MB  ({r.cpu_s:.1f} s CPU)", flush=True)
+    slope = slope_kb(ns, peaks)
+    print(f"slope: {slope:.2f} KB per record (least squares over {ns}; target <= 5)")
+    return peaks, slope
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--records", type=int, default=1000)
+    ap.add_argument("--records", default="1000",
+                    help="records of the run file; a comma list (100,1000,5000,20000) also "
+                         "measures peak memory at each size and its slope")
     ap.add_argument("--samples", type=int, default=8192)
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--plots", action="store_true", help="also time one run with the plots")
+    ap.add_argument("--keep", type=Path, help="folder for the run files, kept for reuse")
+    ap.add_argument("--no-timing", action="store_true", help="memory only")
+    ap.add_argument("--save", action="store_true", help="write docs/benchmarks/process*.json")
+    ap.add_argument("--baseline-only", type=Path, metavar="RUN", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    import fdlab.processing.pipeline  # noqa: F401  (imports are not part of the timing)
+    if args.baseline_only:
+        baseline_script(args.baseline_only)
+        return
+    ns = sorted({int(x) for x in args.records.split(",")})
+    import fdlab.processing.pipeline  # noqa: F401  (imports are not part of the kernel)
 
     with tempfile.TemporaryDirectory() as tmp:
-        run = Path(tmp) / "run.h5"
-        t = time.perf_counter()
-        make_run(run, args.records, args.samples)
-        print(f"wrote {run.stat().st_size / 1e6:.0f} MB run file, {args.records} records x "
-              f"{args.samples} samples x 4 channels, in {time.perf_counter() - t:.1f} s")
-        cases = {
-            "h5py read": lambda: timed(plain_read, run),
-            "process": lambda: timed(process, run, Path(tmp) / "out", False),
-            "  raw read (h5py low-level)": lambda: timed(raw_read, run),
-            "  fdlab run-file reader": lambda: timed(fdlab_read, run),
-            "  SHA-256 of the input": lambda: timed(sha256, run),
-            "  process_batch only": lambda: process_batches_only(run),
-        }
-        process(run, Path(tmp) / "warm", plots=False)  # caches, lazy imports
-        best = {k: (np.inf, np.inf) for k in cases}
-        for _ in range(args.repeat):
-            for k, fn in cases.items():
-                w, c = fn()
-                best[k] = (min(best[k][0], w), min(best[k][1], c))
-        n = args.records
-        print(f"best of {args.repeat}, interleaved:          wall      CPU   (per record)")
-        for k, (w, c) in best.items():
-            print(f"{k:>30}: {w:7.2f} s {c:7.2f} s   ({1e3 * w / n:.2f} / {1e3 * c / n:.2f} ms)")
-        (rw, rc), (pw, pc) = best["h5py read"], best["process"]
-        print(f"ratio process / h5py read: wall {pw / rw:.2f}, CPU {pc / rc:.2f}  (target <= 3)")
-        rest_c = pc - sum(best[k][1] for k in list(cases)[3:])
-        print(f"  rest of process (tables, threshold report, results.h5, CSV): "
-              f"{rest_c:.2f} s CPU ({1e3 * rest_c / n:.2f} ms per record)")
-        if args.plots:
-            w, _ = timed(process, run, Path(tmp) / "out_plots", True)
-            print(f"process with plots: {w:.2f} s (plots not part of the target)")
-        base, _ = peak_memory_mb("from fdlab.processing.pipeline import process_run")
-        peak, traced = peak_memory_mb(
-            f"from fdlab.processing.pipeline import process_run\n"
-            f"process_run({str(run)!r}, {str(Path(tmp) / 'out_mem')!r})")
-        print(f"peak RSS of process: {peak:.0f} MB (imports alone: {base:.0f} MB; "
-              f"peak traced allocations {traced:.0f} MB; target < 500 MB)")
+        tmp = Path(tmp)
+        folder = args.keep or tmp
+        folder.mkdir(parents=True, exist_ok=True)
+        t = None
+        if not args.no_timing:
+            t = timing(run_file(folder, ns[0], args.samples), tmp, ns[0], args.repeat)
+        peaks, slope = memory(folder, tmp, ns, args.samples) if len(ns) > 1 else ([], None)
+    if not args.save:
+        return
+    cmd = "python scripts/bench_process.py --records " + args.records
+    if t is not None:
+        (pc, rc, k), (wp, wb, w), (wn, q) = t["kernel"], t["whole"], t["no_plots"]
+        benchkit.save_rows("process", cmd, [{
+            "benchmark": f"process, {t['n']} records of {args.samples} x 4",
+            "baseline": f"plain h5py read of the datasets: {rc:.2f} s in process; as a "
+                        f"script, start to exit: {wb:.2f} s",
+            "fdlab": f"`process_run` {pc:.2f} s; `fdlab process` start to exit {wp:.2f} s "
+                     f"with plots, {wn:.2f} s with `--no-plots`",
+            "ratio": f"kernel {k:.2f}x; whole command {w:.2f}x ({q:.2f}x without plots); "
+                     f"plots {wp / wn:.2f}x",
+            "target": "kernel <= 3x; plots <= 3x `--no-plots`"}])
+    if slope is not None:
+        benchkit.save_rows("process_memory", cmd, [{
+            "benchmark": "process, peak memory against campaign size",
+            "baseline": "",
+            "fdlab": "peak RSS of `fdlab process --no-plots`: " + ", ".join(
+                f"{p:.0f} MB at {n}" for n, p in zip(ns, peaks, strict=True)),
+            "ratio": f"slope {slope:.1f} KB per record",
+            "target": "<= 5 KB per record up to 20,000 records"}])
 
 
 if __name__ == "__main__":

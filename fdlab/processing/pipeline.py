@@ -48,6 +48,7 @@ from fdlab.processing.threshold import (
 )
 from fdlab.record import RunRecord
 from fdlab.runfile import open_run
+from fdlab.runfile.h5cache import bound_metadata_cache
 from fdlab.runfile.results import SnippetWriter, write_drop_log, write_results_table
 from fdlab.theory import THRESHOLD
 
@@ -203,6 +204,7 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
         mass = run.campaign.sledge_mass_kg
         total = len(run)
         with h5py.File(tmp_h5, "w") as h5:
+            bound_metadata_cache(h5)
             snippets = SnippetWriter(h5.create_group("snippets"))
             # a record to process, or the row and drop-log entry of one rejected as read
             batch: list[RunRecord | tuple[dict, Drop]] = []

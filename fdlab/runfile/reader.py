@@ -29,6 +29,7 @@ from fdlab.campaign import DIRECTIONS, MODE_ROLES
 from fdlab.checks import in_physical_range, require_physical
 from fdlab.errors import FdlabInputError
 from fdlab.record import RunRecord
+from fdlab.runfile.h5cache import bound_metadata_cache
 from fdlab.runfile.meta import CampaignMeta
 from fdlab.runfile.schema import H5_READ_ERRORS, format_version, merged_fields
 from fdlab.runfile.validate import record_problems
@@ -396,7 +397,7 @@ def open_run(path: str | os.PathLike) -> Iterator[RunFile]:
     """
     path = Path(path)
     try:
-        h5 = h5py.File(path, "r")
+        h5 = bound_metadata_cache(h5py.File(path, "r"))
     except OSError as exc:
         raise FdlabInputError(f"{path}: not a readable HDF5 run file ({exc})") from None
     try:

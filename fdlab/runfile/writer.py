@@ -27,6 +27,7 @@ from fdlab.atomic import atomic_path, check_write_failures
 from fdlab.campaign import ManifestRow
 from fdlab.errors import FdlabError, FdlabInputError
 from fdlab.record import Channel, Record
+from fdlab.runfile.h5cache import bound_metadata_cache
 from fdlab.runfile.meta import CampaignMeta
 from fdlab.runfile.schema import attr_value, format_version
 from fdlab.runfile.validate import consistency_problems, schema_problems
@@ -273,6 +274,7 @@ def write_run(
 
     with atomic_path(path, commit=decide) as tmp:
         with h5py.File(tmp, "w", track_order=True) as f:
+            bound_metadata_cache(f)
             now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0)
             root = _node(_set_attrs(f, {
                 "format": "fdlab-run",
