@@ -24,8 +24,10 @@ def test_demo_runs_the_whole_chain(demo):
     for name in ("records.csv", "results.h5", "threshold.json", "threshold.md"):
         assert (processed / name).is_file()
     pngs = sorted(p.name for p in (processed / "plots").glob("*.png"))
-    assert pngs == ["ed_S_13Hz.png", "ed_S_15Hz.png", "ed_S_all.png",
-                    "time_S_13Hz.png", "time_S_15Hz.png"]
+    # one series, two frequencies: per frequency e_d, time signals and loops; the series
+    # overview (Fig. 12) and the calibration (Fig. 8); no all-series composite (one series)
+    assert pngs == ["calibration.png", "ed_S_13Hz.png", "ed_S_15Hz.png", "ed_S_all.png",
+                    "loops_S_13Hz.png", "loops_S_15Hz.png", "time_S_13Hz.png", "time_S_15Hz.png"]
     assert all((processed / "plots" / p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
     assert f"report: {processed / 'threshold.md'}" in text
     assert "series S, 13 Hz, up: threshold between" in text
@@ -47,7 +49,7 @@ def test_process_with_options(demo, tmp_path):
     result = CliRunner().invoke(main, ["process", str(out / "run.h5"), "-o", str(target), "--pdf",
                                        "--periods-per-block", "20", "-q"])
     assert result.exit_code == 0, result.output
-    assert len(list((target / "plots").glob("*.pdf"))) == 5
+    assert len(list((target / "plots").glob("*.pdf"))) == 8
     import pandas as pd
 
     table = pd.read_csv(target / "records.csv")

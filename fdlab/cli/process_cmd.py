@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 
@@ -25,15 +26,20 @@ def _run_process(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
     command = _command(run_file, out_dir, pdf, periods, keep_flagged, no_plots)
     return _with_progress("process", quiet, lambda progress: process_run(
         run_file, out_dir, params, progress=progress,
-        extra=_outputs(pdf, plots=not no_plots, command=command)))
+        extra=_outputs(pdf, plots=not no_plots, command=command, quiet=quiet)))
 
 
 def _with_progress(label: str, quiet: bool, run):
-    """``run(progress)`` under a progress bar whose length the first call sets."""
-    with progress_bar(1, label, enabled=not quiet) as bar:
+    """``run(progress)`` under a progress bar whose length the first call sets; the bar
+    is closed at the last step, before what follows it (the plots' own bar)."""
+    with contextlib.ExitStack() as stack:
+        bar = stack.enter_context(progress_bar(1, label, enabled=not quiet))
+
         def progress(done: int, total: int) -> None:
             bar.length = total
             bar.update(1)
+            if done == total:
+                stack.close()
 
         return run(progress)
 
@@ -59,7 +65,7 @@ def _command(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
     return shlex.join(args)
 
 
-def _outputs(pdf: bool, plots: bool, command: str):
+def _outputs(pdf: bool, plots: bool, command: str, quiet: bool = True):
     """The plots (unless ``plots`` is false) and ``report.html`` of a processed run, drawn
     into its output set (``process_run(extra=)``); the report embeds the plots."""
     def draw(folder: Path, result) -> list[Path]:
@@ -69,7 +75,8 @@ def _outputs(pdf: bool, plots: bool, command: str):
         if plots:
             from fdlab.plots.process_plots import make_all_plots
 
-            files = make_all_plots(folder, result.records, folder / "results.h5", pdf=pdf)
+            files = _with_progress("plots", quiet, lambda progress: make_all_plots(
+                folder, result.records, folder / "results.h5", pdf=pdf, progress=progress))
         return [*files, write_report(folder, result.summary, result.records, files, command)]
 
     return draw

@@ -1,105 +1,266 @@
-"""Compare-to-theory plots of a processed campaign (the paper's Figs. 9-12).
+"""Compare-to-theory plots of a processed campaign (the paper's Figs. 8-12).
 
-* ``ed_<series>_<f>Hz.png``: e_d against f_r of one series and frequency, over the
-  analytical Coulomb curve; marker shape for increasing / decreasing force, colour for
-  stick-slip / continuous sliding (Figs. 10, 11);
-* ``ed_<series>_all.png``: all frequencies of a series, one panel each (Fig. 12);
+Per series and frequency:
+
+* ``ed_<series>_<f>Hz.png``: e_d against f_r, both directions, over the analytical
+  Coulomb curve, with error bars from the scatter of the per-period values (+-1 s.d. of
+  E_d and F0 propagated through Eqs. 10 and 21); marker shape for increasing /
+  decreasing force, colour for stick-slip / continuous sliding, the threshold
+  f_r = 0.537 (Eq. 6) in the legend;
 * ``time_<series>_<f>Hz.png``: force and acceleration, velocity and displacement of four
   records of the up sweep: deep in stick-slip, the last stick-slip and the first
-  continuous record at the threshold, and the record at the maximum of e_d (Fig. 9).
+  continuous record at the threshold, and the record at the maximum of e_d (Fig. 9);
+* ``loops_<series>_<f>Hz.png``: the hysteresis loop F_r = F - m a (Eq. 18) against the
+  displacement x of every record of the sweep, coloured by F0 (records without a
+  displacement channel have no loop).
+
+Per series, ``ed_<series>_all.png``: all its frequencies, one panel each (Fig. 12); per
+frequency, ``ed_all_<f>Hz.png``: all series, one panel each (Figs. 10, 11); for the
+campaign, ``calibration.png``: F0 against the drive voltage per frequency, the shaker
+calibration (Fig. 8).
+
+Every figure is a :class:`matplotlib.figure.Figure` built by a ``*_figure`` function that
+returns it. Speed: ``fdlab process`` draws dozens of figures, and most of their cost was
+matplotlib laying them out (``tight_layout`` measures every tick label) and creating
+axes and ticks. Here axes have fixed positions (no layout engine), and
+:func:`make_all_plots` keeps one figure per layout and redraws only its data artists
+(the axes, their ticks and the static theory curve are reused), in a pool of worker
+processes when there are enough figures to share.
 """
 
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from fdlab import theory
+from fdlab.plots.blit import Blitter
 from fdlab.plots.figure import new_figure, save_figure
-from fdlab.runfile.results import read_snippet
+from fdlab.runfile.results import read_snippets, sledge_mass
 
-_REGIME_COLOUR = {"stick-slip": "tab:red", "continuous": "tab:blue", "stick": "0.4"}
+_REGIME_COLOUR = {"stick-slip": "tab:red", "continuous": "tab:blue", "stick": "0.4",
+                  "undecided": "tab:olive"}
 # up = increasing drive = decreasing f_r (the paper's "decreasing normalised friction force")
 _DIRECTION_MARKER = {"up": ("v", "increasing F0 (f_r falling)"),
                      "down": ("^", "decreasing F0 (f_r rising)")}
-
-
-def _save(fig, path: Path, pdf: bool) -> list[Path]:
-    return [save_figure(fig, p) for p in [path] + ([path.with_suffix(".pdf")] if pdf else [])]
+#: artists with this gid survive :func:`_clear` (the theory curve, the threshold line)
+_STATIC = "fdlab-static"
+THRESHOLD_LABEL = f"threshold f_r = {theory.THRESHOLD:.3f} (Eq. 6)"
 
 
 def _hz(f: float) -> str:
     return f"{f:g}".replace(".", "p")
 
 
-def _ed_axes(ax, sub: pd.DataFrame, legend: bool = True) -> None:
+# --------------------------------------------------------------------------- helpers
+
+def _dynamic(fig, artists) -> None:
+    """Register ``artists`` as the data of ``fig`` (removed at the next redraw)."""
+    fig._fdlab_dynamic.extend(artists)
+
+
+def _start(fig, kind: str, make) -> object:
+    """``fig`` when it is a figure of ``kind`` (its data artists removed), else ``make()``.
+
+    A figure made here carries ``_fdlab_dynamic`` (its data artists, replaced per plot)
+    and ``_fdlab_slots`` (texts such as titles that stay and change their string).
+    """
+    if fig is None or getattr(fig, "_fdlab_kind", "") != kind:
+        fig = make()
+        fig._fdlab_kind = kind
+        fig._fdlab_dynamic = []
+        fig._fdlab_slots = getattr(fig, "_fdlab_slots", [])
+        return fig
+    for a in fig._fdlab_dynamic:
+        a.remove()
+    fig._fdlab_dynamic = []
+    return fig
+
+
+def _slot(fig, text):
+    """Register the Text ``text`` as a slot of ``fig`` (see :func:`_start`)."""
+    if not hasattr(fig, "_fdlab_slots"):
+        fig._fdlab_slots = []
+    fig._fdlab_slots.append(text)
+    return text
+
+
+def _title_slot(fig, ax, fontsize: float):
+    """An empty title of ``ax`` as a slot: a plain text at a fixed place above the axes
+    (an Axes title moves itself when drawn empty, so it cannot be drawn later alone)."""
+    return _slot(fig, ax.text(0.5, 1.015, "", transform=ax.transAxes, ha="center",
+                              va="bottom", fontsize=fontsize, clip_on=False))
+
+
+def dynamic_artists(fig) -> list:
+    """The artists of ``fig`` that change from one plot to the next, for
+    :class:`fdlab.plots.blit.Blitter`: the data (error bars as their lines) and the slots."""
+    from matplotlib.container import Container
+
+    out = []
+    for a in fig._fdlab_dynamic:
+        out.extend(a.get_children() if isinstance(a, Container) else [a])
+    return out + list(fig._fdlab_slots)
+
+
+def _ed_errors(sub: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(f_r, e_d) error bars, +-1 s.d. of the per-period values: e_d ~ E_d / F0^2
+    (Eq. 10) and f_r ~ 1 / F0 (Eq. 21, the sweep's friction force fixed)."""
+    e_d = sub["e_d"].to_numpy(float)
+    f_r = sub["f_r"].to_numpy(float)
+    with np.errstate(all="ignore"):
+        rel_F0 = np.abs(sub["F0_std_N"].to_numpy(float) / sub["F0_N"].to_numpy(float))
+        rel_Ed = np.abs(sub["Ed_std_J"].to_numpy(float) / sub["Ed_J"].to_numpy(float))
+        yerr = np.abs(e_d) * np.hypot(rel_Ed, 2 * rel_F0)
+        xerr = np.abs(f_r) * rel_F0
+    return np.nan_to_num(xerr), np.nan_to_num(yerr)
+
+
+#: e_d axis range of the e_d against f_r plots: fixed, so that their axes are drawn once
+#: (:class:`fdlab.plots.blit.Blitter`); a point above it is drawn at the edge, marked
+ED_TOP = 1.6
+
+
+def _ed_static(ax) -> None:
+    """The theory on an e_d against f_r axes: the Coulomb curve (Eq. 7), its optimum
+    (Eqs. 8, 9) and the threshold (Eq. 6), all in the legend."""
     f = np.linspace(0.0, 1.1, 500)
     ax.plot(f, theory.coulomb_ed(f), "k-", lw=1.3, label="Coulomb, analytical")
-    ax.axvline(theory.THRESHOLD, color="0.7", lw=0.8, ls=":")
+    ax.axvline(theory.THRESHOLD, color="0.45", lw=0.9, ls=":", label=THRESHOLD_LABEL)
     ax.plot([theory.F_OPT], [theory.ED_MAX], "k+", ms=10, mew=1.2, label="theory optimum")
+    ax.set_xlim(0, 1.1)
+    ax.set_ylim(0, ED_TOP)
+    ax.grid(alpha=0.3)
+
+
+def _ed_legend_handles() -> tuple[list, list]:
+    """The legend of the e_d plots, the same for every plot: theory, then marker shape
+    for the direction and colour for the regime."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color="k", lw=1.3),
+               Line2D([], [], color="0.45", lw=0.9, ls=":"),
+               Line2D([], [], color="k", marker="+", ms=10, mew=1.2, ls="")]
+    labels = ["Coulomb, analytical", THRESHOLD_LABEL, "theory optimum"]
+    for marker, dlabel in _DIRECTION_MARKER.values():
+        handles.append(Line2D([], [], color="k", marker=marker, ls="", mfc="none", ms=6))
+        labels.append(dlabel)
+    for regime in ("stick-slip", "continuous", "undecided"):
+        colour = _REGIME_COLOUR[regime]
+        handles.append(Line2D([], [], color=colour, marker="o", ls="", ms=6,
+                              mfc=colour if regime == "stick-slip" else "none"))
+        labels.append(regime + (" (filled)" if regime == "stick-slip" else ""))
+    return handles, labels
+
+
+_ERRORBAR_NOTE = "error bars: +-1 s.d. over the periods"
+
+
+def _ed_data(ax, sub: pd.DataFrame) -> list:
+    """The records of ``sub`` on an e_d against f_r axes, with error bars; the artists."""
+    out = []
     scaled = sub[np.isfinite(sub["f_r"].astype(float))]
-    for direction, (marker, dlabel) in _DIRECTION_MARKER.items():
-        for regime, colour in _REGIME_COLOUR.items():
-            sel = scaled[(scaled["direction"] == direction) & (scaled["regime"] == regime)]
-            if len(sel):
-                ax.plot(sel["f_r"], sel["e_d"], marker, color=colour, ms=6,
-                        mfc=colour if regime == "stick-slip" else "none", mew=1.2,
-                        label=f"{dlabel}, {regime}")
+    xerr_all, yerr_all = _ed_errors(scaled)
+    direction = scaled["direction"].to_numpy()
+    regime = scaled["regime"].to_numpy()
+    f_r = scaled["f_r"].to_numpy(float)
+    e_d = np.minimum(scaled["e_d"].to_numpy(float), ED_TOP * 0.995)
+    for d, (marker, _) in _DIRECTION_MARKER.items():
+        for r, colour in _REGIME_COLOUR.items():
+            sel = (direction == d) & (regime == r)
+            if sel.any():
+                out.append(ax.errorbar(f_r[sel], e_d[sel], yerr=yerr_all[sel], xerr=xerr_all[sel],
+                                       fmt=marker, color=colour, ms=6,
+                                       mfc=colour if r == "stick-slip" else "none", mew=1.2,
+                                       elinewidth=0.8, capsize=0))
     unscaled = sub[~np.isfinite(sub["f_r"].astype(float))]
     if len(unscaled):
         dirs = ", ".join(sorted(set(unscaled["direction"])))
-        ax.text(0.98, 0.03, f"not shown: {dirs} sweep without a visible\ntransition (f_r unscaled)",
-                transform=ax.transAxes, ha="right", va="bottom", fontsize=7, color="0.3")
-    ax.set_xlim(0, 1.1)
-    top = float(np.nanmax(scaled["e_d"])) if len(scaled) else 0.0
-    ax.set_ylim(0, max(1.5, 1.08 * top))
-    ax.grid(alpha=0.3)
-    if legend:
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+        out.append(ax.text(0.98, 0.03, f"not shown: {dirs} sweep without a visible\n"
+                           "transition (f_r unscaled)", transform=ax.transAxes, ha="right",
+                           va="bottom", fontsize=7, color="0.3"))
+    return out
 
 
-def plot_ed_frequency(sub: pd.DataFrame, path: Path, title: str, pdf: bool = False) -> list[Path]:
-    """e_d against f_r of one series and frequency, both directions (Figs. 10, 11)."""
-    fig = new_figure((8.6, 4.4), 120)
-    ax = fig.subplots()
-    _ed_axes(ax, sub)
-    ax.set_xlabel(r"normalised friction force $f_r$ (Eq. 21)")
-    ax.set_ylabel(r"normalised energy dissipation $e_d$ (Eq. 10)")
-    ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    return _save(fig, path, pdf)
-
-
-def plot_ed_series(series_table: pd.DataFrame, path: Path, series: str, pdf: bool = False) -> list[Path]:
-    """All frequencies of one series, one panel each (Fig. 12)."""
-    freqs = sorted(series_table["excitation_hz"].unique())
-    ncol = min(3, len(freqs))
-    nrow = math.ceil(len(freqs) / ncol)
-    fig = new_figure((4.2 * ncol, 3.4 * nrow), 110)
-    axes = fig.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False)
-    for k, (ax, f) in enumerate(zip(axes.flat, freqs, strict=False)):
-        _ed_axes(ax, series_table[series_table["excitation_hz"] == f], legend=False)
-        ax.set_title(f"({chr(97 + k)}) {f:g} Hz", fontsize=9)
-    for ax in list(axes.flat)[len(freqs):]:
-        ax.set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel(r"$f_r$")
-    for ax in axes[:, 0]:
-        ax.set_ylabel(r"$e_d$")
-    fig.suptitle(f"Series {series}: normalised energy dissipation against normalised friction force",
-                 fontsize=10)
-    handles, labels = {}, {}
-    for ax in axes.flat:
+def _legend_handles(axes) -> tuple[list, list]:
+    handles: dict[str, object] = {}
+    for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
             handles.setdefault(lab, h)
-            labels[lab] = lab
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
-    fig.legend(list(handles.values()), list(labels), loc="lower center", ncol=3, fontsize=7,
-               frameon=False)
-    return _save(fig, path, pdf)
+    return list(handles.values()), list(handles)
+
+
+# --------------------------------------------------------------------------- figures
+
+def ed_frequency_figure(sub: pd.DataFrame, title: str, fig=None):
+    """e_d against f_r of one series and frequency, both directions (Figs. 10, 11 panel).
+
+    ``fig`` is a figure this function made before: it is redrawn with the new data (its
+    axes, ticks, theory and legend kept).
+    """
+    def make():
+        f = new_figure((8.6, 4.4), 120)
+        ax = f.add_axes((0.075, 0.12, 0.53, 0.8))
+        _ed_static(ax)
+        ax.set_xlabel(r"normalised friction force $f_r$ (Eq. 21)")
+        ax.set_ylabel(r"normalised energy dissipation $e_d$ (Eq. 10)")
+        ax.legend(*_ed_legend_handles(), fontsize=7, loc="upper left",
+                  bbox_to_anchor=(1.02, 1.0), borderaxespad=0, title=_ERRORBAR_NOTE,
+                  title_fontsize=7)
+        f._fdlab_title = _title_slot(f, ax, 10)
+        return f
+
+    fig = _start(fig, "ed_frequency", make)
+    _dynamic(fig, _ed_data(fig.axes[0], sub))
+    fig._fdlab_title.set_text(title)
+    return fig
+
+
+def _grid(n: int) -> tuple[int, int]:
+    ncol = 2 if n == 4 else min(3, n)
+    return math.ceil(n / ncol), ncol
+
+
+def ed_panels_figure(panels: Sequence[tuple[str, pd.DataFrame]], title: str, fig=None):
+    """One e_d against f_r panel per entry of ``panels`` ((label, records)), sharing the
+    axes: Fig. 12 (one series, its frequencies) or Figs. 10/11 (one frequency, its series)."""
+    n = len(panels)
+    nrow, ncol = _grid(n)
+
+    def make():
+        w, h = 4.2 * ncol, 3.3 * nrow + 1.3
+        f = new_figure((w, h), 110)
+        axes = f.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False)
+        # fixed margins in inches (no layout engine): title above, legend below
+        f.subplots_adjust(left=0.6 / w, right=1 - 0.15 / w, top=1 - 0.55 / h,
+                          bottom=1.35 / h, wspace=0.08, hspace=0.25)
+        for k, ax in enumerate(axes.flat):
+            _ed_static(ax)
+            ax.set_visible(k < n)
+        for ax in axes[-1]:
+            ax.set_xlabel(r"$f_r$")
+        for ax in axes[:, 0]:
+            ax.set_ylabel(r"$e_d$")
+        f.legend(*_ed_legend_handles(), loc="lower center", ncol=4, fontsize=7, frameon=False,
+                 title=_ERRORBAR_NOTE, title_fontsize=7)
+        f._fdlab_titles = [_title_slot(f, ax, 9) for ax in axes.flat]
+        f._fdlab_suptitle = _slot(f, f.suptitle("", fontsize=10))
+        return f
+
+    fig = _start(fig, f"ed_panels_{n}", make)
+    axes = fig.axes
+    for k in range(n):
+        label, sub = panels[k]
+        _dynamic(fig, _ed_data(axes[k], sub))
+        fig._fdlab_titles[k].set_text(f"({chr(97 + k)}) {label}")
+    fig._fdlab_suptitle.set_text(title)
+    return fig
 
 
 def choose_time_records(sweep: pd.DataFrame) -> list[str]:
@@ -122,66 +283,358 @@ def choose_time_records(sweep: pd.DataFrame) -> list[str]:
     return out
 
 
-def plot_time_records(rows: pd.DataFrame, snippets: dict[str, dict[str, np.ndarray]], path: Path,
-                      title: str, pdf: bool = False) -> list[Path]:
-    """Force and acceleration, velocity and displacement of a few records (Fig. 9)."""
+def normalised_signals(sn: dict[str, np.ndarray], F0: float, f_hz: float,
+                       mass: float) -> dict[str, np.ndarray]:
+    """A snippet in the paper's reference scales: t / T, F / F0, m a / F0, F_r / F0,
+    v / v0 and x / x0 with ``v0 = F0 / (m w)`` (section 3.1) and ``x0 = v0 / w``; the area
+    of the loop F_r / F0 against x / x0 over one period is then e_d (Eqs. 10, 19)."""
+    w = 2 * np.pi * f_hz
+    v0 = F0 / (mass * w)
+    out = {"t": sn["t"] * f_hz, "force": sn["force"] / F0,
+           "inertia": mass * sn["acceleration"] / F0, "friction": sn["friction"] / F0,
+           "velocity": sn["velocity"] / v0}
+    if "displacement" in sn:
+        out["displacement"] = sn["displacement"] / (v0 / w)
+    return out
+
+
+_TIME_ROWS = (  # (row, key, colour, style, label)
+    (0, "force", "tab:blue", "-", r"$F/F_0$"),
+    (0, "inertia", "tab:orange", "-", r"$m\,a/F_0$"),
+    (1, "velocity", "tab:green", "-", r"$v/v_0$"),
+    (1, "displacement", "tab:purple", "--", r"$x/x_0$"),
+)
+
+
+def time_records_figure(rows: pd.DataFrame, snippets: dict[str, dict[str, np.ndarray]],
+                        title: str, mass: float, fig=None):
+    """Force and acceleration, velocity and displacement of a few records (Fig. 9), in
+    the reference scales of :func:`normalised_signals` (fixed axes: the same for every
+    sweep, so records and sweeps compare at a glance; F0 and the drive in each title)."""
     n = len(rows)
-    fig = new_figure((3.3 * n, 5.2), 110)
-    axes = fig.subplots(2, n, squeeze=False)
-    for k, (_, row) in enumerate(rows.iterrows()):
-        sn = snippets[row["file"]]
-        t = sn["t"]
-        top, bottom = axes[0, k], axes[1, k]
-        top.plot(t, sn["force"], color="tab:blue", lw=1.0)
-        top.set_ylabel("force (N)", color="tab:blue", fontsize=8)
-        acc = top.twinx()
-        acc.plot(t, sn["acceleration"], color="tab:orange", lw=0.9)
-        acc.set_ylabel("acceleration (m/s$^2$)", color="tab:orange", fontsize=8)
-        acc.tick_params(labelsize=7)
-        bottom.plot(t, 1e3 * sn["velocity"], color="tab:green", lw=1.0)
-        bottom.axhline(0, color="0.6", lw=0.6)
-        bottom.set_ylabel("velocity (mm/s)", color="tab:green", fontsize=8)
-        if "displacement" in sn:
-            disp = bottom.twinx()
-            disp.plot(t, 1e3 * sn["displacement"], color="tab:purple", lw=0.9, ls="--")
-            disp.set_ylabel("displacement (mm)", color="tab:purple", fontsize=8)
-            disp.tick_params(labelsize=7)
-        bottom.set_xlabel("time from block start (s)", fontsize=8)
-        top.set_title(f"({chr(97 + k)}) {row['drive_v']:g} V: {row['regime']}\n"
-                      f"F0 = {row['F0_N']:.3g} N, stick {100 * row['stick_fraction']:.0f} %",
-                      fontsize=8)
-        for ax in (top, bottom):
-            ax.tick_params(labelsize=7)
+
+    def make():
+        w, h = 3.0 * n + 0.8, 5.0
+        f = new_figure((w, h), 110)
+        axes = f.subplots(2, n, sharex=True, sharey="row", squeeze=False)
+        f.subplots_adjust(left=0.65 / w, right=1 - 0.15 / w, top=1 - 0.95 / h,
+                          bottom=0.55 / h, wspace=0.1, hspace=0.12)
+        for ax in axes.flat:
             ax.grid(alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    return _save(fig, path, pdf)
+            ax.axhline(0, color="0.6", lw=0.6)
+            ax.tick_params(labelsize=7, pad=2)
+        axes[0, 0].set_xlim(0, 2)
+        axes[0, 0].set_xticks([0, 0.5, 1, 1.5, 2], ["0", "0.5", "1", "1.5", "2"])
+        axes[0, 0].set_ylim(-2.1, 2.1)
+        axes[1, 0].set_ylim(-1.25, 1.25)
+        axes[0, 0].set_ylabel(r"force $F/F_0$, inertia $m\,a/F_0$", fontsize=8)
+        axes[1, 0].set_ylabel(r"velocity $v/v_0$, displacement $x/x_0$", fontsize=8)
+        for ax in axes[1]:
+            ax.set_xlabel(r"time $t/T$ from block start", fontsize=8)
+        from matplotlib.lines import Line2D
+
+        handles = [Line2D([], [], color=c, ls=ls) for _, _, c, ls, _ in _TIME_ROWS]
+        f.legend(handles, [lab for *_, lab in _TIME_ROWS], loc="upper right", ncol=4,
+                 fontsize=8, frameon=False, bbox_to_anchor=(1 - 0.1 / w, 1 - 0.05 / h))
+        f._fdlab_axes = axes
+        f._fdlab_titles = [_title_slot(f, ax, 8) for ax in axes[0]]
+        f._fdlab_suptitle = _slot(f, f.text(0.6 / w, 1 - 0.3 / h, "", fontsize=10,
+                                             va="center"))
+        return f
+
+    fig = _start(fig, f"time_{n}", make)
+    axes = fig._fdlab_axes
+    for k, (_, row) in enumerate(rows.iterrows()):
+        sn = normalised_signals(snippets[row["file"]], float(row["F0_N"]),
+                                float(row["excitation_hz"]), mass)
+        for r, key, colour, ls, _ in _TIME_ROWS:
+            if key in sn:
+                _dynamic(fig, axes[r, k].plot(sn["t"], sn[key], color=colour, ls=ls, lw=0.9))
+        fig._fdlab_titles[k].set_text(
+            f"({chr(97 + k)}) {row['drive_v']:.3f} V: {row['regime']}\n"
+            f"F0 = {row['F0_N']:.3f} N, stick {100 * row['stick_fraction']:.1f} %")
+    fig._fdlab_suptitle.set_text(title)
+    return fig
 
 
-def make_all_plots(out_dir: Path, table: pd.DataFrame, results_h5: Path,
-                   pdf: bool = False) -> list[Path]:
+def loops_figure(sub: pd.DataFrame, snippets: dict[str, dict[str, np.ndarray]], title: str,
+                 mass: float, fig=None):
+    """Hysteresis loops F_r / F0 against x / x0 (Eq. 18, :func:`normalised_signals`), one
+    per record of ``sub``, coloured by its f_r: the area of a loop over one period is
+    its e_d (Eqs. 10, 19)."""
+    from matplotlib import colormaps
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+
+    norm = Normalize(0.0, 1.0)
+    cmap = colormaps["viridis"]
+
+    def make():
+        f = new_figure((6.4, 4.8), 110)
+        ax = f.add_axes((0.13, 0.11, 0.68, 0.79))
+        cax = f.add_axes((0.84, 0.11, 0.03, 0.79))
+        ax.set_xlim(-1.25, 1.25)
+        ax.set_ylim(-1.15, 1.15)
+        ax.set_xlabel(r"displacement $x/x_0$, $x_0 = F_0/(m\,\omega^2)$")
+        ax.set_ylabel(r"friction force $F_r/F_0 = (F - m\,a)/F_0$")
+        ax.grid(alpha=0.3)
+        from matplotlib.cm import ScalarMappable
+
+        cb = f.colorbar(ScalarMappable(norm, cmap), cax=cax)
+        cb.set_label(r"$f_r$ of the record (Eq. 21; direct where unscaled)")
+        f._fdlab_title = _title_slot(f, ax, 10)
+        return f
+
+    fig = _start(fig, "loops", make)
+    ax = fig.axes[0]
+    rows = sub[sub["status"] == "ok"].sort_values("F0_N")
+    segs, values, missing = [], [], 0
+    for _, row in rows.iterrows():
+        sn = snippets.get(row["file"])
+        if sn is None or "displacement" not in sn:
+            missing += 1
+            continue
+        ns = normalised_signals(sn, float(row["F0_N"]), float(row["excitation_hz"]), mass)
+        segs.append(np.column_stack((ns["displacement"] - np.mean(ns["displacement"]),
+                                     ns["friction"])))
+        fr = float(row["f_r"])
+        values.append(fr if math.isfinite(fr) else float(row.get("f_r_direct", math.nan)))
+    if segs:
+        lc = LineCollection(segs, cmap=cmap, norm=norm, linewidths=0.8)
+        lc.set_array(np.asarray(values))
+        ax.add_collection(lc)
+        _dynamic(fig, [lc])
+    if missing:
+        _dynamic(fig, [ax.text(0.02, 0.02, f"{missing} record(s) without displacement: no loop",
+                               transform=ax.transAxes, fontsize=7, color="0.3")])
+    fig._fdlab_title.set_text(title)
+    return fig
+
+
+def calibration_figure(table: pd.DataFrame, fig=None):
+    """F0 against the drive voltage, one panel per frequency, one colour per series,
+    error bars +-1 s.d. of the per-period F0: the shaker calibration (Fig. 8)."""
+    from matplotlib import colormaps
+
+    ok = table[table["status"] == "ok"]
+    freqs = sorted(ok["excitation_hz"].unique())
+    nrow, ncol = _grid(max(1, len(freqs)))
+    w, h = 4.0 * ncol, 3.1 * nrow + 1.0
+    fig = new_figure((w, h), 110)
+    fig._fdlab_kind, fig._fdlab_dynamic = "calibration", []
+    axes = fig.subplots(nrow, ncol, squeeze=False)
+    fig.subplots_adjust(left=0.65 / w, right=1 - 0.15 / w, top=1 - 0.55 / h,
+                        bottom=1.1 / h, wspace=0.3, hspace=0.45)
+    series = sorted(ok["series"].astype(str).unique())
+    colours = colormaps["tab10"]
+    for k, ax in enumerate(axes.flat):
+        if k >= len(freqs):
+            ax.set_visible(False)
+            continue
+        f = freqs[k]
+        sf = ok[ok["excitation_hz"] == f]
+        for j, s in enumerate(series):
+            for d, (marker, dlabel) in _DIRECTION_MARKER.items():
+                sel = sf[(sf["series"].astype(str) == s) & (sf["direction"] == d)].sort_values("drive_v")
+                if len(sel):
+                    ax.errorbar(sel["drive_v"], sel["F0_N"], yerr=sel["F0_std_N"].fillna(0),
+                                fmt=marker + "-", color=colours(j % 10), ms=4, lw=0.7,
+                                mfc="none" if d == "down" else colours(j % 10),
+                                elinewidth=0.8, label=f"series {s}, {dlabel.split(' (')[0]}")
+        ax.set_title(f"({chr(97 + k)}) {f:g} Hz", fontsize=9)
+        ax.set_xlabel("drive voltage amplitude (V)", fontsize=8)
+        ax.set_ylabel("F0 (N, Eq. 20)", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    fig.suptitle("Force amplitude against drive voltage: the shaker calibration (cf. Fig. 8); "
+                 "error bars +-1 s.d. over the periods", fontsize=10)
+    handles, labels = _legend_handles([a for a in axes.flat if a.get_visible()])
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=7, frameon=False)
+    return fig
+
+
+# --------------------------------------------------------------------------- all plots
+
+@dataclass(frozen=True)
+class PlotJob:
+    """One plot of :func:`make_all_plots`: its kind, file stem and selection."""
+
+    kind: str  # ed | time | loops | series | frequency | calibration
+    stem: str
+    title: str
+    series: str | None = None
+    excitation_hz: float | None = None
+
+
+def plan_plots(table: pd.DataFrame) -> list[PlotJob]:
+    """The plots of a processed campaign, in the order they are listed (module doc)."""
+    ok = table[table["status"] == "ok"]
+    jobs: list[PlotJob] = []
+    for series, st in ok.groupby("series", sort=True):
+        for f in sorted(st["excitation_hz"].unique()):
+            s = str(series)
+            jobs.append(PlotJob("ed", f"ed_{s}_{_hz(f)}Hz", f"Series {s}, {f:g} Hz", s, f))
+            jobs.append(PlotJob("time", f"time_{s}_{_hz(f)}Hz",
+                                f"Series {s}, {f:g} Hz: measured signals (cf. Fig. 9)", s, f))
+            jobs.append(PlotJob("loops", f"loops_{s}_{_hz(f)}Hz",
+                                f"Series {s}, {f:g} Hz: hysteresis loops of every record", s, f))
+        jobs.append(PlotJob("series", f"ed_{series}_all",
+                            f"Series {series}: normalised energy dissipation against normalised "
+                            "friction force (cf. Fig. 12)", str(series)))
+    n_series = ok["series"].nunique()
+    for f in sorted(ok["excitation_hz"].unique()):
+        if n_series > 1:
+            jobs.append(PlotJob("frequency", f"ed_all_{_hz(f)}Hz",
+                                f"{f:g} Hz: all series (cf. Figs. 10, 11)", None, f))
+    if len(ok):
+        jobs.append(PlotJob("calibration", "calibration", "F0 against drive voltage (Fig. 8)"))
+    return jobs
+
+
+class _Drawer:
+    """Draws :class:`PlotJob` s of one table, keeping one figure (and its rendered
+    static part, :class:`fdlab.plots.blit.Blitter`) per layout to reuse."""
+
+    def __init__(self, table: pd.DataFrame, results_h5: Path, folder: Path, pdf: bool) -> None:
+        self.ok = table[table["status"] == "ok"]
+        self.results_h5 = results_h5
+        self.folder = folder
+        self.pdf = pdf
+        self.blitters: dict[str, Blitter] = {}
+        self._snippets: dict | None = None
+        self._mass: float | None = None
+
+    def snippets(self) -> dict:
+        if self._snippets is None:
+            self._snippets = read_snippets(self.results_h5)
+        return self._snippets
+
+    def mass(self) -> float:
+        if self._mass is None:
+            self._mass = sledge_mass(self.results_h5)
+        return self._mass
+
+    def _previous(self, key: str):
+        b = self.blitters.get(key)
+        return None if b is None else b.fig
+
+    def figure(self, job: PlotJob):
+        """(layout key or None, figure) of ``job``; (None, None) when it has nothing."""
+        ok = self.ok
+        if job.kind in ("ed", "time", "loops"):
+            sf = ok[(ok["series"].astype(str) == job.series) & (ok["excitation_hz"] == job.excitation_hz)]
+            up = sf[sf["direction"] == "up"]
+        if job.kind == "ed":
+            return "ed", ed_frequency_figure(sf, job.title, self._previous("ed"))
+        if job.kind == "time":
+            sn = self.snippets()
+            names = [n for n in choose_time_records(up if len(up) else sf) if n in sn]
+            if not names:
+                return None, None
+            rows = sf.set_index("file").loc[names].reset_index()
+            key = f"time_{len(names)}"
+            return key, time_records_figure(rows, sn, job.title, self.mass(), self._previous(key))
+        if job.kind == "loops":
+            return "loops", loops_figure(up if len(up) else sf, self.snippets(), job.title,
+                                         self.mass(), self._previous("loops"))
+        if job.kind in ("series", "frequency"):
+            if job.kind == "series":
+                st = ok[ok["series"].astype(str) == job.series]
+                panels = [(f"{f:g} Hz", st[st["excitation_hz"] == f])
+                          for f in sorted(st["excitation_hz"].unique())]
+            else:
+                st = ok[ok["excitation_hz"] == job.excitation_hz]
+                panels = [(f"series {s}", st[st["series"] == s])
+                          for s in sorted(st["series"].unique(), key=str)]
+            key = f"panels_{len(panels)}"
+            return key, ed_panels_figure(panels, job.title, self._previous(key))
+        if job.kind == "calibration":
+            return None, calibration_figure(ok)
+        raise ValueError(f"unknown plot kind {job.kind!r}")
+
+    def draw(self, job: PlotJob) -> list[Path]:
+        key, fig = self.figure(job)
+        if fig is None:
+            return []
+        path = self.folder / f"{job.stem}.png"
+        if key is None:
+            out = [save_figure(fig, path)]
+        else:
+            blit = self.blitters.get(key)
+            if blit is None or blit.fig is not fig:
+                blit = self.blitters[key] = Blitter(fig)
+            out = [blit.save(path, dynamic_artists(fig))]
+        if self.pdf:
+            out.append(save_figure(fig, path.with_suffix(".pdf")))
+        return out
+
+
+#: below this many plots the worker pool is not worth its start (~0.1 s per worker)
+POOL_MIN_PLOTS = 12
+_worker: _Drawer | None = None
+
+
+def _init_worker(table, results_h5, folder, pdf) -> None:
+    global _worker
+    _worker = _Drawer(table, results_h5, folder, pdf)
+
+
+def _draw_in_worker(jobs: list[PlotJob]) -> list[list[Path]]:
+    return [_worker.draw(job) for job in jobs]
+
+
+def plot_workers(n_plots: int) -> int:
+    """Worker processes for ``n_plots`` plots: ``FDLAB_PLOT_WORKERS`` if set, else one per
+    core the process may use, at most 2, and 1 below :data:`POOL_MIN_PLOTS` plots."""
+    env = os.environ.get("FDLAB_PLOT_WORKERS", "").strip()
+    if env.isdigit() and int(env) >= 1:
+        return int(env)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return 1 if n_plots < POOL_MIN_PLOTS else max(1, min(2, cores))
+
+
+def make_all_plots(out_dir: Path, table: pd.DataFrame, results_h5: Path, pdf: bool = False,
+                   progress: Callable[[int, int], None] | None = None,
+                   workers: int | None = None) -> list[Path]:
     """All plots of a processed campaign into ``out_dir/plots``; returns the files.
 
     ``table`` is the records table (``ProcessResult.records`` or
     :func:`fdlab.runfile.results.read_results_table`), ``results_h5`` the results file
-    holding the snippets of the time plots.
+    holding the snippets of the time plots and loops. ``progress(done, total)`` is called
+    after each plot. ``workers`` processes draw them (default :func:`plot_workers`); each
+    takes whole runs of plots of one kind, so that its figures are reused.
     """
-    plots = Path(out_dir) / "plots"
-    plots.mkdir(parents=True, exist_ok=True)
-    files: list[Path] = []
-    ok = table[table["status"] == "ok"]
-    for series, st in ok.groupby("series", sort=True):
-        for f, sf in st.groupby("excitation_hz", sort=True):
-            files += plot_ed_frequency(sf, plots / f"ed_{series}_{_hz(f)}Hz.png",
-                                       f"Series {series}, {f:g} Hz", pdf)
-            up = sf[sf["direction"] == "up"]
-            names = choose_time_records(up if len(up) else sf)
-            snippets = {n: read_snippet(results_h5, n) for n in names}
-            names = [n for n in names if snippets[n] is not None]
-            if names:
-                rows = sf.set_index("file").loc[names].reset_index()
-                files += plot_time_records(rows, snippets, plots / f"time_{series}_{_hz(f)}Hz.png",
-                                           f"Series {series}, {f:g} Hz: measured signals (cf. Fig. 9)",
-                                           pdf)
-        files += plot_ed_series(st, plots / f"ed_{series}_all.png", str(series), pdf)
-    return files
+    folder = Path(out_dir) / "plots"
+    folder.mkdir(parents=True, exist_ok=True)
+    jobs = plan_plots(table)
+    total = len(jobs)
+    workers = plot_workers(total) if workers is None else max(1, int(workers))
+    results: dict[PlotJob, list[Path]] = {}
+    if workers == 1:
+        drawer = _Drawer(table, Path(results_h5), folder, pdf)
+        for k, job in enumerate(jobs):
+            results[job] = drawer.draw(job)
+            if progress is not None:
+                progress(k + 1, total)
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        # chunks of a few plots of one kind each: a worker reuses its figures within a
+        # chunk and across the chunks it takes; small chunks keep both workers busy
+        by_kind: dict[str, list[PlotJob]] = {}
+        for job in jobs:
+            by_kind.setdefault(job.kind, []).append(job)
+        chunks = [js[i:i + 3] for js in by_kind.values() for i in range(0, len(js), 3)]
+        ctx = multiprocessing.get_context("fork")
+        done = 0
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                                 initargs=(table, Path(results_h5), folder, pdf)) as pool:
+            futures = {pool.submit(_draw_in_worker, c): c for c in chunks}
+            for fut in as_completed(futures):
+                for job, files in zip(futures[fut], fut.result(), strict=True):
+                    results[job] = files
+                    done += 1
+                    if progress is not None:
+                        progress(done, total)
+    return [p for job in jobs for p in results[job]]

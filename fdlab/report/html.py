@@ -36,17 +36,19 @@ TEMPLATE = Path(__file__).resolve().parents[1] / "data" / "report" / "report.htm
 
 #: plot file stem -> (group, caption). ``{s}`` series, ``{f}`` frequency. Stems are those
 #: of :mod:`fdlab.plots.process_plots`; a PNG of another name is shown under "Other plots".
-_PLOT_NAMES = (
+_PLOT_NAMES = (  # first match wins: ed_all_13Hz is the composite, not series "all"
+    (re.compile(r"^ed_all_(?P<f>[0-9p]+)Hz$"), "frequency",
+     "All series at one frequency (cf. Figs. 10, 11)"),
     (re.compile(r"^ed_(?P<s>.+)_(?P<f>[0-9p]+)Hz$"), "sweep",
      "e_d against f_r, both directions, over the analytical Coulomb curve (cf. Figs. 10, 11)"),
     (re.compile(r"^time_(?P<s>.+)_(?P<f>[0-9p]+)Hz$"), "sweep",
-     "Measured signals of four records of the up sweep (cf. Fig. 9)"),
+     "Measured signals of four records of the up sweep, in the reference scales F0, "
+     "v0 = F0/(m w), x0 = v0/w and the period T (cf. Fig. 9)"),
     (re.compile(r"^loops_(?P<s>.+)_(?P<f>[0-9p]+)Hz$"), "sweep",
-     "Hysteresis loops F_r against x (Eq. 18)"),
+     "Hysteresis loops F_r/F0 against x/x0 of every record of the up sweep (Eq. 18); "
+     "the area of a loop is its e_d"),
     (re.compile(r"^ed_(?P<s>.+)_all$"), "series",
      "All frequencies of one series (cf. Fig. 12)"),
-    (re.compile(r"^ed_all_(?P<f>[0-9p]+)Hz$"), "frequency",
-     "All series at one frequency (cf. Figs. 10, 11)"),
     (re.compile(r"^calibration(_(?P<s>.+))?$"), "calibration",
      "F0 against the drive voltage: the shaker calibration (cf. Fig. 8)"),
 )

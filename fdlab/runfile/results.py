@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import h5py
 import numpy as np
@@ -172,3 +172,36 @@ def read_snippet(path: str | os.PathLike, name: str) -> dict[str, np.ndarray] | 
         keys = json.loads(g.attrs["columns"])
         return {k: block[:, j] for j, k in enumerate(keys)
                 if not (k == "displacement" and np.isnan(block[:, j]).all())}
+
+
+def read_snippets(path: str | os.PathLike,
+                  names: Iterable[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
+    """The stored snippets of many records (all, or those of ``names``) in one read:
+    ``{name: snippet}`` as :func:`read_snippet` gives each (the plots of a campaign read
+    them all; one file open and one read of the table instead of one per record)."""
+    wanted = None if names is None else set(names)
+    out: dict[str, dict[str, np.ndarray]] = {}
+    with h5py.File(path, "r") as h5:
+        g = h5["snippets"]
+        if "samples" not in g:  # the older layout: one group per record
+            for name in g:
+                if wanted is None or name in wanted:
+                    out[name] = {k: g[name][k][()].astype(float) for k in g[name]}
+            return out
+        all_names = [n.decode() if isinstance(n, bytes) else n for n in g["names"][()]]
+        bounds = g["bounds"][()]
+        samples = g["samples"][()]
+        keys = json.loads(g.attrs["columns"])
+    for i, name in enumerate(all_names):
+        if wanted is not None and name not in wanted:
+            continue
+        block = samples[int(bounds[i]):int(bounds[i + 1])].astype(float)
+        out[name] = {k: block[:, j] for j, k in enumerate(keys)
+                     if not (k == "displacement" and np.isnan(block[:, j]).all())}
+    return out
+
+
+def sledge_mass(path: str | os.PathLike) -> float:
+    """The sledge mass (kg) the results were processed with (``parameters`` attribute)."""
+    with h5py.File(path, "r") as h5:
+        return float(json.loads(h5.attrs["parameters"])["sledge_mass_kg"])
