@@ -92,3 +92,24 @@ def test_zero_friction_on_a_free_mass_is_refused_with_the_reason():
 def test_lsoda_on_the_switch_model_is_refused_instead_of_hanging():
     res = CliRunner().invoke(main, ["simulate", "--law", "switch", "--fr", "0.45", "--method", "LSODA"])
     assert res.exit_code == 1 and "cannot integrate the switch model" in res.output
+
+
+def test_curve_param_overlays_one_curve_per_value(tmp_path):
+    """``curve --param eps=...``: one curve per value in one CSV (column eps) and one PNG;
+    each value's e_d is the one a single ``--eps`` run gives."""
+
+    out = tmp_path / "c.csv"
+    args = ["curve", "--law", "arctan", "--fr", "0.3:0.7:3", "--no-progress"]
+    res = CliRunner().invoke(main, [*args, "--param", "eps=10,1000", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    table = pd.read_csv(out)
+    assert list(table["eps"]) == [10.0] * 3 + [1000.0] * 3
+    assert out.with_suffix(".png").read_bytes()[:4] == b"\x89PNG"
+    single = tmp_path / "s.csv"
+    res = CliRunner().invoke(main, [*args, "--eps", "10", "-o", str(single)])
+    assert res.exit_code == 0, res.output
+    assert list(pd.read_csv(single)["e_d"]) == list(table["e_d"][:3])
+    bad = CliRunner().invoke(main, [*args, "--param", "wobble=1,2", "-o", str(out)])
+    assert bad.exit_code == 1 and "expected NAME=V1,V2" in bad.output
+    twice = CliRunner().invoke(main, [*args, "--eps", "5", "--param", "eps=1,2", "-o", str(out)])
+    assert twice.exit_code == 1 and "--eps is given too" in twice.output

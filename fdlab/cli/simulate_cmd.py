@@ -192,16 +192,21 @@ def simulate(fr, start, as_json, **opts):
               help="Friction levels START:STOP:COUNT of f_r = Fs/F0.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), default="curve.csv", show_default=True,
               help="CSV to write; the PNG is written beside it.")
+@click.option("--param", "param", default=None, metavar="NAME=V1,V2,...",
+              help="Overlay one curve per value of a scene or law flag (e.g. eps=1,10,100,1000 "
+                   "as in Fig. 3b); the CSV gets a column NAME.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @user_errors
-def curve(fr_range, output, no_progress, **opts):
+def curve(fr_range, output, param, no_progress, **opts):
     """e_d against f_r for any law, beside the analytical Coulomb curve.
 
     One periodic solution per friction level, as in Figs. 2-6 of the paper; writes the
     CSV and a PNG beside it.
     """
+    import pandas as pd
+
     from fdlab.atomic import OutputLock, check_target, file_set
-    from fdlab.plots.curve_plot import plot_curve
+    from fdlab.plots.curve_plot import plot_curves
     from fdlab.simulation.curve import energy_curve, parse_range, theory_gamma
 
     levels = parse_range(fr_range)
@@ -209,24 +214,34 @@ def curve(fr_range, output, no_progress, **opts):
     for target in (out, png):  # before any work: a refused output costs nothing
         check_target(target, [opts["scene_file"]] if opts.get("scene_file") else [],
                      what="curve output")
-    at, _ = scene_builder(opts, None)
-    probe = at(float(levels[0]))
-    with progress_bar(len(levels), f"{probe.law.name} curve", enabled=not no_progress) as bar:
-        table = energy_curve(at, levels, progress=bar.update, **_solver_opts(opts))
+    name, values = _param_values(param, opts)
+    builders = [scene_builder({**opts, **({name: v} if name else {})}, None)[0] for v in values]
+    probe = builders[0](float(levels[0]))
+    tables = []
+    with progress_bar(len(levels) * len(values), f"{probe.law.name} curve",
+                      enabled=not no_progress) as bar:
+        for v, at in zip(values, builders, strict=True):
+            t = energy_curve(at, levels, progress=bar.update, **_solver_opts(opts))
+            if name:
+                t.insert(0, name, v)
+            tables.append((f"{name} = {v:g}" if name else "", t))
+    table = pd.concat([t for _, t in tables], ignore_index=True)
     params = ", ".join(f"{k}={v:g}" for k, v in probe.law.describe().items()
-                       if k not in ("law", "Fs", "Fd"))
+                       if k not in ("law", "Fs", "Fd") and k != name)
     title = f"{probe.law.name} friction" + (f": {params}" if params else " (Fs = Fd)")
     if not probe.free_mass:
         title += f"; k={probe.stiffness:g} N/m, c={probe.damping:g} N s/m"
     # the CSV and its PNG are one set: both written, then both renamed
     with OutputLock(out), file_set([out, png]) as (tmp_csv, tmp_png):
         table.to_csv(tmp_csv, index=False, float_format="%.12g")
-        plot_curve(table, tmp_png, title=title, gamma=theory_gamma(probe.law), fmt="png")
+        plot_curves(tables, tmp_png, title=title, gamma=theory_gamma(probe.law), fmt="png")
     import numpy as np
 
     ok = int(table["converged"].sum())
     err = np.nanmax(np.abs(table["e_d"] - table["e_d_theory"])) if table["e_d_theory"].notna().any() else float("nan")
     line = f"wrote {out} and {png}: {len(table)} levels, {ok} converged"
+    if name:
+        line += f" ({len(levels)} per value of {name}: {', '.join(f'{v:g}' for v in values)})"
     if table["e_d"].notna().any():
         imax = int(table["e_d"].idxmax())
         line += (f"; max e_d {table['e_d'][imax]:.4f} at f_r {table['f_r'][imax]:.4f} "
@@ -238,6 +253,30 @@ def curve(fr_range, output, no_progress, **opts):
         click.echo(f"warning: shooting did not converge at f_r = {bad}; their e_d is NaN in the CSV",
                    err=True)
         raise click.exceptions.Exit(2)
+
+
+def _param_values(param: str | None, opts: dict) -> tuple[str, list[float]]:
+    """``--param NAME=V1,V2,...`` as (NAME, [V1, V2, ...]); ("", [nan]) without it. NAME is
+    a scene or law flag (checked per value when the scene is built)."""
+    if not param:
+        return "", [float("nan")]
+    name, sep, text = param.partition("=")
+    name = name.strip().lstrip("-")
+    flags = [k for k in opts if k not in ("scene_file", "law", "rtol", "method")]
+    if not sep or name not in flags:
+        raise FdlabInputError(f"--param {param!r}: expected NAME=V1,V2,... with NAME one of "
+                              f"{', '.join(sorted(flags))}")
+    if opts.get(name) is not None:
+        raise FdlabInputError(f"--param {param!r}: --{name} is given too; give its values "
+                              "in --param only")
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise FdlabInputError(f"--param {param!r}: the values must be numbers separated by "
+                              "commas, e.g. eps=1,10,100,1000") from None
+    if not 1 <= len(values) <= 8:
+        raise FdlabInputError(f"--param {param!r}: give 1 to 8 values (one line style each)")
+    return name, values
 
 
 def curve_outputs(output: Path) -> tuple[Path, Path]:

@@ -1,7 +1,16 @@
-"""The e_d against f_r figure of a simulated curve, over the analytical curve (Figs. 2-6)."""
+"""The e_d against f_r figure of simulated curves, over the analytical curve (Figs. 2-6).
+
+One curve: markers by regime on a thin line. Several (``fdlab curve --param eps=1,10,100``):
+one line style per value, as the paper's Figs. 3-6 (dotted, dashed, dash-dot, -+-).
+The stick-slip threshold drawn, and named in the legend, is that of the analytical curve
+the simulation is compared with: Eq. 6 (0.537) for Fs = Fd, ``1/sqrt(1 + pi^2 gamma^2/4)``
+for the Coulomb curve with Fd/Fs = gamma (a Stribeck law's), never the 0.537 of Fs = Fd
+beside a curve it does not belong to. The legend sits beside the axes, off the peak.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -11,35 +20,60 @@ from fdlab import theory
 from fdlab.plots.figure import new_figure, save_figure
 
 _MARKERS = {"stick-slip": ("o", "tab:red"), "continuous": ("s", "tab:blue"), "stick": ("x", "0.4")}
+#: line styles of several curves, in the order of the paper's Figs. 3-6 captions
+_STYLES = ((":", None), ("--", None), ("-.", None), ("-", "+"), (":", "x"), ("--", "o"))
+
+
+def curve_figure(tables: Sequence[tuple[str, pd.DataFrame]], title: str = "",
+                 gamma: float = 1.0):
+    """The figure of one or more curve tables (columns f_r, e_d, regime), each with its
+    legend label (``""`` for a single curve)."""
+    fig = new_figure((8.4, 4.6), 120)
+    ax = fig.add_axes((0.085, 0.12, 0.56, 0.78))
+    f = np.linspace(0.0, 1.05, 600)
+    ax.plot(f, theory.coulomb_ed(f), "k-", lw=1.5, label="Coulomb, analytical (Fs = Fd)")
+    if gamma < 1:
+        ax.plot(f, theory.coulomb_ed(f, gamma=gamma), "k--", lw=1.2,
+                label=f"Coulomb Fd/Fs = {gamma:g}, analytical")
+    threshold = theory.stick_slip_threshold(gamma)
+    which = "Eq. 6" if gamma == 1 else f"Coulomb, Fd/Fs = {gamma:g}"
+    ax.axvline(threshold, color="0.55", lw=0.9, ls=":",
+               label=f"threshold f_r = {threshold:.3f} ({which})")
+    if len(tables) == 1:
+        table = tables[0][1]
+        ax.plot(table["f_r"], table["e_d"], "-", color="0.6", lw=0.8, zorder=1)
+        for regime, (mk, col) in _MARKERS.items():
+            sel = table["regime"] == regime
+            if sel.any():
+                ax.plot(table.loc[sel, "f_r"], table.loc[sel, "e_d"], mk, ms=4, color=col,
+                        mfc="none", label=f"simulated, {regime}")
+    else:
+        for k, (label, table) in enumerate(tables):
+            ls, marker = _STYLES[k % len(_STYLES)]
+            ax.plot(table["f_r"], table["e_d"], ls=ls, marker=marker, ms=4, color=f"C{k}",
+                    lw=1.3, label=f"simulated, {label}")
+    f_max = max((float(np.nanmax(t["f_r"])) for _, t in tables if len(t)), default=1.0)
+    e_max = max((float(np.nanmax(t["e_d"])) for _, t in tables if t["e_d"].notna().any()),
+                default=0.0)
+    ax.set_xlim(0, max(1.05, 1.02 * f_max))
+    ax.set_ylim(0, max(1.45, 1.08 * e_max))
+    ax.set_xlabel(r"normalised friction force $f_r = F_s / F_0$")
+    ax.set_ylabel(r"normalised energy dissipation $e_d = m\omega_0^2 E_d / F_0^2$")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+    if title:
+        ax.set_title(title, fontsize=10)
+    return fig
 
 
 def plot_curve(table: pd.DataFrame, path: str | Path, title: str = "", gamma: float = 1.0,
                fmt: str | None = None) -> Path:
     """Write the figure of a curve table (columns f_r, e_d, regime) to ``path`` atomically,
     in the format ``fmt`` (default: from the suffix of ``path``, else PNG)."""
-    fig = new_figure((6.4, 4.4), 120)
-    ax = fig.subplots()
-    f = np.linspace(0.0, 1.05, 600)
-    ax.plot(f, theory.coulomb_ed(f), "k-", lw=1.5, label="Coulomb, analytical")
-    if gamma < 1:
-        ax.plot(f, theory.coulomb_ed(f, gamma=gamma), "k--", lw=1.2,
-                label=f"Coulomb Fd/Fs = {gamma:g}, analytical")
-    ax.plot(table["f_r"], table["e_d"], "-", color="0.6", lw=0.8, zorder=1)
-    for regime, (mk, col) in _MARKERS.items():
-        sel = table["regime"] == regime
-        if sel.any():
-            ax.plot(table.loc[sel, "f_r"], table.loc[sel, "e_d"], mk, ms=4, color=col,
-                    mfc="none", label=f"simulated, {regime}")
-    ax.axvline(theory.THRESHOLD, color="0.75", lw=0.8, ls=":")
-    ax.annotate("threshold 0.537", (theory.THRESHOLD, 0.05), fontsize=8, color="0.4",
-                rotation=90, ha="right")
-    ax.set_xlabel(r"normalised friction force $f_r = F_s / F_0$")
-    ax.set_ylabel(r"normalised energy dissipation $e_d = m\omega_0^2 E_d / F_0^2$")
-    ax.set_xlim(0, max(1.05, float(np.nanmax(table["f_r"])) * 1.02 if len(table) else 1.05))
-    ax.set_ylim(0, max(1.45, float(np.nanmax(table["e_d"])) * 1.08 if len(table) else 1.45))
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    if title:
-        ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    return save_figure(fig, path, fmt)
+    return save_figure(curve_figure([("", table)], title, gamma), path, fmt)
+
+
+def plot_curves(tables: Sequence[tuple[str, pd.DataFrame]], path: str | Path, title: str = "",
+                gamma: float = 1.0, fmt: str | None = None) -> Path:
+    """Several labelled curves in one figure (``curve --param``), written as :func:`plot_curve`."""
+    return save_figure(curve_figure(tables, title, gamma), path, fmt)

@@ -118,10 +118,13 @@ def screenshot(html: str | Path, png: str | Path, width: int = 1300, height: int
     if chromium is None:
         raise FileNotFoundError("no Chromium found (tried " + ", ".join(CANDIDATES) + ")")
     png = Path(png)
-    with atomic_path(png) as tmp:
+    with tempfile.TemporaryDirectory(prefix="fdlab-shot-") as d:
+        shot = Path(d) / "shot.png"  # Chromium picks the format from the suffix
         done = _run([chromium, *_FLAGS, f"--window-size={width},{height}",
-                     f"--screenshot={tmp}", Path(html).resolve().as_uri()], timeout)
-        if not Path(tmp).is_file() or Path(tmp).stat().st_size == 0:
+                     f"--screenshot={shot}", Path(html).resolve().as_uri()], timeout)
+        if not shot.is_file() or shot.stat().st_size == 0:
             raise RuntimeError(f"Chromium wrote no screenshot (exit {done.returncode}): "
                                + done.stderr.strip()[-500:])
+        with atomic_path(png) as tmp:
+            shutil.copyfile(shot, tmp)
     return png
