@@ -25,6 +25,7 @@ from fdlab.friction import Coulomb
 from fdlab.scene import Scene
 from fdlab.simulation import find_periodic_solution, jit
 from fdlab.simulation.curve import energy_curve
+from fdlab.simulation.jit import setvalued  # noqa: F401 - single solutions use loaded kernels only
 
 #: absolute tolerance on O(1) normalised quantities (e_d, energies of the paper scene,
 #: stick fraction, phase lag in rad): rounding of the two evaluation orders, measured

@@ -510,7 +510,7 @@ def find_periodic_solution(
         not converge and ``finish_always`` is False. The compiled kernel where one
         applies (:mod:`fdlab.simulation.jit`), else the reference."""
         kernels = scene.law.compiled()  # None under FDLAB_NO_JIT=1
-        if kernels is not None and kernels.applies(scene):
+        if kernels is not None and kernels.loaded() and kernels.applies(scene):
             full0 = _start_state(scene, start_state)
             g = None if guess_state is None else _start_state(scene, guess_state)
             out = kernels.periodic_solution(scene, full0, g, tol_eff, max_iter, use_symmetry, rtol)

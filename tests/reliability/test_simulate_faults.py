@@ -64,6 +64,8 @@ def test_energy_check_gates_converged(monkeypatch, compiled):
     function broken) and the compiled kernel (its result broken) pass the same gate."""
     if not compiled:
         monkeypatch.setenv("FDLAB_NO_JIT", "1")
+    else:
+        import fdlab.simulation.jit.setvalued  # noqa: F401 - the kernels are used once loaded
     scene = build_scene({"c": 0.1}, None, {"law": "coulomb", "fr": 0.3})
     good = find_periodic_solution(scene)
     assert good.converged and abs(good.energy_mismatch) < 1e-12

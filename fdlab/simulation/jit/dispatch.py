@@ -8,6 +8,7 @@ an error of its own): the caller then runs the pure-Python reference.
 from __future__ import annotations
 
 import math
+import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,6 +18,15 @@ from fdlab.simulation import jit
 if TYPE_CHECKING:
     from fdlab.scene import Scene
     from fdlab.simulation.periodic import PeriodicSolution
+
+def loaded() -> bool:
+    """True once the kernel module (numba, its cache) is loaded in this process. One
+    periodic solution takes milliseconds in Python, loading numba and the cache about
+    1.5 s CPU: :func:`fdlab.simulation.find_periodic_solution` uses the kernels only
+    when a curve (or an earlier import) has loaded them, so ``fdlab simulate`` never
+    loads numba."""
+    return "fdlab.simulation.jit.setvalued" in sys.modules
+
 
 def applies(scene: Scene) -> bool:
     """True where a compiled kernel of this module applies to ``scene``."""
