@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fdlab.io.siglab_write import ChannelSpec, write_txt, write_vos
+
+# A shell without job control starts background jobs with SIGINT ignored, and children
+# inherit an ignored signal across exec: the tests that press Ctrl-C on an fdlab
+# subprocess would then see it ignored and the command finish with status 0 (the flaky
+# SIGINT failure of a CI run). Give this process the usual Ctrl-C, and so its children
+# (a caught signal is reset to the default at exec).
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # ---- raw data (issue 3): SigLab records and campaign folders -----------------------------
 
