@@ -96,7 +96,7 @@ def test_report_tables_hold_the_summary_in_fixed_formats(processed):
         if sw["status"] != "transition":
             continue
         # independent of fdlab.report.numbers: the decimals stated in its table
-        assert row[3] == f"{sw['drive_low']:.3f} - {sw['drive_high']:.3f}"
+        assert row[3] == f"{sw['drive_low']:.4f} - {sw['drive_high']:.4f}"
         assert row[4] == f"{sw['F0_low']:.3f} - {sw['F0_high']:.3f}"
         assert row[5].split(" [")[0] == f"{sw['F0_threshold']:.3f}"
         assert row[8] == f"{sw['optimum']['e_d_max']:.3f}"

@@ -65,13 +65,38 @@ def _summary():
 def test_threshold_md_and_summary_use_the_table():
     md = render_markdown(_summary())
     # (no interval in this summary: "-" in the interval columns)
-    assert "| 0.100 - 0.109 | 1.090 - 1.208 | 1.200 | - | 0.644 | - | 0.650 | 1.300 | +2.1 % " \
+    assert "| 0.1000 - 0.1086 | 1.090 - 1.208 | 1.200 | - | 0.644 | - | 0.650 | 1.300 | +2.1 % " \
            "| 0.450 | +0.0 % |" in md
-    assert "| a.vos | 0.100 | 1.090 | stick-slip | stick-slip | 1.23 | - | 1.00 | 0.004 | 0.644 " \
+    assert "| a.vos | 0.1000 | 1.090 | stick-slip | stick-slip | 1.23 | - | 1.00 | 0.004 | 0.644 " \
            "| no |" in md
     assert "f_r|threshold = 0.5370 (Eq. 6)" in md
     line = summary_lines(_summary())[1]
-    assert "between 0.100 and 0.109 V (F0 1.090 - 1.208 N), F0|thr = 1.200 N" in line
+    assert "between 0.1000 and 0.1086 V (F0 1.090 - 1.208 N), F0|thr = 1.200 N" in line
     # every number in the bracket columns has the decimals of its quantity
     for lo, hi in re.findall(r"(\d+\.\d+) - (\d+\.\d+)", md):
         assert len(lo.split(".")[1]) == len(hi.split(".")[1])
+
+
+def test_drive_levels_of_the_fine_threshold_scene_print_to_their_0p1_mv_resolution():
+    """The fine threshold campaign's drive levels are multiples of 0.1 mV
+    (resolution_v = 0.0001, steps of 0.8-1.3 mV): each must print as its own level, so
+    that two records of a bracket read apart and the bracket reads as the drive values
+    (with 3 decimals 0.1234 V printed as 0.123 V). The levels come from the synth
+    planner, not from the formatter."""
+    from pathlib import Path
+
+    from fdlab.synth.generate import plan_campaign
+    from fdlab.synth.scene_file import load_scene
+
+    scene = load_scene(Path(__file__).resolve().parents[1] / "synthetic" / "threshold_fine.toml")
+    sweeps: dict[tuple, list[float]] = {}
+    for rec in plan_campaign(scene):
+        sweeps.setdefault((rec.series, rec.excitation_hz, rec.direction), []).append(rec.drive_v)
+    levels = [v for vs in sweeps.values() for v in vs]
+    # the scene really uses the 0.1 mV digit (most levels are not whole millivolts)
+    assert sum(abs(v * 1e3 - round(v * 1e3)) > 0.05 for v in levels) > len(levels) / 2
+    for vs in sweeps.values():
+        texts = [fmt(v, "drive_v") for v in vs]
+        assert len(set(texts)) == len(set(vs)), texts
+        # each text reads back to its level (1e-9 V: float rounding of the multiples)
+        assert all(abs(float(t) - v) < 1e-9 for t, v in zip(texts, vs, strict=True))

@@ -29,6 +29,7 @@ import numpy as np
 from fdlab.errors import FdlabInputError
 from fdlab.io.channels import TIME_UNITS, rate_from_time, trig_delay, unit_channel
 from fdlab.io.guard import guarded
+from fdlab.io.registry import content_check, file_head
 from fdlab.io.source import read_source
 from fdlab.record import Record
 from fdlab.units import lookup_unit
@@ -68,16 +69,13 @@ def _known(unit: str) -> bool:
     return unit in TIME_UNITS or lookup_unit(unit) is not None
 
 
+@content_check
 def is_csv(path: str | os.PathLike) -> bool:
     """True when the first line is a header of ``<label> (<unit>)`` cells with units
     fdlab knows and at least one channel that is not a time column; never raises."""
-    try:
-        with open(path, "rb") as fh:
-            head = _header(fh.read(65536))
-        return (head is not None and all(_known(u) for _, u in head[1])
-                and any(u not in TIME_UNITS for _, u in head[1]))
-    except Exception:  # noqa: BLE001 - a check, by contract it never raises
-        return False
+    head = _header(file_head(path, 65536))
+    return (head is not None and all(_known(u) for _, u in head[1])
+            and any(u not in TIME_UNITS for _, u in head[1]))
 
 
 def read_csv(path: str | os.PathLike, sample_rate: float | None = None) -> Record:

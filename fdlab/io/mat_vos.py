@@ -37,6 +37,7 @@ from fdlab.checks import require_int, require_physical, require_range, require_r
 from fdlab.errors import FdlabInputError
 from fdlab.io.clipping import clipping_from_range
 from fdlab.io.guard import describe, guarded
+from fdlab.io.registry import content_check
 from fdlab.io.source import read_source
 from fdlab.record import Channel, Record
 from fdlab.units import known_units, lookup_unit
@@ -84,19 +85,17 @@ def siglab_rates() -> list[float]:
     return sorted({clk / d for clk in SYSTEM_CLOCKS for d in DECIMATIONS})
 
 
+@content_check
 def is_vos(path: str | os.PathLike) -> bool:
     """True when ``path`` is a MAT-file (Level 4 or 5) holding a SigLab ``key``; never raises."""
-    try:
-        import scipy.io
-        from scipy.io.matlab import matfile_version
+    import scipy.io
+    from scipy.io.matlab import matfile_version
 
-        with open(path, "rb") as fh:
-            matfile_version(fh)
-            fh.seek(0)
-            names = {entry[0] for entry in scipy.io.whosmat(fh)}
-        return "key" in names
-    except Exception:  # noqa: BLE001 - a check, by contract it never raises
-        return False
+    with open(path, "rb") as fh:
+        matfile_version(fh)
+        fh.seek(0)
+        names = {entry[0] for entry in scipy.io.whosmat(fh)}
+    return "key" in names
 
 
 # ---- typed access to loadmat's values --------------------------------------------------

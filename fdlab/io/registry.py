@@ -164,11 +164,28 @@ def supported() -> str:
     return "; ".join(f.label() for f in formats().values())
 
 
+def content_check(check: Callable[[str | os.PathLike], bool]) -> Callable[[str | os.PathLike], bool]:
+    """The ``is_<ident>(path)`` of a reader module from ``check(path)``: by the registry's
+    contract a content check never raises, so any exception (an unreadable file, a
+    damaged header, a plugin's own bug) reads as "not this format" (False)."""
+    @functools.wraps(check)
+    def safe(path: str | os.PathLike) -> bool:
+        try:
+            return bool(check(path))
+        except Exception:  # noqa: BLE001 - a check that raises says "not mine"
+            return False
+
+    return safe
+
+
+def file_head(path: str | os.PathLike, size: int) -> bytes:
+    """The first ``size`` bytes of the file (what a content check looks at)."""
+    with open(path, "rb") as fh:
+        return fh.read(size)
+
+
 def _safe_is(fmt: Format, path: str | os.PathLike) -> bool:
-    try:
-        return bool(fmt.is_format(path))
-    except Exception:  # noqa: BLE001 - a plugin's check that raises says "not mine"
-        return False
+    return content_check(fmt.is_format)(path)
 
 
 def detect(path: str | os.PathLike) -> Format | None:

@@ -52,6 +52,7 @@ from fdlab.errors import FdlabInputError
 from fdlab.io.clipping import clipping_from_plateau
 from fdlab.io.guard import guarded
 from fdlab.io.mat_vos import MAX_CHANNEL, siglab_rates
+from fdlab.io.registry import content_check, file_head
 from fdlab.io.source import read_source
 from fdlab.record import Channel, Record
 from fdlab.units import known_units, lookup_unit
@@ -85,13 +86,10 @@ _PATTERNS = {
 _COLUMN = re.compile(r"^(.*?)\s*\(([^()]*)\)$")
 
 
+@content_check
 def is_siglab_txt(path: str | os.PathLike) -> bool:
     """True when the file's first line is SigLab's export banner; never raises."""
-    try:
-        with open(path, "rb") as fh:
-            return _BANNER.match(fh.read(40).decode("ascii", "replace")) is not None
-    except Exception:  # noqa: BLE001 - a check, by contract it never raises
-        return False
+    return _BANNER.match(file_head(path, 40).decode("ascii", "replace")) is not None
 
 
 def _header_fail(path: Path, line: int, what: str, text: str) -> FdlabInputError:

@@ -22,6 +22,7 @@ import numpy as np
 from fdlab.errors import FdlabInputError
 from fdlab.io.channels import trig_delay, unit_channel
 from fdlab.io.guard import guarded
+from fdlab.io.registry import content_check, file_head
 from fdlab.io.source import read_source
 from fdlab.record import Record
 
@@ -36,13 +37,10 @@ MAGIC = b"TDSm"
 TIME_RTOL = 1e-9
 
 
+@content_check
 def is_tdms(path: str | os.PathLike) -> bool:
     """True when the file starts with a TDMS segment's lead-in; never raises."""
-    try:
-        with open(path, "rb") as fh:
-            return fh.read(4) == MAGIC
-    except Exception:  # noqa: BLE001 - a check, by contract it never raises
-        return False
+    return file_head(path, 4) == MAGIC
 
 
 def read_tdms(path: str | os.PathLike) -> Record:

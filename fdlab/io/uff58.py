@@ -23,6 +23,7 @@ import numpy as np
 from fdlab.errors import FdlabInputError
 from fdlab.io.channels import TIME_UNITS, trig_delay, unit_channel
 from fdlab.io.guard import guarded
+from fdlab.io.registry import content_check, file_head
 from fdlab.io.source import read_source
 from fdlab.record import Record
 
@@ -48,20 +49,16 @@ TIME_RTOL = 1e-6
 _BLANK = ("", "NONE")
 
 
+@content_check
 def is_uff58(path: str | os.PathLike) -> bool:
     """True when the file is a Universal File whose first datasets include a dataset 58;
     never raises (reads the start of the file only)."""
-    try:
-        with open(path, "rb") as fh:
-            head = fh.read(65536)
-        lines = head.split(b"\n")
-        if not lines or lines[0].strip() != b"-1":
-            return False
-        # a dataset starts with a "-1" line followed by its number ("58", "58b")
-        return any(a.strip() == b"-1" and b.strip().split(b" ")[0] in (b"58", b"58b")
-                   for a, b in zip(lines, lines[1:], strict=False))
-    except Exception:  # noqa: BLE001 - a check, by contract it never raises
+    lines = file_head(path, 65536).split(b"\n")
+    if not lines or lines[0].strip() != b"-1":
         return False
+    # a dataset starts with a "-1" line followed by its number ("58", "58b")
+    return any(a.strip() == b"-1" and b.strip().split(b" ")[0] in (b"58", b"58b")
+               for a, b in zip(lines, lines[1:], strict=False))
 
 
 def read_uff58(path: str | os.PathLike) -> Record:

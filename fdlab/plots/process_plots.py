@@ -42,6 +42,7 @@ import pandas as pd
 from fdlab import theory
 from fdlab.plots.blit import Blitter
 from fdlab.plots.figure import new_figure, save_figure
+from fdlab.report.numbers import fmt
 from fdlab.runfile.results import read_snippets, sledge_mass
 
 _REGIME_COLOUR = {"stick-slip": "tab:red", "continuous": "tab:blue", "stick": "0.4",
@@ -351,8 +352,9 @@ def time_records_figure(rows: pd.DataFrame, snippets: dict[str, dict[str, np.nda
             if key in sn:
                 _dynamic(fig, axes[r, k].plot(sn["t"], sn[key], color=colour, ls=ls, lw=0.9))
         fig._fdlab_titles[k].set_text(
-            f"({chr(97 + k)}) {row['drive_v']:.3f} V: {row['regime']}\n"
-            f"F0 = {row['F0_N']:.3f} N, stick {100 * row['stick_fraction']:.1f} %")
+            f"({chr(97 + k)}) {fmt(row['drive_v'], 'drive_v', True)}: {row['regime']}\n"
+            f"F0 = {fmt(row['F0_N'], 'F0_N', True)}, "
+            f"stick {fmt(row['stick_fraction'], 'stick_fraction', True)}")
     fig._fdlab_suptitle.set_text(title)
     return fig
 

@@ -4,8 +4,10 @@
 :func:`fmt`, so a quantity has the same fixed number of decimals everywhere (a bracket
 reads ``1.052 - 1.138 N``, never ``1.09 - 1.208``, and no ``0.7`` stands beside
 ``0.6999``). The decimals follow what the processing resolves on the rig of the paper
-(2560 Hz, 16-bit, 25-period blocks): F0 and the friction force to ~0.1 % of ~1 N, the
-drive level to the 1 mV step of the signal generator, e_d and f_r to ~0.1 %.
+(2560 Hz, 16-bit, 25-period blocks): F0 and the friction force to ~0.1 % of ~1 N, e_d and
+f_r to ~0.1 %, the drive level to 0.1 mV (4 decimals of a volt): the finest drive step of
+the campaigns that bracket the threshold finely (``synthetic/threshold_fine.toml`` steps
+by 0.1 mV), so that neighbouring drive levels never print alike.
 
 Pure Python (no numpy): the CLI imports it at start.
 """
@@ -33,8 +35,9 @@ class Format:
 #: exists (``F0_N``, ``e_d``, ...); :func:`fmt` accepts them with a ``_lo``/``_hi``/
 #: ``_low``/``_high``/``_median``/``_std`` suffix too (an interval has the quantity's format).
 FORMATS: dict[str, Format] = {
-    # drive level of the signal generator, V (1 mV steps)
-    "drive_v": Format(".3f", "V"),
+    # drive level of the signal generator, V: 0.1 mV resolution (the fine threshold
+    # campaigns step by 0.1 mV; 3 decimals printed two such levels alike)
+    "drive_v": Format(".4f", "V"),
     # forces, N: ~0.1 % of ~1 N
     "F0_N": Format(".3f", "N"),
     "F0_threshold": Format(".3f", "N"),

@@ -41,7 +41,14 @@ from pathlib import Path
 
 import numpy as np
 
-from fdlab.checks import require_choice, require_int, require_keys, require_range, require_real
+from fdlab.checks import (
+    require_choice,
+    require_int,
+    require_keys,
+    require_range,
+    require_real,
+    require_start_stop_count,
+)
 from fdlab.errors import FdlabInputError
 from fdlab.friction import LAWS
 from fdlab.tomlfile import read_toml
@@ -129,18 +136,9 @@ def parse_axis(name: str, value: object, where: str) -> Axis:
 def _parse_range(text: str, where: str) -> tuple[float, ...]:
     parts = text.split(":")
     log = parts[0].strip().lower() == "log"
-    if log:
-        parts = parts[1:]
-    hint = "expected \"START:STOP:COUNT\" or \"log:START:STOP:COUNT\", e.g. \"0.05:0.95:19\""
-    try:
-        if len(parts) != 3:
-            raise ValueError
-        start, stop, count = float(parts[0]), float(parts[1]), float(parts[2])
-    except ValueError:
-        raise FdlabInputError(f"{where}: {text!r}: {hint}") from None
-    start = require_real(start, where, "START")
-    stop = require_real(stop, where, "STOP")
-    count = require_int(count, where, "COUNT", 1, MAX_AXIS_VALUES)
+    start, stop, count = require_start_stop_count(
+        ":".join(parts[1:]) if log else text, f"{where}: {text!r}",
+        '"0.05:0.95:19" (or "log:START:STOP:COUNT", geometric)', MAX_AXIS_VALUES)
     if log:
         require_range(start, where, "START of a log range", 0.0, None, low_open=True)
         require_range(stop, where, "STOP of a log range", 0.0, None, low_open=True)
