@@ -29,40 +29,88 @@ def parse_frequencies(text: str) -> tuple[float, float, int]:
     return start, stop, count
 
 
+def parse_along(text: str) -> tuple[str, float, float, int]:
+    """``--along NAME=START:STOP:COUNT`` -> ``(NAME, start, stop, count)``; NAME and the
+    ends are checked against the scene by :func:`_scene_family` (before any work)."""
+    from fdlab.checks import require_start_stop_count
+
+    where = f"--along {text!r}"
+    name, sep, rng = text.partition("=")
+    name = name.strip().lstrip("-")
+    if not sep or not name:
+        raise FdlabInputError(f"{where}: expected NAME=START:STOP:COUNT, e.g. k=0.5:2:100 or vs=0.1:1:50")
+    start, stop, count = require_start_stop_count(rng, where, f"{name}=0.5:2:100", MAX_COUNT)
+    if start == stop or count < 2:
+        raise FdlabInputError(f"{where}: give two different values and COUNT >= 2, e.g. {name}=0.5:2:100")
+    return name, start, stop, count
+
+
+def _scene_family(opts: dict, fr: float | None, name: str, start: float, stop: float, where: str):
+    """``(scene_at, scene at START)`` of the continuation in ``name`` from the CLI flags,
+    both ends checked (one line naming ``where``)."""
+    from fdlab.simulation.continuation import scene_family
+
+    given = fr if name == "fr" else opts.get(name)
+    if given is not None:
+        raise FdlabInputError(f"{where}: --{name} is given too; the response runs over "
+                              f"{name}, leave --{name} out")
+    flags = dict(opts)
+    if name in ("w0", "k", "c", "m", "F0"):  # the flag at START: e.g. a spring where none is
+        flags[name] = start
+    at, base = scene_builder(flags, start if name == "fr" else fr)
+    scene = base if base is not None else at(0.5)
+    try:
+        scene_at = scene_family(scene, name)
+        first = scene_at(start)
+        scene_at(stop)
+    except FdlabInputError as exc:
+        raise FdlabInputError(f"{where}: {exc}") from None
+    return scene_at, first
+
+
 @click.command("response")
 @scene_options
 @click.option("--fr", type=float, default=None,
               help="Normalised (static) friction force Fs/F0 (default 0.5 or the scene file's).")
-@click.option("--w", "w_range", required=True,
+@click.option("--w", "w_range", default=None,
               help="Excitation frequencies START:STOP:COUNT [rad/s]; a step changes w0 by at "
                    "most (STOP-START)/(COUNT-1), less near resonances and folds.")
+@click.option("--along", default=None, metavar="NAME=START:STOP:COUNT",
+              help="Follow another parameter instead of the frequency: fr, k, c, m, F0 [N, "
+                   "friction kept in N], w0 or a parameter of the law (e.g. vs=0.1:1:50, in "
+                   "its flag's unit); the CSV's first column and the plot's axis are NAME.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), default="response.csv",
               show_default=True, help="CSV to write; the PNG is written beside it.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @user_errors
-def response(fr, w_range, output, no_progress, **opts):
+def response(fr, w_range, along, output, no_progress, **opts):
     """Frequency response curve by pseudo-arclength continuation of the periodic solution.
 
-    Follows the periodic solution from the first frequency to the last through folds,
-    with its stability from the Floquet multipliers. Writes the CSV (one row per
-    continuation point: w0, amplitude, e_d, E_d, phase, stable, branch, event, ...)
-    and a PNG beside it (stable branches solid, unstable dashed).
+    Follows the periodic solution from the first frequency (or value of --along) to the
+    last through folds, with its stability from the Floquet multipliers. Writes the CSV
+    (one row per continuation point: the parameter, amplitude, e_d, E_d, phase, stable,
+    branch, event, ...) and a PNG beside it (stable branches solid, unstable dashed).
     """
     from fdlab.atomic import OutputLock, check_target, file_set
 
-    w_start, w_stop, count = parse_frequencies(w_range)
-    if opts.get("w0") is not None:
-        raise FdlabInputError("--w0: the response runs over --w START:STOP:COUNT; leave --w0 out")
+    if (w_range is None) == (along is None):
+        raise FdlabInputError("response: give the range as --w START:STOP:COUNT (frequency) or "
+                              "--along NAME=START:STOP:COUNT (any other parameter), one of them")
+    if w_range is not None:
+        name, (p_start, p_stop, count), where = "w0", parse_frequencies(w_range), f"--w {w_range!r}"
+        if opts.get("w0") is not None:
+            raise FdlabInputError("--w0: the response runs over --w START:STOP:COUNT; leave --w0 out")
+    else:
+        name, p_start, p_stop, count = parse_along(along)
+        where = f"--along {along!r}"
     out, png = curve_outputs(Path(output))
     for target in (out, png):  # before any work: a refused output costs nothing
         check_target(target, [opts["scene_file"]] if opts.get("scene_file") else [],
                      what="response output")
-    opts["w0"] = w_start
-    at, base = scene_builder(opts, fr)
-    scene = base if base is not None else at(0.5)
+    scene_at, scene = _scene_family(opts, fr, name, p_start, p_stop, where)
 
-    from fdlab.plots.response_plot import plot_response
-    from fdlab.simulation.continuation import frequency_response
+    from fdlab.plots.response_plot import axis_label, plot_response
+    from fdlab.simulation.continuation import parameter_response
 
     steps = 1000
     with progress_bar(steps, f"{scene.law.name} response", enabled=not no_progress) as bar:
@@ -74,22 +122,24 @@ def response(fr, w_range, output, no_progress, **opts):
                 bar.update(now - done[0])
                 done[0] = now
 
-        branch, table = frequency_response(scene, w_start, w_stop, count, progress=progress,
+        branch, table = parameter_response(scene, name, p_start, p_stop, count, progress=progress,
                                            **_solver_opts(opts))
-    reference = _den_hartog_reference(scene, table)
-    title = _title(scene)
+    reference = closed_form_reference(scene_at, table, name)
+    label, unit = axis_label(name, scene.law)
     with OutputLock(out), file_set([out, png]) as (tmp_csv, tmp_png):
         table.to_csv(tmp_csv, index=False, float_format="%.12g")
-        plot_response(table, tmp_png, title=title, reference=reference, fmt="png")
+        plot_response(table, tmp_png, parameter=name, title=_title(scene, name), reference=reference,
+                      fmt="png", xlabel=label)
     n_unstable = int((~table["stable"]).sum())
     folds = table[table["event"].str.contains("fold")]
-    line = (f"wrote {out} and {png}: {len(table)} points from w0 = {w_start:g} to "
-            f"{float(table['w0'].iloc[-1]):g} rad/s, {len(table) - n_unstable} stable, "
+    unit = f" {unit}" if unit else ""
+    line = (f"wrote {out} and {png}: {len(table)} points from {name} = {p_start:g} to "
+            f"{float(table[name].iloc[-1]):g}{unit}, {len(table) - n_unstable} stable, "
             f"{n_unstable} unstable, {len(folds)} fold(s)")
     if table["amplitude"].notna().any():
         i = int(table["amplitude"].idxmax())
-        line += (f"; peak amplitude {table['amplitude'][i]:.6g} m at w0 = "
-                 f"{table['w0'][i]:.6g} rad/s")
+        line += (f"; peak amplitude {table['amplitude'][i]:.6g} m at {name} = "
+                 f"{table[name][i]:.6g}{unit}")
     click.echo(line)
     bad = int((~table["converged"]).sum())
     if not branch.complete or bad:
@@ -100,34 +150,51 @@ def response(fr, w_range, output, no_progress, **opts):
         raise click.exceptions.Exit(2)
 
 
-def _title(scene) -> str:
-    params = ", ".join(f"{k}={v:g}" for k, v in scene.law.describe().items()
-                       if k not in ("law",))
-    text = f"{scene.law.name} friction ({params})\nm={scene.m:g} kg"
-    if scene.k is not None:
-        text += f", k={scene.stiffness:g} N/m"
-    if scene.c is not None:
-        text += f", c={scene.damping:g} N s/m"
-    return text + f", F0={scene.F0:g} N"
+def _title(scene, name: str) -> str:
+    """The scene in one or two lines, the followed parameter left out."""
+    hidden = {"law", name} | ({"Fs", "Fd"} if name == "fr" else set())
+    params = ", ".join(f"{k}={v:g}" for k, v in scene.law.describe().items() if k not in hidden)
+    text = f"{scene.law.name} friction" + (f" ({params})" if params else "") + "\n" + ", ".join(
+        part for key, part in (("m", f"m={scene.m:g} kg"),
+                               ("k", None if scene.k is None else f"k={scene.stiffness:g} N/m"),
+                               ("c", None if scene.c is None else f"c={scene.damping:g} N s/m"),
+                               ("F0", f"F0={scene.F0:g} N"),
+                               ("w0", f"w0={scene.w0:g} rad/s"))
+        if part is not None and key != name)
+    return text
 
 
-def _den_hartog_reference(scene, table):
-    """Den Hartog's exact amplitude (continuous sliding) for a sine-forced spring-mass
-    (-damper) with classical Coulomb friction; None for other scenes."""
+def closed_form_reference(scene_at, table, name: str):
+    """The closed forms along the branch's parameter range, where they apply; None where
+    none does.
+
+    Columns ``name``, ``amplitude`` (Den Hartog's exact continuous sliding of a
+    sine-forced, underdamped spring-mass(-damper) with classical Coulomb friction, NaN
+    elsewhere) and ``e_d`` (the free mass with Coulomb friction, Fs = Fd: Eqs. 5-9,
+    :func:`fdlab.theory.coulomb_ed`; NaN elsewhere).
+    """
     import math
 
     import numpy as np
     import pandas as pd
 
-    law = scene.law
-    if not (law.name == "coulomb" and law.monotone and scene.k is not None
-            and scene.excitation.is_sine and scene.damping < 2 * math.sqrt(scene.k * scene.m)):
-        return None
     from fdlab.den_hartog import steady_state
+    from fdlab.theory import coulomb_ed
 
-    w = np.linspace(float(table["w0"].min()), float(table["w0"].max()), 600)
-    amp = [steady_state(wi, scene.m, scene.k, scene.damping, scene.F0, law.Fd).amplitude for wi in w]
-    return pd.DataFrame({"w0": w, "amplitude": amp})
+    ps = np.linspace(float(table[name].min()), float(table[name].max()), 600)
+    amp, ed = np.full(ps.size, np.nan), np.full(ps.size, np.nan)
+    for i, p in enumerate(ps):
+        sc = scene_at(float(p))
+        law = sc.law
+        if not (law.name == "coulomb" and law.monotone and sc.excitation.is_sine):
+            continue
+        if sc.free_mass:
+            ed[i] = coulomb_ed(sc.f_r)
+        elif sc.k is not None and sc.damping < 2 * math.sqrt(sc.k * sc.m):
+            amp[i] = steady_state(sc.w0, sc.m, sc.k, sc.damping, sc.F0, law.Fd).amplitude
+    if not (np.isfinite(amp).any() or np.isfinite(ed).any()):
+        return None
+    return pd.DataFrame({name: ps, "amplitude": amp, "e_d": ed})
 
 
 COMMANDS = [response]

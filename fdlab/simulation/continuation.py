@@ -90,8 +90,10 @@ SCENE_PARAMETERS = ("w0", "k", "c", "m", "F0", "fr")
 
 
 def law_parameters(scene: Scene) -> tuple[str, ...]:
-    """The friction law's own parameters (its dataclass fields, SI units)."""
-    return tuple(f.name for f in dataclasses.fields(scene.law))
+    """The friction law's own parameters (its dataclass fields, SI units; Coulomb's
+    ``gamma`` = Fd/Fs besides ``Fs`` and ``Fd``)."""
+    names = tuple(f.name for f in dataclasses.fields(scene.law))
+    return names + ("gamma",) if scene.law.name == "coulomb" and "gamma" not in names else names
 
 
 def scene_family(scene: Scene, name: str) -> Callable[[float], Scene]:
@@ -106,7 +108,8 @@ def scene_family(scene: Scene, name: str) -> Callable[[float], Scene]:
         ``c``, ``m``, ``F0`` (the force scaled to amplitude ``p`` [N]; friction forces
         stay in N), ``fr`` (the normalised static friction force Fs/F0, Eq. 2; Coulomb
         keeps Fd/Fs, other laws their other parameters), or a parameter of the law
-        (:func:`law_parameters`, e.g. ``gamma``, ``vs``).
+        (:func:`law_parameters`, e.g. ``gamma``, ``vs``; Coulomb's ``gamma`` sets
+        ``Fd = gamma Fs``).
 
     Returns
     -------
@@ -127,7 +130,8 @@ def scene_family(scene: Scene, name: str) -> Callable[[float], Scene]:
         exc = scene.excitation
 
         def with_force(p: float) -> Scene:
-            f = float(p) / exc.amplitude
+            f = require_range(float(p), "continuation in F0", "F0", 0.0, None, "N",
+                              low_open=True) / exc.amplitude
             new = type(exc)(w0=exc.w0, a0=exc.a0 * f, cos=exc.cos * f, sin=exc.sin * f)
             return dataclasses.replace(scene, excitation=new)
         return with_force
@@ -142,6 +146,8 @@ def scene_family(scene: Scene, name: str) -> Callable[[float], Scene]:
                 changes["Fd"] = law.gamma * force
             return scene.with_law(dataclasses.replace(law, **changes))
         return with_fr
+    if name == "gamma" and law.name == "coulomb":
+        return lambda p: scene.with_law(dataclasses.replace(law, Fd=float(p) * law.Fs))
     return lambda p: scene.with_law(dataclasses.replace(law, **{name: float(p)}))
 
 
@@ -630,26 +636,30 @@ def response_measures(sol: PeriodicSolution) -> tuple[float, float]:
     return float(amp), float(lag if lag != -np.pi else np.pi)
 
 
-def frequency_response(
+def parameter_response(
     scene: Scene,
-    w_start: float,
-    w_stop: float,
+    parameter: str,
+    p_start: float,
+    p_stop: float,
     count: int = 200,
     progress: Callable[[float], None] | None = None,
     **options,
 ) -> tuple[Branch, pd.DataFrame]:
-    """The frequency response curve of a scene: continuation in the excitation's w0.
+    """The response curve of a scene along one parameter (:func:`scene_family`).
 
     Parameters
     ----------
     scene : Scene
-        The scene (its w0 is replaced).
-    w_start, w_stop : float
-        The frequency range [rad/s].
+        The scene (``parameter`` is replaced).
+    parameter : str
+        A name of :func:`scene_family` (``w0``, ``fr``, ``k``, ``c``, ``m``, ``F0`` or a
+        parameter of the law).
+    p_start, p_stop : float
+        The range, from the first value to the last.
     count : int
-        Resolution: a step changes w0 by at most ``(w_stop - w_start) / (count - 1)``
-        (steps are shorter where the response changes fast, at folds and near a
-        resonance, so the curve has at least ``count`` points).
+        Resolution: a step changes the parameter by at most ``|p_stop - p_start| /
+        (count - 1)`` (shorter where the response changes fast, so the curve has at
+        least ``count`` points).
     progress : callable, optional
         As :func:`continue_periodic`.
     **options
@@ -658,17 +668,32 @@ def frequency_response(
     Returns
     -------
     (Branch, pandas.DataFrame)
-        The branch and its :func:`branch_table` (first column ``w0``).
+        The branch and its :func:`branch_table` (first column ``parameter``).
     """
-    count = require_int(count, "frequency response", "COUNT", 2, MAX_POINTS)
-    scene_at = scene_family(scene, "w0")
-    options.setdefault("max_dp", abs(w_stop - w_start) / (count - 1))
+    count = require_int(count, f"response in {parameter}", "COUNT", 2, MAX_POINTS)
+    scene_at = scene_family(scene, parameter)
+    options.setdefault("max_dp", abs(p_stop - p_start) / (count - 1))
     options.setdefault("max_points", min(MAX_POINTS, 20 * count + 100))
-    branch = continue_periodic(scene_at, w_start, w_stop, parameter="w0", progress=progress, **options)
+    branch = continue_periodic(scene_at, p_start, p_stop, parameter=parameter, progress=progress,
+                               **options)
     return branch, branch_table(branch, scene_at)
+
+
+def frequency_response(
+    scene: Scene,
+    w_start: float,
+    w_stop: float,
+    count: int = 200,
+    progress: Callable[[float], None] | None = None,
+    **options,
+) -> tuple[Branch, pd.DataFrame]:
+    """The frequency response curve: :func:`parameter_response` in the excitation's
+    ``w0`` [rad/s] (first column ``w0``)."""
+    return parameter_response(scene, "w0", w_start, w_stop, count, progress, **options)
 
 
 __all__ = [
     "BRANCH_COLUMNS", "Branch", "BranchPoint", "branch_table", "continue_periodic",
-    "frequency_response", "law_parameters", "response_measures", "scene_family",
+    "frequency_response", "law_parameters", "parameter_response", "response_measures",
+    "scene_family",
 ]
