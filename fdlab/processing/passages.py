@@ -42,6 +42,7 @@ at which :func:`fdlab.processing.stickslip.decide` calls a record stick-slip.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,8 +55,6 @@ MIN_WINDOW = 5
 K_SIGMA = 4.0
 #: the departure is looked for up to this many samples before the window
 SEARCH_BACK = 8.0
-#: resolution of that search, samples
-SEARCH_STEP = 0.01
 #: chi-square a departure with a jump of the acceleration pays for its extra parameter
 #: (a ramp's evidence averages 0.5: half the passages miss by chi-square(1), half not at
 #: all; a jump of 12 sigma of the acceleration, Fs = 1.1 Fd, averages 3-6)
@@ -115,6 +114,46 @@ def _fit(v: np.ndarray, a: np.ndarray, idx: np.ndarray, origin: np.ndarray,
     return np.einsum("eij,ej->ei", cov, xty), cov
 
 
+@functools.lru_cache(maxsize=8)
+def _window_design(W: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Design of the velocity and acceleration model over ``W`` samples in the window's
+    own time (from its middle), and their Gram matrices."""
+    tl = np.arange(W, dtype=float) - (W - 1) / 2.0
+    xv = np.stack([np.ones(W), tl, tl * tl / 2, tl ** 3 / 6], axis=1)
+    xa = np.stack([np.zeros(W), np.ones(W), tl, tl * tl / 2], axis=1)
+    return xv, xa, xv.T @ xv, xa.T @ xa
+
+
+def _fit_windows(v: np.ndarray, a: np.ndarray, first: np.ndarray, W: int,
+                 origin: np.ndarray, row: np.ndarray, sv: np.ndarray,
+                 sa: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_fit` of the windows ``first .. first + W - 1`` (flat indices inside ``v``;
+    ``row`` non-decreasing, the noise ``sv``, ``sa`` the same within a row).
+
+    The same least squares, solved in each window's own time ``t - o`` from its middle
+    ``o`` (a time from ``origin``) and shifted to the time from ``origin``: the design is
+    then one for every window and the normal matrix one per row, so one 4 x 4 matrix is
+    inverted per row instead of one per passage. Returns the coefficients in the time
+    from ``origin``, the covariance of those in the window's own time, and ``o``.
+    """
+    xv, xa, gv, ga = _window_design(W)
+    new_row = np.ones(len(row), dtype=bool)
+    new_row[1:] = row[1:] != row[:-1]
+    pick = np.flatnonzero(new_row)
+    back = np.cumsum(new_row) - 1
+    wv, wa = 1.0 / sv ** 2, 1.0 / sa ** 2
+    normal = wv[pick, None, None] * gv + wa[pick, None, None] * ga
+    cov = np.linalg.inv(normal)[back]
+    win = first[:, None] + np.arange(W)[None, :]
+    z = (v[win] * wv[:, None]) @ xv + (a[win] * wa[:, None]) @ xa
+    d0, d1, d2, d3 = np.einsum("eij,ej->ie", cov, z)
+    # v = sum d_i (t - o)^i / i! expanded in powers of t
+    o = (first - origin).astype(float) + (W - 1) / 2.0
+    c = np.stack([d0 - o * (d1 - o * (d2 / 2 - o * d3 / 6)), d1 - o * (d2 - o * d3 / 2),
+                  d2 - o * d3, d3], axis=1)
+    return c, cov, o
+
+
 def _pv(c: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Fitted velocity (E,) coefficients at ``t`` (E, G)."""
     return c[:, :1] + t * (c[:, 1:2] + t * (c[:, 2:3] / 2 + t * c[:, 3:4] / 6))
@@ -125,19 +164,78 @@ def _pa(c: np.ndarray, t: np.ndarray) -> np.ndarray:
     return c[:, 1:2] + t * (c[:, 2:3] + t * c[:, 3:4] / 2)
 
 
-def _last_crossing(y: np.ndarray, g: np.ndarray, rising: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Last place in each row where ``y`` goes from ``not rising-side`` to ``rising``
-    side (``rising``: boolean (E, G)), linearly interpolated on the grid ``g``; NaN and
-    False where there is none."""
-    change = ~rising[:, :-1] & rising[:, 1:]
-    has = change.any(axis=1)
-    k = change.shape[1] - 1 - np.argmax(change[:, ::-1], axis=1)
-    e = np.arange(len(y))
-    y0, y1 = y[e, k], y[e, k + 1]
-    g0, g1 = g[e, k], g[e, k + 1]
+def _rising_root_quadratic(c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Where ``s a(t)`` (the fitted acceleration of coefficients ``c``, times the sign
+    ``s``) rises through zero; NaN where it does not. A quadratic rises through zero at
+    one root at most: ``(-B + sqrt(D)) / 2A``, written without cancellation."""
+    A, B, C = s * c[:, 3] / 2, s * c[:, 2], s * c[:, 1]
+    D = B * B - 4 * A * C
+    sq = np.sqrt(np.where(D >= 0, D, np.nan))
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(y1 != y0, g0 - y0 * (g1 - g0) / (y1 - y0), g0)
+        t = np.where(B > 0, -2 * C / (B + sq), (-B + sq) / (2 * A))
+    return np.where(np.isfinite(t), t, np.nan)
+
+
+def _last_rising_root_cubic(c: np.ndarray, s: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                            bisections: int = 10, newton: int = 6
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """The last place in ``[lo, hi]`` where ``s v(t)`` (the fitted velocity times the
+    sign ``s``) goes from ``<= 0`` to ``> 0``, and whether there is one.
+
+    ``s v`` is monotone between the zeros of its derivative ``s a`` (a quadratic): of
+    the (up to three) pieces of ``[lo, hi]`` they cut, the last one with ``s v <= 0`` at
+    its left end and ``> 0`` at its right holds the root, found by bisection to 1/1024
+    of the piece (at most 16 samples) and Newton's method from there, a step that would
+    leave the bracket bisecting instead (6 steps; quadratic convergence reaches
+    rounding unless the root is near-double).
+    """
+    A, B, C = s * c[:, 3] / 2, s * c[:, 2], s * c[:, 1]
+    D = B * B - 4 * A * C
+    sq = np.sqrt(np.where(D > 0, D, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.where(B > 0, -(B + sq) / 2, -(B - sq) / 2)  # the two roots: q / A, C / q
+        z1 = np.where(A != 0, q / A, np.where(B != 0, -C / B, np.nan))
+        z2 = np.where((A != 0) & (q != 0), C / q, np.nan)
+    z1 = np.where((D > 0) | (A == 0), z1, np.nan)
+    z2 = np.where(D > 0, z2, np.nan)
+    za, zb = np.fmin(z1, z2), np.fmax(z1, z2)
+    za = np.where((za > lo) & (za < hi), za, np.nan)
+    zb = np.where((zb > lo) & (zb < hi), zb, np.nan)
+    # piece edges: lo, za, zb, hi (a missing zero makes an empty piece)
+    ends = np.stack([lo, np.where(np.isnan(za), lo, za), np.where(np.isnan(zb), np.fmax(
+        lo, np.where(np.isnan(za), lo, za)), zb), hi], axis=1)
+    u = s[:, None] * _pv(c, ends)
+    rising = (u[:, :-1] <= 0) & (u[:, 1:] > 0)
+    has = rising.any(axis=1)
+    k = 2 - np.argmax(rising[:, ::-1], axis=1)
+    e = np.arange(len(lo))
+    a, b = ends[e, k], ends[e, k + 1]
+    # bisection to 1/1024 of the piece, then Newton kept inside the bracket
+    for _ in range(bisections):
+        m = 0.5 * (a + b)
+        up = s * _pv(c, m[:, None])[:, 0] > 0
+        a, b = np.where(up, a, m), np.where(up, m, b)
+    t = 0.5 * (a + b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(newton):
+            ut = s * _pv(c, t[:, None])[:, 0]
+            up = ut > 0
+            a, b = np.where(up, a, t), np.where(up, t, b)
+            nt = t - ut / (s * _pa(c, t[:, None])[:, 0])
+            t = np.where((nt >= a) & (nt <= b), nt, 0.5 * (a + b))  # else bisect
     return np.where(has, t, np.nan), has
+
+
+def departure_zeros(c: np.ndarray, s: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                    v_from: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The zeros of the departure fit (coefficients ``c``, new direction ``s``) that time
+    the departure: the last place in ``[v_from, hi]`` where the fitted velocity enters
+    the new direction, and the place in ``[lo, hi]`` where the fitted acceleration does,
+    each with whether it exists (NaN where not)."""
+    r, has_r = _last_rising_root_cubic(c, s, v_from, hi)
+    st = _rising_root_quadratic(c, s)
+    has_st = (st > lo) & (st <= hi)
+    return r, has_r, np.where(has_st, st, np.nan), has_st
 
 
 def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np.ndarray,
@@ -179,17 +277,17 @@ def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np
     end = np.where(clear.any(axis=1), cand[np.arange(len(p)), np.argmax(clear, axis=1)], p)
     ok = end - W + 1 >= start
     # departure: the first sample after the arrival where the motion has clearly resumed
-    moving_pos = np.flatnonzero((a_s > K_SIGMA * sa_flat(sigma_a, n, sample_rate))
-                                | (v > K_SIGMA * sv_flat(sigma_v, n)))
-    moving_neg = np.flatnonzero((a_s < -K_SIGMA * sa_flat(sigma_a, n, sample_rate))
-                                | (v < -K_SIGMA * sv_flat(sigma_v, n)))
+    a_tol = (K_SIGMA * sigma_a / sample_rate)[:, None]
+    v_tol = (K_SIGMA * sigma_v)[:, None]
+    a2, v2 = a_s.reshape(-1, n), v.reshape(-1, n)
+    moving_pos = np.flatnonzero((a2 > a_tol) | (v2 > v_tol))
+    moving_neg = np.flatnonzero((a2 < -a_tol) | (v2 < -v_tol))
     keep = np.flatnonzero(ok)
     p, q, end, row, start, stop = p[keep], q[keep], end[keep], row[keep], start[keep], stop[keep]
     s_old, s_new, sv, sa = s_old[keep], s_new[keep], sv[keep], sa[keep]
     if not len(p):
         return PassageTiming(row, np.zeros(0), np.zeros(0))
-    pre = end[:, None] - np.arange(W - 1, -1, -1)[None, :]
-    c1, _ = _fit(v, a_s, pre, p, sv, sa)
+    c1, _, _ = _fit_windows(v, a_s, end - W + 1, W, p, row, sv, sa)
     # t1: the root of the cubic near the window's end: Newton from the linear estimate
     t1 = (end - p).astype(float) + 0.5
     for _ in range(6):
@@ -209,25 +307,28 @@ def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np
     # the arrival lies between the last clearly arriving sample and the band's far side
     valid = ((j >= first) & (j + W <= stop) & np.isfinite(t1) & (t1 > end - p - 3)
              & (t1 < q - p + 3))
-    post = j[:, None] + np.arange(W)[None, :]
-    post = np.clip(post, 0, len(v) - 1)
-    c2, cov2 = _fit(v, a_s, post, p, sv, sa)
-    # the departure on a fine grid from SEARCH_BACK samples before t1 (virtual rests of
-    # continuous sliding) or before the window, whichever is later, to the window
+    # the windows inside the data in one fit; one that runs past the data's end (the
+    # last row's last passage: not valid, but its evidence counts) with the samples
+    # beyond the end replaced by the last one
+    c2, cov2, o2 = np.empty((len(p), 4)), np.empty((len(p), 4, 4)), np.zeros(len(p))
+    inner = j + W <= len(v)
+    c2[inner], cov2[inner], o2[inner] = _fit_windows(v, a_s, j[inner], W, p[inner],
+                                                     row[inner], sv[inner], sa[inner])
+    if not inner.all():
+        post = np.clip(j[~inner, None] + np.arange(W)[None, :], 0, len(v) - 1)
+        c2[~inner], cov2[~inner] = _fit(v, a_s, post, p[~inner], sv[~inner], sa[~inner])
+    # the departure from SEARCH_BACK samples before t1 (virtual rests of continuous
+    # sliding) or before the window, whichever is later, to the window
     hi = (j - p).astype(float)
     lo = np.maximum(t1 - SEARCH_BACK, hi - SEARCH_BACK - 8.0)
-    G = int(round((SEARCH_BACK + 8.0) / SEARCH_STEP)) + 1
-    g = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, G)[None, :]
-    vv, aa = _pv(c2, g), _pa(c2, g)
-    on_side = (vv * s_new[:, None] > 0) & (g >= t1[:, None] - 2.0)
-    r, has_r = _last_crossing(vv, g, on_side)
-    a_side = aa * s_new[:, None] > 0
-    st, has_st = _last_crossing(aa, g, a_side)
+    r, has_r, st, has_st = departure_zeros(c2, s_new, lo, hi, np.maximum(lo, t1 - 2.0))
     # velocity at the acceleration zero, and its standard error
     stc = np.where(has_st, st, hi)
-    basis = np.stack([np.ones_like(stc), stc, stc ** 2 / 2, stc ** 3 / 6], axis=1)
+    sl = stc - o2  # in the time of the covariance
+    basis = np.stack([np.ones_like(sl), sl, sl ** 2 / 2, sl ** 3 / 6], axis=1)
     v_st = _pv(c2, stc[:, None])[:, 0] * s_new
-    se_st = np.sqrt(np.maximum(np.einsum("ei,eij,ej->e", basis, cov2, basis), 0.0))
+    se_st = np.sqrt(np.maximum(((cov2 * basis[:, None, :]).sum(axis=2) * basis).sum(axis=1),
+                               0.0))
     # the samples between the two zeros: at rest or on the fitted motion?
     lo_b = np.maximum(stc, t1)
     k = np.floor(lo_b).astype(np.intp) + 1 + np.arange(4)[:, None]  # (4, E) offsets from p
@@ -270,16 +371,6 @@ def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np
     rest = t2 - t1
     valid &= np.isfinite(rest)
     return PassageTiming(row[valid], rest[valid], (p + t1 - start)[valid])
-
-
-def sv_flat(sigma_v: np.ndarray, n: int) -> np.ndarray:
-    """Each row's velocity noise repeated over its samples."""
-    return np.repeat(sigma_v, n)
-
-
-def sa_flat(sigma_a: np.ndarray, n: int, sample_rate: float) -> np.ndarray:
-    """Each row's acceleration noise per sample (velocity units) over its samples."""
-    return np.repeat(sigma_a / sample_rate, n)
 
 
 def block_stick(timing: PassageTiming, rows: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
