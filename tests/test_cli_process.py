@@ -25,9 +25,11 @@ def test_demo_runs_the_whole_chain(demo):
         assert (processed / name).is_file()
     pngs = sorted(p.name for p in (processed / "plots").glob("*.png"))
     # one series, two frequencies: per frequency e_d, time signals and loops; the series
-    # overview (Fig. 12) and the calibration (Fig. 8); no all-series composite (one series)
+    # overview (Fig. 12) and the calibration (Fig. 8); no all-series composite (one series);
+    # the demo passes its scene, so per frequency also the measured and simulated loops
     assert pngs == ["calibration.png", "ed_S_13Hz.png", "ed_S_15Hz.png", "ed_S_all.png",
-                    "loops_S_13Hz.png", "loops_S_15Hz.png", "time_S_13Hz.png", "time_S_15Hz.png"]
+                    "loops_S_13Hz.png", "loops_S_15Hz.png", "loops_simulated_S_13Hz.png",
+                    "loops_simulated_S_15Hz.png", "time_S_13Hz.png", "time_S_15Hz.png"]
     assert all((processed / "plots" / p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
     assert f"report: {processed / 'threshold.md'}" in text
     assert "series S, 13 Hz, up: threshold between" in text

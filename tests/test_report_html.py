@@ -18,9 +18,11 @@ from fdlab.report.browser import CANDIDATES, browser_check, find_chromium
 
 @pytest.fixture(scope="module")
 def processed(reliability_run, tmp_path_factory) -> Path:
-    """``fdlab process`` of the 8-record reliability campaign, with its plots."""
+    """``fdlab process`` of the 8-record reliability campaign, with its plots and, from
+    the campaign's own scene file, the simulated loops."""
     out = tmp_path_factory.mktemp("report") / "run.results"
-    result = CliRunner().invoke(main, ["process", str(reliability_run), "-o", str(out), "-q"])
+    result = CliRunner().invoke(main, ["process", str(reliability_run), "-o", str(out), "-q",
+                                       "--scene", str(reliability_run.parent / "scene.toml")])
     assert result.exit_code == 0, result.output
     assert f"html:   {out / 'report.html'}" in result.output
     return out
@@ -108,8 +110,21 @@ def test_report_tables_hold_the_summary_in_fixed_formats(processed):
 
     assert prov["fdlab version"] == __version__
     assert prov["input SHA-256"] == file_sha256(Path(summary["input"]["path"]))
-    assert prov["command"] == f"fdlab process {summary['input']['path']} -o {processed}"
+    scene = Path(summary["input"]["path"]).parent / "scene.toml"
+    assert prov["command"] == f"fdlab process {summary['input']['path']} -o {processed} " \
+                              f"--scene {scene}"
+    assert prov["scene of the simulated loops"].startswith(f"{scene}, SHA-256 ")
     assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", prov["processed (UTC)"])
+
+
+def test_simulated_loops_are_shown_in_their_sweep(processed):
+    """With --scene, each sweep's section holds the measured-against-simulated loops
+    (one per series and frequency: the reliability campaign has one)."""
+    text = (processed / "report.html").read_text(encoding="utf-8")
+    assert (processed / "plots" / "loops_simulated_S_13Hz.png").is_file()
+    section = text.split('id="sweep-S-13Hz"', 1)[1].split("<h2", 1)[0]
+    assert "<code>plots/loops_simulated_S_13Hz.png</code>" in section
+    assert "simulates at their drive levels" in section
 
 
 def test_rejected_records_are_listed_with_their_reason(processed, tmp_path):

@@ -18,15 +18,21 @@ DEMO_SCENE = Path(__file__).resolve().parents[1] / "data" / "scenes" / "small.to
 
 
 def _run_process(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
-                 keep_flagged: bool, no_plots: bool, quiet: bool):
+                 keep_flagged: bool, no_plots: bool, quiet: bool, scene: Path | None = None):
     from fdlab.processing.pipeline import process_run
     from fdlab.processing.record import ProcessParams
 
     params = ProcessParams(periods_per_block=periods, keep_flagged=keep_flagged)
-    command = _command(run_file, out_dir, pdf, periods, keep_flagged, no_plots)
+    command = _command(run_file, out_dir, pdf, periods, keep_flagged, no_plots, scene)
+    loop_scene = None
+    if scene is not None:  # read (and refused) before any processing
+        from fdlab.report.simulated import load_loop_scene
+
+        loop_scene = load_loop_scene(scene)
     return _with_progress("process", quiet, lambda progress: process_run(
         run_file, out_dir, params, progress=progress,
-        extra=_outputs(pdf, plots=not no_plots, command=command, quiet=quiet)))
+        extra=_outputs(pdf, plots=not no_plots, command=command, quiet=quiet,
+                       scene=loop_scene)))
 
 
 def _with_progress(label: str, quiet: bool, run):
@@ -51,7 +57,7 @@ def _echo_plots(files: list[Path]) -> None:
 
 
 def _command(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
-             keep_flagged: bool, no_plots: bool) -> str:
+             keep_flagged: bool, no_plots: bool, scene: Path | None = None) -> str:
     """The ``fdlab process`` command line that makes this output (report.html's provenance;
     ``fdlab demo`` runs the same)."""
     import shlex
@@ -62,12 +68,14 @@ def _command(run_file: Path, out_dir: Path | None, pdf: bool, periods: int,
     args += ["--periods-per-block", str(periods)] if periods != PERIODS_PER_BLOCK else []
     args += ["--keep-flagged"] if keep_flagged else []
     args += ["--no-plots"] if no_plots else []
+    args += ["--scene", str(scene)] if scene is not None else []
     return shlex.join(args)
 
 
-def _outputs(pdf: bool, plots: bool, command: str, quiet: bool = True):
+def _outputs(pdf: bool, plots: bool, command: str, quiet: bool = True, scene=None):
     """The plots (unless ``plots`` is false) and ``report.html`` of a processed run, drawn
-    into its output set (``process_run(extra=)``); the report embeds the plots."""
+    into its output set (``process_run(extra=)``); the report embeds the plots. ``scene``
+    (a loaded scene file) adds the simulated loops."""
     def draw(folder: Path, result) -> list[Path]:
         from fdlab.report.html import write_report
 
@@ -76,8 +84,10 @@ def _outputs(pdf: bool, plots: bool, command: str, quiet: bool = True):
             from fdlab.plots.process_plots import make_all_plots
 
             files = _with_progress("plots", quiet, lambda progress: make_all_plots(
-                folder, result.records, folder / "results.h5", pdf=pdf, progress=progress))
-        return [*files, write_report(folder, result.summary, result.records, files, command)]
+                folder, result.records, folder / "results.h5", pdf=pdf, progress=progress,
+                scene=scene))
+        return [*files, write_report(folder, result.summary, result.records, files, command,
+                                     scene=scene)]
 
     return draw
 
@@ -148,17 +158,26 @@ def _print_result(result) -> None:
               help="free-mass: the shaker-driven sledge (threshold report); loop: the "
                    "force-displacement loops of a displacement-driven damper [default: the "
                    "campaign's rig.toml [rig] mode].")
+@click.option("--scene", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="A scene file of `fdlab synth` (rig model and friction law per series): "
+                   "the plots add each sweep's loops simulated at the records' drive levels "
+                   "beside the measured ones (free-mass mode).")
 @click.option("-q", "--quiet", "--no-progress", "quiet", is_flag=True, help="No progress bar.")
 @user_errors
 def process_cmd(run_file: Path, out_dir: Path | None, pdf: bool, periods_per_block: int,
-                keep_flagged: bool, no_plots: bool, mode: str | None, quiet: bool) -> None:
+                keep_flagged: bool, no_plots: bool, mode: str | None, scene: Path | None,
+                quiet: bool) -> None:
     """Process RUN_FILE (from `fdlab ingest`): E_d, F0, regime, threshold, e_d against f_r;
     with --mode loop (or rig.toml mode = "loop"), the force-displacement loops."""
     mode = _mode(run_file, mode)
     if mode == "loop":
+        if scene is not None:
+            raise FdlabInputError(f"{scene}: --scene simulates the free-mass rig of fdlab synth; "
+                                  "it does not apply to --mode loop (leave --scene out)")
         _process_loop(run_file, out_dir, pdf, keep_flagged, no_plots, quiet)
         return
-    result = _run_process(run_file, out_dir, pdf, periods_per_block, keep_flagged, no_plots, quiet)
+    result = _run_process(run_file, out_dir, pdf, periods_per_block, keep_flagged, no_plots,
+                          quiet, scene)
     _print_result(result)
     if result.summary["n_ok"] == 0:
         click.echo("error: no record could be processed; see the status column of records.csv",
@@ -234,7 +253,8 @@ def demo_cmd(out_dir: Path, scene: Path | None, pdf: bool, overwrite: bool, quie
 
         results = default_out_dir(run_file)
         click.echo(f"3/3 process -> {results}", err=True)
-        result = _run_process(run_file, results, pdf, PERIODS_PER_BLOCK, False, False, quiet)
+        result = _run_process(run_file, results, pdf, PERIODS_PER_BLOCK, False, False, quiet,
+                              scene)
     _print_result(result)
     click.echo(f"ground truth: {campaign_dir / 'truth.csv'}")
     click.echo(f"done in {time.perf_counter() - started:.1f} s")

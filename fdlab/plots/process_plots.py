@@ -12,7 +12,10 @@ Per series and frequency:
   continuous record at the threshold, and the record at the maximum of e_d (Fig. 9);
 * ``loops_<series>_<f>Hz.png``: the hysteresis loop F_r = F - m a (Eq. 18) against the
   displacement x of every record of the sweep, coloured by F0 (records without a
-  displacement channel have no loop).
+  displacement channel have no loop);
+* ``loops_simulated_<series>_<f>Hz.png`` (only where a scene is given, ``fdlab process
+  --scene``): the measured loop of each record of Fig. 9 beside the loop the scene
+  simulates at its drive level (:mod:`fdlab.report.simulated`), with both E_d.
 
 Per series, ``ed_<series>_all.png``: all its frequencies, one panel each (Fig. 12); per
 frequency, ``ed_all_<f>Hz.png``: all series, one panel each (Figs. 10, 11); for the
@@ -97,6 +100,17 @@ def _title_slot(fig, ax, fontsize: float):
     (an Axes title moves itself when drawn empty, so it cannot be drawn later alone)."""
     return _slot(fig, ax.text(0.5, 1.015, "", transform=ax.transAxes, ha="center",
                               va="bottom", fontsize=fontsize, clip_on=False))
+
+
+def _panel_slots(fig, axes, titled, fontsize: float, w: float, h: float):
+    """``fig`` with its panel ``axes`` kept, a title slot above each of ``titled`` and a
+    figure title slot at the top left (``w`` x ``h`` inches): the frame of Figs. 9 and
+    of the simulated loops."""
+    fig._fdlab_axes = axes
+    fig._fdlab_titles = [_title_slot(fig, ax, fontsize) for ax in titled]
+    fig._fdlab_suptitle = _slot(fig, fig.text(0.6 / w, 1 - 0.3 / h, "", fontsize=10,
+                                              va="center"))
+    return fig
 
 
 def dynamic_artists(fig) -> list:
@@ -337,11 +351,7 @@ def time_records_figure(rows: pd.DataFrame, snippets: dict[str, dict[str, np.nda
         handles = [Line2D([], [], color=c, ls=ls) for _, _, c, ls, _ in _TIME_ROWS]
         f.legend(handles, [lab for *_, lab in _TIME_ROWS], loc="upper right", ncol=4,
                  fontsize=8, frameon=False, bbox_to_anchor=(1 - 0.1 / w, 1 - 0.05 / h))
-        f._fdlab_axes = axes
-        f._fdlab_titles = [_title_slot(f, ax, 8) for ax in axes[0]]
-        f._fdlab_suptitle = _slot(f, f.text(0.6 / w, 1 - 0.3 / h, "", fontsize=10,
-                                             va="center"))
-        return f
+        return _panel_slots(f, axes, axes[0], 8, w, h)
 
     fig = _start(fig, f"time_{n}", make)
     axes = fig._fdlab_axes
@@ -413,6 +423,67 @@ def loops_figure(sub: pd.DataFrame, snippets: dict[str, dict[str, np.ndarray]], 
     return fig
 
 
+def loops_simulated_figure(rows: pd.DataFrame, snippets: dict[str, dict[str, np.ndarray]],
+                           simulated: dict, title: str, mass: float, fig=None):
+    """Measured against simulated hysteresis loops of a few records, one panel each: the
+    measured F_r / F0 against x / x0 (Eq. 18, :func:`normalised_signals`) and the loop
+    the scene simulates at the record's drive level and frequency
+    (:func:`fdlab.report.simulated.simulated_loop`, ``simulated[file]``, None where there
+    is none), both in the measured record's F0 and x0, so that a model that is off shows
+    as loops of another size; each title gives both E_d (the loops' areas, Eq. 19)."""
+    n = len(rows)
+
+    def make():
+        w, h = 2.9 * n + 0.8, 3.9
+        f = new_figure((w, h), 110)
+        axes = f.subplots(1, n, sharex=True, sharey=True, squeeze=False)[0]
+        f.subplots_adjust(left=0.65 / w, right=1 - 0.15 / w, top=1 - 1.25 / h,
+                          bottom=0.55 / h, wspace=0.1)
+        for ax in axes:
+            ax.grid(alpha=0.3)
+            ax.tick_params(labelsize=7, pad=2)
+            ax.set_xlabel(r"displacement $x/x_0$", fontsize=8)
+        axes[0].set_xlim(-1.25, 1.25)
+        axes[0].set_ylim(-1.15, 1.15)
+        axes[0].set_ylabel(r"friction force $F_r/F_0 = (F - m\,a)/F_0$", fontsize=8)
+        from matplotlib.lines import Line2D
+
+        f.legend([Line2D([], [], color="tab:blue", lw=1.2),
+                  Line2D([], [], color="k", ls="--", lw=1.0)],
+                 ["measured", "simulated (scene, at the record's drive level)"],
+                 loc="upper left", ncol=2, fontsize=8, frameon=False,
+                 bbox_to_anchor=(0.55 / w, 1 - 0.4 / h))
+        return _panel_slots(f, axes, axes, 7.5, w, h)
+
+    fig = _start(fig, f"loops_simulated_{n}", make)
+    axes = fig._fdlab_axes
+    for k, (_, row) in enumerate(rows.iterrows()):
+        F0, f_hz = float(row["F0_N"]), float(row["excitation_hz"])
+        sn = normalised_signals(snippets[row["file"]], F0, f_hz, mass)
+        ax = axes[k]
+        if "displacement" in sn:
+            _dynamic(fig, ax.plot(sn["displacement"] - np.mean(sn["displacement"]),
+                                  sn["friction"], color="tab:blue", lw=1.2))
+        sim = simulated.get(row["file"])
+        text = f"({chr(97 + k)}) {fmt(row['drive_v'], 'drive_v', True)}: {row['regime']}\n" \
+               f"E_d {fmt(row['Ed_J'], 'Ed_J', True)} measured"
+        if sim is not None:
+            x0 = F0 / (mass * (2 * math.pi * f_hz) ** 2)
+            xs = np.append(sim.displacement, sim.displacement[:1]) / x0  # closed loop
+            fs = np.append(sim.friction, sim.friction[:1]) / F0
+            _dynamic(fig, ax.plot(xs, fs, color="k", ls="--", lw=1.0))
+            text += f"\n{fmt(sim.Ed_J, 'Ed_J', True)} simulated " \
+                    f"({fmt(100 * (sim.Ed_J / float(row['Ed_J']) - 1), 'error_pct', True)})"
+        else:
+            text += "\nno simulated loop (no periodic solution)"
+        if "displacement" not in sn:
+            _dynamic(fig, [ax.text(0.5, 0.5, "no displacement channel: no measured loop",
+                                   transform=ax.transAxes, ha="center", fontsize=7)])
+        fig._fdlab_titles[k].set_text(text)
+    fig._fdlab_suptitle.set_text(title)
+    return fig
+
+
 def calibration_figure(table: pd.DataFrame, fig=None):
     """F0 against the drive voltage, one panel per frequency, one colour per series,
     error bars +-1 s.d. of the per-period F0: the shaker calibration (Fig. 8)."""
@@ -461,15 +532,16 @@ def calibration_figure(table: pd.DataFrame, fig=None):
 class PlotJob:
     """One plot of :func:`make_all_plots`: its kind, file stem and selection."""
 
-    kind: str  # ed | time | loops | series | frequency | calibration
+    kind: str  # ed | time | loops | loops_simulated | series | frequency | calibration
     stem: str
     title: str
     series: str | None = None
     excitation_hz: float | None = None
 
 
-def plan_plots(table: pd.DataFrame) -> list[PlotJob]:
-    """The plots of a processed campaign, in the order they are listed (module doc)."""
+def plan_plots(table: pd.DataFrame, simulated_series: Sequence[str] = ()) -> list[PlotJob]:
+    """The plots of a processed campaign, in the order they are listed (module doc);
+    the simulated loops for the series in ``simulated_series`` (those of the scene)."""
     ok = table[table["status"] == "ok"]
     jobs: list[PlotJob] = []
     for series, st in ok.groupby("series", sort=True):
@@ -480,6 +552,9 @@ def plan_plots(table: pd.DataFrame) -> list[PlotJob]:
                                 f"Series {s}, {f:g} Hz: measured signals (cf. Fig. 9)", s, f))
             jobs.append(PlotJob("loops", f"loops_{s}_{_hz(f)}Hz",
                                 f"Series {s}, {f:g} Hz: hysteresis loops of every record", s, f))
+            if s in simulated_series:
+                jobs.append(PlotJob("loops_simulated", f"loops_simulated_{s}_{_hz(f)}Hz",
+                                    f"Series {s}, {f:g} Hz: measured and simulated loops", s, f))
         jobs.append(PlotJob("series", f"ed_{series}_all",
                             f"Series {series}: normalised energy dissipation against normalised "
                             "friction force (cf. Fig. 12)", str(series)))
@@ -497,8 +572,10 @@ class _Drawer:
     """Draws :class:`PlotJob` s of one table, keeping one figure (and its rendered
     static part, :class:`fdlab.plots.blit.Blitter`) per layout to reuse."""
 
-    def __init__(self, table: pd.DataFrame, results_h5: Path, folder: Path, pdf: bool) -> None:
+    def __init__(self, table: pd.DataFrame, results_h5: Path, folder: Path, pdf: bool,
+                 scene=None) -> None:
         self.ok = table[table["status"] == "ok"]
+        self.scene = scene
         self.results_h5 = results_h5
         self.folder = folder
         self.pdf = pdf
@@ -523,17 +600,19 @@ class _Drawer:
     def figure(self, job: PlotJob):
         """(layout key or None, figure) of ``job``; (None, None) when it has nothing."""
         ok = self.ok
-        if job.kind in ("ed", "time", "loops"):
+        if job.kind in ("ed", "time", "loops", "loops_simulated"):
             sf = ok[(ok["series"].astype(str) == job.series) & (ok["excitation_hz"] == job.excitation_hz)]
             up = sf[sf["direction"] == "up"]
         if job.kind == "ed":
             return "ed", ed_frequency_figure(sf, job.title, self._previous("ed"))
-        if job.kind == "time":
+        if job.kind in ("time", "loops_simulated"):
             sn = self.snippets()
             names = [n for n in choose_time_records(up if len(up) else sf) if n in sn]
             if not names:
                 return None, None
             rows = sf.set_index("file").loc[names].reset_index()
+            if job.kind == "loops_simulated":
+                return self._simulated(job, rows, sn)
             key = f"time_{len(names)}"
             return key, time_records_figure(rows, sn, job.title, self.mass(), self._previous(key))
         if job.kind == "loops":
@@ -553,6 +632,17 @@ class _Drawer:
         if job.kind == "calibration":
             return None, calibration_figure(ok)
         raise ValueError(f"unknown plot kind {job.kind!r}")
+
+    def _simulated(self, job: PlotJob, rows: pd.DataFrame, snippets: dict):
+        """The measured-against-simulated loops of the Fig. 9 records of ``job``."""
+        from fdlab.report.simulated import simulated_loop
+
+        sims = {r["file"]: simulated_loop(self.scene, r["series"], float(r["excitation_hz"]),
+                                          float(r["drive_v"]))
+                for _, r in rows.iterrows()}
+        key = f"loops_simulated_{len(rows)}"
+        return key, loops_simulated_figure(rows, snippets, sims, job.title, self.mass(),
+                                           self._previous(key))
 
     def draw(self, job: PlotJob) -> list[Path]:
         key, fig = self.figure(job)
@@ -576,9 +666,9 @@ POOL_MIN_PLOTS = 12
 _worker: _Drawer | None = None
 
 
-def _init_worker(table, results_h5, folder, pdf) -> None:
+def _init_worker(table, results_h5, folder, pdf, scene) -> None:
     global _worker
-    _worker = _Drawer(table, results_h5, folder, pdf)
+    _worker = _Drawer(table, results_h5, folder, pdf, scene)
 
 
 def _draw_in_worker(jobs: list[PlotJob]) -> list[list[Path]]:
@@ -597,23 +687,25 @@ def plot_workers(n_plots: int) -> int:
 
 def make_all_plots(out_dir: Path, table: pd.DataFrame, results_h5: Path, pdf: bool = False,
                    progress: Callable[[int, int], None] | None = None,
-                   workers: int | None = None) -> list[Path]:
+                   workers: int | None = None, scene=None) -> list[Path]:
     """All plots of a processed campaign into ``out_dir/plots``; returns the files.
 
     ``table`` is the records table (``ProcessResult.records`` or
     :func:`fdlab.runfile.results.read_results_table`), ``results_h5`` the results file
     holding the snippets of the time plots and loops. ``progress(done, total)`` is called
     after each plot. ``workers`` processes draw them (default :func:`plot_workers`); each
-    takes whole runs of plots of one kind, so that its figures are reused.
+    takes whole runs of plots of one kind, so that its figures are reused. ``scene`` (a
+    :class:`fdlab.synth.scene_file.SynthScene`, :func:`fdlab.report.simulated.load_loop_scene`)
+    adds the simulated loops of the series it names.
     """
     folder = Path(out_dir) / "plots"
     folder.mkdir(parents=True, exist_ok=True)
-    jobs = plan_plots(table)
+    jobs = plan_plots(table, [s.name for s in scene.series] if scene is not None else ())
     total = len(jobs)
     workers = plot_workers(total) if workers is None else max(1, int(workers))
     results: dict[PlotJob, list[Path]] = {}
     if workers == 1:
-        drawer = _Drawer(table, Path(results_h5), folder, pdf)
+        drawer = _Drawer(table, Path(results_h5), folder, pdf, scene)
         for k, job in enumerate(jobs):
             results[job] = drawer.draw(job)
             if progress is not None:
@@ -631,7 +723,7 @@ def make_all_plots(out_dir: Path, table: pd.DataFrame, results_h5: Path, pdf: bo
         ctx = multiprocessing.get_context("fork")
         done = 0
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                                 initargs=(table, Path(results_h5), folder, pdf)) as pool:
+                                 initargs=(table, Path(results_h5), folder, pdf, scene)) as pool:
             futures = {pool.submit(_draw_in_worker, c): c for c in chunks}
             for fut in as_completed(futures):
                 for job, files in zip(futures[fut], fut.result(), strict=True):

@@ -9,7 +9,8 @@ the network, so the page can be mailed, archived or opened offline. Content, in 
 * the threshold table: per sweep the bracket, F0|threshold (with its interval where the
   summary has one), the Eq. 21 and the direct friction force, the measured e_d maximum
   and optimum f_r against theory (Eqs. 6, 8, 9, 21);
-* per series and frequency: the plots (Figs. 9-11 and the hysteresis loops), then per
+* per series and frequency: the plots (Figs. 9-11 and the hysteresis loops, measured and,
+  where a scene was given, simulated), then per
   sweep the method and the evidence records near the threshold;
 * the campaign plots (Fig. 12 per series, Figs. 10/11 composites per frequency, Fig. 8);
 * the records that were rejected or left undecided, with their reasons, and the drop log.
@@ -44,6 +45,10 @@ _PLOT_NAMES = (  # first match wins: ed_all_13Hz is the composite, not series "a
     (re.compile(r"^time_(?P<s>.+)_(?P<f>[0-9p]+)Hz$"), "sweep",
      "Measured signals of four records of the up sweep, in the reference scales F0, "
      "v0 = F0/(m w), x0 = v0/w and the period T (cf. Fig. 9)"),
+    (re.compile(r"^loops_simulated_(?P<s>.+)_(?P<f>[0-9p]+)Hz$"), "sweep",
+     "Measured hysteresis loops (solid) of the four records of Fig. 9 against the loops the "
+     "given scene simulates at their drive levels (dashed), both in the record's F0 and x0; "
+     "the titles give both loop areas E_d (Eq. 19)"),
     (re.compile(r"^loops_(?P<s>.+)_(?P<f>[0-9p]+)Hz$"), "sweep",
      "Hysteresis loops F_r/F0 against x/x0 of every record of the up sweep (Eq. 18); "
      "the area of a loop is its e_d"),
@@ -210,10 +215,23 @@ def rejected_records(records, drop_log: Sequence[dict]) -> list[dict]:
     return out
 
 
+def _scene_text(scene) -> str:
+    """The provenance line of the simulated loops' scene."""
+    if scene is None:
+        return "none given (no simulated loops; fdlab process --scene adds them)"
+    import hashlib
+
+    try:
+        digest = f", SHA-256 {hashlib.sha256(Path(scene.path).read_bytes()).hexdigest()}"
+    except OSError:
+        digest = ""
+    return f"{scene.path}{digest}; series {', '.join(s.name for s in scene.series)}"
+
+
 def build_context(summary: dict, records=None, plot_files: Iterable[Path] = (),
-                  command: str | None = None) -> dict:
+                  command: str | None = None, scene=None) -> dict:
     """Everything the template shows, as strings, lists and dicts (no numbers left to
-    format in the template)."""
+    format in the template). ``scene``: the scene of the simulated loops, or None."""
     plots = classify_plots(plot_files)
     for p in plots:
         p["src"] = _data_uri(p["path"])
@@ -245,6 +263,7 @@ def build_context(summary: dict, records=None, plot_files: Iterable[Path] = (),
             ("input run file", str(inp.get("path", ""))),
             ("input SHA-256", str(inp.get("sha256", ""))),
             ("command", command or "not recorded (written from Python)"),
+            ("scene of the simulated loops", _scene_text(scene)),
             ("processed (UTC)", str(summary.get("created_utc", ""))),
             ("sledge mass", fmt(p.get("sledge_mass_kg"), "sledge_mass_kg", True)),
             ("periods per block", str(p.get("periods_per_block", ""))),
@@ -270,7 +289,7 @@ def build_context(summary: dict, records=None, plot_files: Iterable[Path] = (),
 
 
 def render_html(summary: dict, records=None, plot_files: Iterable[Path] = (),
-                command: str | None = None) -> str:
+                command: str | None = None, scene=None) -> str:
     """The page (see the module docstring) as a string."""
     import jinja2
 
@@ -278,13 +297,14 @@ def render_html(summary: dict, records=None, plot_files: Iterable[Path] = (),
                              autoescape=True, undefined=jinja2.StrictUndefined,
                              trim_blocks=True, lstrip_blocks=True)
     return env.get_template(TEMPLATE.name).render(
-        **build_context(summary, records, plot_files, command))
+        **build_context(summary, records, plot_files, command, scene))
 
 
 def write_report(folder: str | Path, summary: dict, records=None,
-                 plot_files: Iterable[Path] = (), command: str | None = None) -> Path:
+                 plot_files: Iterable[Path] = (), command: str | None = None,
+                 scene=None) -> Path:
     """Write ``folder/report.html`` atomically (:func:`fdlab.atomic.write_text_atomic`)."""
     from fdlab.atomic import write_text_atomic
 
     return write_text_atomic(Path(folder) / "report.html",
-                             render_html(summary, records, plot_files, command))
+                             render_html(summary, records, plot_files, command, scene))
