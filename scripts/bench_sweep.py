@@ -1,36 +1,46 @@
 """Benchmark of ``fdlab sweep``: a Stribeck map, serial against a local Dask cluster.
 
     PYTHONPATH=$PWD python scripts/bench_sweep.py --points 10000 --workers 2
+    # or the two halves in two processes (at the same time, on a shared machine):
+    PYTHONPATH=$PWD python scripts/bench_sweep.py --points 10000 --mode serial --save ser.json --keep K
+    PYTHONPATH=$PWD python scripts/bench_sweep.py --points 10000 --mode dask --save dsk.json --keep K
+    PYTHONPATH=$PWD python scripts/bench_sweep.py --compare ser.json dsk.json --keep K
 
 Runs, in this process (the code path of the CLI without click):
 
 1. a one-point serial sweep (pays the imports, so that no later run does);
-2. the map serially: its probe points size the tasks (about ``--task-seconds``);
-3. a one-point sweep on a new LocalCluster of ``--workers``: the fixed cost of the
-   cluster (start, worker imports, the first task, shutdown);
-4. the same map on a new LocalCluster, with the tasks of run 2.
+2. ``serial``: the map in this process;
+3. ``dask``: (a) the fixed cost of a cluster: a one-point sweep on a new LocalCluster of
+   ``--workers`` (start, worker imports and warm-up point, the task, shutdown);
+   (b) the idle cost of a cluster by the second: a cluster started and left idle for
+   ``--idle`` seconds, the CPU of this process and of each worker per second of wall
+   time (psutil); (c) the map on a new LocalCluster.
 
-CPU time is counted for every process: this one (``RUSAGE_SELF``: the client, which
-also writes the store) and the cluster's (``RUSAGE_CHILDREN``: the nanny and worker
-processes, counted once they are reaped at the cluster's close). Wall times are shown
-too, but on a shared machine only the CPU times mean something. The two maps must be
-identical (checked).
+CPU time is counted for every process: this one (``RUSAGE_SELF``: the client, which also
+holds the scheduler and the nannies and writes the store) and the cluster's
+(``RUSAGE_CHILDREN``: the worker processes, counted once they are reaped at the cluster's
+close). Wall times are shown too; on a shared machine only the CPU times mean something.
 
-Printed: throughput in points per CPU-second of all processes; the overhead of the
-Dask path against serial, per point and per task, with and without the fixed cost of
-the cluster; the client's CPU per task (the serial part that bounds how many workers one
-client can feed).
+The overhead of the Dask path against serial is split into: the fixed cost (3a); the
+cost by the second (3b's rate times the map's wall time); the rest, per task; and the
+points' own CPU on the workers against serial (the same points, computed under
+different contention). Both maps are checked identical when both stores are at hand.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import resource
 import shutil
 import tempfile
 import time
 from pathlib import Path
+
+#: Points per task: ~1 CPU-s of this Stribeck map (0.045 CPU-s per point when measured),
+#: fixed so that the serial and the Dask runs have the same tasks when run apart.
+POINTS_PER_TASK = 22
 
 
 def _cpu() -> tuple[float, float]:
@@ -39,14 +49,20 @@ def _cpu() -> tuple[float, float]:
     return me.ru_utime + me.ru_stime, kids.ru_utime + kids.ru_stime
 
 
+def _grid(points: int) -> tuple[int, int]:
+    n_fr = max(1, math.ceil(math.sqrt(points)))
+    return n_fr, max(1, math.ceil(points / n_fr))
+
+
 def _sweep_text(n_fr: int, n_gamma: int) -> str:
     gamma = f'"0.5:1.0:{n_gamma}"' if n_gamma > 1 else "[0.7]"
+    fr = f'"0.05:0.95:{n_fr}"' if n_fr > 1 else "[0.45]"
     return (f'[friction]\nlaw = "stribeck"\nvs = 0.01\n\n[sweep]\n'
-            f'fr = "0.05:0.95:{n_fr}"\ngamma = {gamma}\n')
+            f'fr = {fr}\ngamma = {gamma}\n')
 
 
 def _run(folder: Path, name: str, text: str, mode: str, workers: int,
-         points_per_task: int | None, task_seconds: float) -> dict:
+         points_per_task: int) -> dict:
     from fdlab.sweep.execute import plan_sweep, run_sweep
     from fdlab.sweep.spec import load_sweep
 
@@ -54,77 +70,158 @@ def _run(folder: Path, name: str, text: str, mode: str, workers: int,
     path.write_text(text)
     spec = load_sweep(path)
     out = folder / f"{name}.zarr"
+    shutil.rmtree(out, ignore_errors=True)
     self0, kids0 = _cpu()
     wall0 = time.perf_counter()
-    plan = plan_sweep(spec, out, points_per_task=points_per_task, task_seconds=task_seconds)
+    plan = plan_sweep(spec, out, points_per_task=points_per_task)
     outcome = run_sweep(spec, out, plan, mode=mode, workers=workers)
     wall = time.perf_counter() - wall0
     self1, kids1 = _cpu()
     assert not outcome.lost and len(outcome.computed) == plan.n_chunks
-    return {"spec": spec, "out": out, "plan": plan, "outcome": outcome, "wall": wall,
-            "self": self1 - self0, "kids": kids1 - kids0, "tasks": plan.n_chunks,
-            "task_cpu": outcome.task_cpu_s, "points": spec.n_points,
-            "per_task": math.prod(plan.chunk)}
+    return {"out": str(out), "wall": wall, "self": self1 - self0, "kids": kids1 - kids0,
+            "tasks": plan.n_chunks, "task_cpu": outcome.task_cpu_s, "points": spec.n_points,
+            "per_task": math.prod(plan.chunk), "dashboard": outcome.dashboard}
+
+
+def _idle(workers: int, seconds: float, spec_text: str, folder: Path) -> dict:
+    """CPU per second of wall time of an idle prepared cluster: this process, each worker."""
+    import psutil
+
+    from fdlab.sweep.execute import _prepare_worker, dask_client
+    from fdlab.sweep.spec import load_sweep
+
+    path = folder / "idle.toml"
+    path.write_text(spec_text)
+    spec = load_sweep(path)
+    with dask_client(workers) as client:
+        client.run(_prepare_worker, spec)
+        time.sleep(1.0)
+        me = psutil.Process()
+        pids = set(client.run(lambda: __import__("os").getpid()).values())
+        kids = [psutil.Process(p) for p in pids]
+
+        def cpu(p):
+            t = p.cpu_times()
+            return t.user + t.system
+
+        a0, k0, w0 = cpu(me), [cpu(k) for k in kids], time.perf_counter()
+        time.sleep(seconds)
+        a1, k1, w1 = cpu(me), [cpu(k) for k in kids], time.perf_counter()
+    wall = w1 - w0
+    return {"client_per_s": (a1 - a0) / wall,
+            "workers_per_s": [(y - x) / wall for x, y in zip(k0, k1, strict=True)],
+            "seconds": wall}
+
+
+def serial_part(args, folder: Path) -> dict:
+    n_fr, n_gamma = _grid(args.points)
+    _run(folder, "warmup", _sweep_text(1, 1), "serial", 1, 1)
+    ser = _run(folder, "serial", _sweep_text(n_fr, n_gamma), "serial", 1, args.points_per_task)
+    return {"serial": ser, "grid": [n_fr, n_gamma]}
+
+
+def dask_part(args, folder: Path) -> dict:
+    n_fr, n_gamma = _grid(args.points)
+    one = _sweep_text(1, 1)
+    _run(folder, "warmup", one, "serial", 1, 1)
+    fixed = _run(folder, "fixed", one, "dask", args.workers, 1)
+    idle = _idle(args.workers, args.idle, one, folder)
+    dsk = _run(folder, "dask", _sweep_text(n_fr, n_gamma), "dask", args.workers,
+               args.points_per_task)
+    return {"fixed": fixed, "idle": idle, "dask": dsk, "grid": [n_fr, n_gamma],
+            "workers": args.workers}
+
+
+def report(res: dict) -> None:
+    ser, dsk, fixed, idle = res["serial"], res["dask"], res["fixed"], res["idle"]
+    n, tasks = ser["points"], ser["tasks"]
+    assert (dsk["points"], dsk["tasks"]) == (n, tasks), "the two runs are not the same map"
+    n_fr, n_gamma = res["grid"]
+    cpu_ser = ser["self"]
+    cpu_dsk = dsk["self"] + dsk["kids"]
+    cpu_fixed = fixed["self"] + fixed["kids"]
+    rate = idle["client_per_s"] + sum(idle["workers_per_s"])
+    print(f"map: Stribeck (vs = 0.01), fr x gamma = {n_fr} x {n_gamma} = {n} points, "
+          f"{tasks} tasks of {ser['per_task']} points (~{ser['task_cpu'] / tasks:.3f} CPU s each)")
+    print(f"serial         : {cpu_ser:9.2f} CPU s ({ser['task_cpu']:.2f} in the points), wall "
+          f"{ser['wall']:.1f} s; {n / cpu_ser:.2f} points per CPU-second")
+    print(f"dask, {res['workers']} workers: {cpu_dsk:9.2f} CPU s (this process {dsk['self']:.2f}, "
+          f"workers {dsk['kids']:.2f}; {dsk['task_cpu']:.2f} in the points), wall "
+          f"{dsk['wall']:.1f} s; {n / cpu_dsk:.2f} points per CPU-second")
+    print(f"cluster fixed  : {cpu_fixed:9.2f} CPU s (start, imports, warm-up, one task, close; "
+          f"wall {fixed['wall']:.1f} s)")
+    print(f"cluster idle   : {rate * 1e3:9.2f} ms CPU per s of wall (this process "
+          f"{idle['client_per_s'] * 1e3:.2f}, workers "
+          f"{', '.join(f'{w * 1e3:.2f}' for w in idle['workers_per_s'])}; over "
+          f"{idle['seconds']:.0f} s)")
+    over = cpu_dsk - cpu_ser
+    marg = over - cpu_fixed
+    by_second = rate * dsk["wall"]
+    points_extra = dsk["task_cpu"] - ser["task_cpu"]
+    per_task = marg - by_second - points_extra
+    print(f"overhead against serial: {over:.2f} CPU s = {over / n * 1e3:.3f} ms per point "
+          f"({100 * over / cpu_ser:.1f} %) with the fixed cost; without it {marg:.2f} CPU s = "
+          f"{marg / n * 1e3:.3f} ms per point = {marg / tasks * 1e3:.1f} ms per task "
+          f"({100 * marg / cpu_ser:.1f} %)")
+    print(f"  of which by the second (idle rate x {dsk['wall']:.0f} s wall): {by_second:.2f} CPU s "
+          f"({100 * by_second / cpu_ser:.1f} %)")
+    print(f"  the points' own CPU on the workers against serial: {points_extra:+.2f} CPU s "
+          f"(ratio {dsk['task_cpu'] / ser['task_cpu']:.4f})")
+    print(f"  the rest, per task (transfer, scheduling, results received): {per_task:.2f} CPU s "
+          f"= {per_task / tasks * 1e3:.1f} ms per task ({100 * per_task / cpu_ser:.1f} %)")
+    ser_write = cpu_ser - ser["task_cpu"]
+    client_task = dsk["self"] - idle["client_per_s"] * dsk["wall"] - fixed["self"]
+    print(f"this process per task (receive, write the store; without its per-second cost): "
+          f"{client_task / tasks * 1e3:.1f} ms; serial outside the points (writing the store): "
+          f"{ser_write / tasks * 1e3:.1f} ms per task")
+
+
+def compare_maps(a: str, b: str) -> None:
+    import numpy as np
+
+    from fdlab.sweep.store import open_map
+
+    x, y = open_map(a).load(), open_map(b).load()
+    for name in ("e_d", "regime", "converged", "residual", "floquet_real"):
+        np.testing.assert_array_equal(x[name].values, y[name].values, err_msg=name)
+    print(f"maps identical ({int(x['converged'].sum())} of {x['converged'].size} converged)")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--points", type=int, default=10_000, help="points of the map (default 10000)")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--task-seconds", type=float, default=1.0)
+    ap.add_argument("--points-per-task", type=int, default=POINTS_PER_TASK)
+    ap.add_argument("--idle", type=float, default=30.0, help="seconds of the idle measurement")
+    ap.add_argument("--mode", choices=("both", "serial", "dask"), default="both")
+    ap.add_argument("--save", type=Path, default=None, help="write the measurements as JSON")
+    ap.add_argument("--compare", type=Path, nargs=2, metavar=("SERIAL", "DASK"), default=None,
+                    help="report from two saved JSON files instead of running")
     ap.add_argument("--keep", type=Path, default=None, help="keep the stores in this folder")
     args = ap.parse_args()
 
-    import numpy as np
-
-    from fdlab.sweep.store import open_map
-
-    n_fr = max(1, math.ceil(math.sqrt(args.points)))
-    n_gamma = max(1, math.ceil(args.points / n_fr))
-    text = _sweep_text(n_fr, n_gamma)
-    one = _sweep_text(1, 1).replace('"0.05:0.95:1"', "[0.45]")
-    folder = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
+    if args.compare:
+        res = {**json.loads(args.compare[0].read_text()), **json.loads(args.compare[1].read_text())}
+        report(res)
+        compare_maps(res["serial"]["out"], res["dask"]["out"])
+        return
+    folder = Path(tempfile.mkdtemp(prefix=f"bench_sweep_{args.mode}_", dir=args.keep))
     try:
-        _run(folder, "warmup", one, "serial", 1, 1, args.task_seconds)
-        ser = _run(folder, "serial", text, "serial", 1, None, args.task_seconds)
-        fixed = _run(folder, "fixed", one, "dask", args.workers, 1, args.task_seconds)
-        dsk = _run(folder, "dask", text, "dask", args.workers, ser["per_task"], args.task_seconds)
-        a, b = open_map(ser["out"]).load(), open_map(dsk["out"]).load()
-        for name in ("e_d", "regime", "converged", "residual"):
-            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
-        if args.keep:
-            args.keep.mkdir(parents=True, exist_ok=True)
-            for r in (ser, dsk):
-                shutil.copytree(r["out"], args.keep / r["out"].name, dirs_exist_ok=True)
+        res = {}
+        if args.mode in ("both", "serial"):
+            res.update(serial_part(args, folder))
+        if args.mode in ("both", "dask"):
+            res.update(dask_part(args, folder))
+        if args.save:
+            args.save.write_text(json.dumps(res, indent=1))
+        if args.mode == "both":
+            report(res)
+            compare_maps(res["serial"]["out"], res["dask"]["out"])
+        else:
+            print(json.dumps(res, indent=1))
     finally:
-        shutil.rmtree(folder, ignore_errors=True)
-
-    n, tasks = ser["points"], ser["tasks"]
-    cpu_ser = ser["self"]
-    cpu_dsk = dsk["self"] + dsk["kids"]
-    cpu_fixed = fixed["self"] + fixed["kids"]
-    converged = int(a["converged"].sum())
-    print(f"map: Stribeck (vs = 0.01), fr x gamma = {n_fr} x {n_gamma} = {n} points "
-          f"({converged} converged), {tasks} tasks of {ser['per_task']} points "
-          f"(~{ser['task_cpu'] / tasks:.3f} CPU s each)")
-    print(f"serial        : {cpu_ser:9.2f} CPU s ({ser['task_cpu']:.2f} in the tasks), "
-          f"wall {ser['wall']:.1f} s; {n / cpu_ser:.2f} points per CPU-second")
-    print(f"dask, {args.workers} workers: {cpu_dsk:9.2f} CPU s (client {dsk['self']:.2f}, "
-          f"cluster {dsk['kids']:.2f}; {dsk['task_cpu']:.2f} in the tasks), wall "
-          f"{dsk['wall']:.1f} s; {n / cpu_dsk:.2f} points per CPU-second")
-    print(f"cluster fixed : {cpu_fixed:9.2f} CPU s (start, imports, one task, close), wall "
-          f"{fixed['wall']:.1f} s")
-    over = cpu_dsk - cpu_ser
-    marg = over - cpu_fixed
-    print(f"overhead of dask against serial: {over / n * 1e3:.3f} ms per point "
-          f"({100 * over / cpu_ser:.1f} %) with the cluster's fixed cost; "
-          f"{marg / n * 1e3:.3f} ms per point = {marg / tasks * 1e3:.1f} ms per task "
-          f"({100 * marg / cpu_ser:.1f} %) without it")
-    client = dsk["self"] - fixed["self"]
-    ser_write = cpu_ser - ser["task_cpu"]
-    print(f"client CPU per task (results received, written): {client / tasks * 1e3:.1f} ms; "
-          f"serial, per task outside the points (writing the store): {ser_write / tasks * 1e3:.1f} ms")
-    print(f"task CPU on the workers against serial: {dsk['task_cpu'] / ser['task_cpu']:.3f}")
+        if args.keep is None:
+            shutil.rmtree(folder, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -232,6 +232,7 @@ def test_cli_sigint_then_rerun_computes_only_the_missing_chunks(tmp_path, sweepk
     assert "interrupted:" in err and "run the same command again" in err
     state = read_state(out)
     assert 2 <= state.n_done < 8
+    assert not list(out.rglob("*.partial"))  # no temporary of a write cut short
     done_files = sorted(done_dir.iterdir())
     stamps = {p.name: p.stat().st_mtime_ns for p in done_files}
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -42,8 +43,17 @@ def test_local_cluster_map_equals_serial_and_the_closed_form(tmp_path, sweepkit)
     spec = load_sweep(sweep)
     out = tmp_path / "m.zarr"
     plan = plan_sweep(spec, out, points_per_task=2)
-    outcome = run_sweep(spec, out, plan, mode="dask", workers=2)
+    served = []
+
+    def dashboard_served(outcome) -> None:  # while the cluster runs: its address is live
+        from urllib.request import urlopen
+
+        with urlopen(outcome.dashboard, timeout=60) as page:
+            served.append((page.status, b"Dask" in page.read()))
+
+    outcome = run_sweep(spec, out, plan, mode="dask", workers=2, on_start=dashboard_served)
     assert len(outcome.computed) == plan.n_chunks == 7 and not outcome.lost
+    assert outcome.dashboard.startswith("http://127.0.0.1:") and served == [(200, True)]
     ds = open_map(out).load()
     _assert_same(ds, _serial_map(sweepkit, tmp_path, sweepkit.coulomb, 2))
     # exact slip phases: e_d to rounding (energy balance held to 1e-8, see test_sweep)
@@ -146,6 +156,27 @@ def test_a_worker_killed_mid_sweep_costs_only_its_tasks(tmp_path, sweepkit, clus
     assert proc.returncode == 0, err
     assert "6 points, 6 chunks computed, 0 were complete; 6 converged" in outs
     _assert_same(open_map(out).load(), _serial_map(sweepkit, tmp_path, sweepkit.arctan(n=6), 1))
+
+
+def test_cli_local_cluster_prints_its_dashboard_and_times_out_points(tmp_path, sweepkit):
+    # arctan points cost 0.2-0.4 s: none can finish in 0.01 s, on the workers
+    from click.testing import CliRunner
+
+    from fdlab.cli import main
+
+    sweep = tmp_path / "m.toml"
+    sweep.write_text(sweepkit.arctan(n=2))
+    out = tmp_path / "m.zarr"
+    res = CliRunner().invoke(main, ["sweep", str(sweep), "-o", str(out), "--workers", "1",
+                                    "--points-per-task", "1", "--point-timeout", "0.01",
+                                    "--no-progress"])
+    err = res.stderr if hasattr(res, "stderr") else res.output
+    assert res.exit_code == 2, res.output
+    assert re.search(r"^dashboard http://127\.0\.0\.1:\d+/status$", err, re.M), err
+    assert "2 points have no converged periodic solution" in err
+    ds = open_map(out).load()
+    assert bool(ds["chunk_done"].all()) and not ds["converged"].any()
+    assert set(map(str, ds["reason"].values)) == {"timeout: no periodic solution within 0.01 s"}
 
 
 @pytest.mark.parametrize("args, words", [

@@ -78,10 +78,13 @@ class _Progress:
               help="Points per task (default: about --task-seconds of work, from probe points).")
 @click.option("--task-seconds", type=click.FloatRange(0.01, 3600), default=1.0, show_default=True,
               help="Work per task the default task size aims at [CPU s].")
+@click.option("--point-timeout", type=click.FloatRange(0, None), default=120.0, show_default=True,
+              help="Seconds one point may take; a point still running then is recorded as "
+                   "failed (reason 'timeout') and the sweep goes on. 0: no limit.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @user_errors
 def sweep(sweep_file, output, workers, scheduler, serial, restart, points_per_task,
-          task_seconds, no_progress):
+          task_seconds, point_timeout, no_progress):
     """Periodic solutions over a parameter grid: a map of e_d, regime, stability.
 
     SWEEP_FILE is a scene file with a [sweep] table of axes (see fdlab.sweep.spec). The
@@ -117,7 +120,8 @@ def sweep(sweep_file, output, workers, scheduler, serial, restart, points_per_ta
         try:
             try:
                 outcome = run_sweep(spec, out, plan, mode=mode, workers=workers,
-                                    scheduler=scheduler, on_start=started,
+                                    scheduler=scheduler, point_timeout=point_timeout or None,
+                                    on_start=started,
                                     on_block=progress.update)
             finally:
                 progress.__exit__(None, None, None)

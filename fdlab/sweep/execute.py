@@ -31,6 +31,7 @@ from fdlab.sweep.store import (
     chunk_shape_for,
     create_store,
     read_state,
+    remove_partials,
 )
 
 log = logging.getLogger("fdlab")
@@ -39,6 +40,9 @@ log = logging.getLogger("fdlab")
 #: scheduler, transfer and client time) is below 1 %, short enough that a killed worker
 #: loses little and the progress bar moves.
 TASK_SECONDS = 1.0
+#: Default time limit of one point [s]: a point still running then is recorded as failed
+#: (reason ``timeout: ...``) and the sweep goes on; ~1000 times a typical point's cost.
+POINT_TIMEOUT = 120.0
 
 
 @dataclass
@@ -73,11 +77,11 @@ def probe_cost(spec) -> float:
     n = spec.n_points
     flat = sorted({0, n // 2, n - 1})
     cost = []
-    run_block(spec, tuple((0, 1) for _ in spec.shape))  # the first pays the imports
+    warm_up(spec)  # the first point pays the imports
     for i in flat:
         index = tuple(int(v) for v in np.unravel_index(i, spec.shape))
         block = tuple((j, j + 1) for j in index)
-        cost.append(run_block(spec, block).cpu_s)
+        cost.append(run_block(spec, block, POINT_TIMEOUT).cpu_s)
     return max(float(np.median(cost)), 1e-6)
 
 
@@ -101,6 +105,7 @@ def plan_sweep(spec, out: str | Path, *, restart: bool = False, points_per_task:
         done = np.zeros(chunk_grid(spec.shape, chunk), dtype=bool)
         created = True
     else:
+        remove_partials(out)  # of a run killed while writing
         chunk, done, created = state.chunk, state.done, False
         if points_per_task is not None and points_per_task != math.prod(chunk):
             log.warning("%s was made with %d points per task; resuming with those", out,
@@ -111,24 +116,72 @@ def plan_sweep(spec, out: str | Path, *, restart: bool = False, points_per_task:
 
 
 #: Dask settings of the local cluster: its periodic work costs CPU by the second, not by
-#: the task (measured idle, 2 workers: the client process, which holds the scheduler and
-#: the nannies, 7.4 % of a core by default, 1.3 % with these; each worker 5 % by
-#: default, ~0 with these). The statistical profiler of the workers (100 samples per
-#: second) is off, the event loop's health tick every second instead of every 20 ms.
+#: the task, and on a shared machine a sweep takes many more seconds than its CPU time.
+#: Measured idle with 2 workers (`scripts/bench_sweep.py --idle`): with Dask's defaults
+#: the process running the sweep (client, scheduler and the nannies in one event loop)
+#: used 7.4 % of a core and each worker 5 %. Off: the workers' statistical profiler
+#: (100 samples per second), work stealing (equal tasks, queued on the scheduler) and the
+#: active memory manager (no task has dependents to replicate); slower: the event loop's
+#: health tick, the system monitor (psutil), the memory monitors, the dashboard's session
+#: checks (bokeh, ~50 pages each every 0.5 s by default), the client's scheduler-info.
 QUIET_CLUSTER = {
     "distributed.worker.profile.enabled": False,
-    "distributed.admin.tick.interval": "1s",
-    "distributed.admin.tick.limit": "30s",
-    "distributed.admin.system-monitor.interval": "5s",
-    "distributed.worker.memory.monitor-interval": "2s",
-    "distributed.scheduler.work-stealing-interval": "1s",
+    "distributed.admin.tick.interval": "5s",
+    "distributed.admin.tick.limit": "60s",
+    "distributed.admin.system-monitor.interval": "10s",
+    "distributed.admin.system-monitor.disk": False,
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.worker.memory.monitor-interval": "5s",
+    "distributed.scheduler.work-stealing": False,
+    "distributed.scheduler.active-memory-manager.start": False,
+    "distributed.scheduler.dashboard.bokeh-application.check_unused_sessions_milliseconds": 10000,
+    "distributed.scheduler.dashboard.bokeh-application.keep_alive_milliseconds": 10000,
+    "distributed.client.scheduler-info-interval": "10s",
 }
+
+#: The local cluster's worker processes are forked from this process once it has solved
+#: a point (:func:`warm_up`), so they start with the simulator imported and its compiled
+#: kernels loaded: the fixed cost of a 2-worker cluster fell from 11.2 to 3.2 CPU-s
+#: (Dask's default, spawn, imports everything again in every worker; measured loaded).
+LOCAL_CLUSTER = {"distributed.worker.multiprocessing-method": "fork"}
+
+#: Seconds between the workers' heartbeats to a local cluster's scheduler (Dask: 0.5 s
+#: up to 10 workers, which was 3 of the 5 ms per second of each idle worker). The
+#: scheduler tells each worker the interval in its reply; a dead worker is noticed at
+#: once by its closed connection, not by missing heartbeats.
+HEARTBEAT_S = 5.0
 
 
 @contextlib.contextmanager
-def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator:
+def _slow_heartbeats() -> Iterator[None]:
+    """Dask's scheduler sets the workers' heartbeat interval from a module function with
+    no setting; replaced while a local cluster of this process runs, then restored."""
+    import distributed.scheduler as scheduler
+
+    default = scheduler.heartbeat_interval
+    scheduler.heartbeat_interval = lambda n: max(default(n), HEARTBEAT_S)
+    try:
+        yield
+    finally:
+        scheduler.heartbeat_interval = default
+
+
+def _quiet_scheduler(cluster) -> None:
+    """Stop the local scheduler's 4-per-second checks of timeouts that are not set."""
+    s = cluster.scheduler
+    for name, unset in (("idle-timeout", s.idle_timeout is None),
+                        ("no-workers-timeout", getattr(s, "no_workers_timeout", None) is None)):
+        pc = s.periodic_callbacks.get(name)
+        if pc is not None and unset:
+            pc.stop()
+
+
+@contextlib.contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None,
+                dashboard: bool = True) -> Iterator:
     """A ``dask.distributed`` client: of a new LocalCluster with ``workers`` processes
-    (one thread each), or of the scheduler at ``scheduler``."""
+    (one thread each, with its dashboard unless ``dashboard`` is False), or of the
+    scheduler at ``scheduler``."""
     import dask
     from distributed import Client, LocalCluster
 
@@ -143,16 +196,19 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
             yield client
         return
     n = workers or os.cpu_count() or 1
-    with dask.config.set(QUIET_CLUSTER), \
+    with dask.config.set({**QUIET_CLUSTER, **LOCAL_CLUSTER}), _slow_heartbeats(), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                         # any free port (8787 may be taken; a dashboard with bokeh only)
-                         dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+                         # any free port (8787 may be taken)
+                         dashboard_address=":0" if dashboard else None,
+                         silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
+        _quiet_scheduler(cluster)
         yield client
 
 
 def run_sweep(spec, out: str | Path, plan: Plan, *, mode: str = "serial",
               workers: int | None = None, scheduler: str | None = None,
+              point_timeout: float | None = POINT_TIMEOUT, dashboard: bool = True,
               on_start: Callable[[SweepOutcome], None] | None = None,
               on_block: Callable[[int], None] | None = None) -> SweepOutcome:
     """Compute the chunks ``plan.todo`` of ``spec`` and write them into the store ``out``.
@@ -161,6 +217,10 @@ def run_sweep(spec, out: str | Path, plan: Plan, *, mode: str = "serial",
     ----------
     mode : {"serial", "dask"}
         In process, or on Dask (a LocalCluster of ``workers``, or ``scheduler``).
+    point_timeout : float, optional
+        Seconds one point may take (None or 0: no limit); see :mod:`fdlab.sweep.deadline`.
+    dashboard : bool
+        Start the LocalCluster's dashboard (it needs bokeh).
     on_start : callable, optional
         Called once the workers are up (with the outcome so far: the dashboard address).
     on_block : callable, optional
@@ -192,27 +252,32 @@ def run_sweep(spec, out: str | Path, plan: Plan, *, mode: str = "serial",
             if on_start is not None:
                 on_start(outcome)
             for block in blocks:
-                written(run_block(spec, block))
+                written(run_block(spec, block, point_timeout))
         else:
-            _run_dask(spec, blocks, plan, outcome, written, workers, scheduler, on_start)
+            _run_dask(spec, blocks, plan, outcome, written, workers, scheduler, on_start,
+                      point_timeout, dashboard)
     finally:
         outcome.wall_s = time.perf_counter() - t0
+        remove_partials(out)  # of a write cut short by an interrupt
     return outcome
 
 
-def _run_dask(spec, blocks, plan, outcome, written, workers, scheduler, on_start) -> None:
+def _run_dask(spec, blocks, plan, outcome, written, workers, scheduler, on_start,
+              point_timeout, dashboard) -> None:
     from distributed import as_completed
 
     if not blocks:
         return
-    with dask_client(workers, scheduler) as client:
-        client.run(_prepare_worker)
+    if scheduler is None:
+        warm_up(spec, point_timeout)  # before the local workers are forked from this process
+    with dask_client(workers, scheduler, dashboard) as client:
+        client.run(_prepare_worker, spec, point_timeout)
         outcome.dashboard = _dashboard(client)
         if on_start is not None:
             on_start(outcome)
         tag = spec.digest()[:12]
         keys = [f"fdlab-sweep-{tag}-" + "-".join(map(str, cid)) for cid in plan.todo]
-        futures = [client.submit(run_block, spec, block, key=key, retries=2)
+        futures = [client.submit(run_block, spec, block, point_timeout, key=key, retries=2)
                    for block, key in zip(blocks, keys, strict=True)]
         chunk_of = {f.key: cid for f, cid in zip(futures, plan.todo, strict=True)}
         try:
@@ -229,19 +294,23 @@ def _run_dask(spec, blocks, plan, outcome, written, workers, scheduler, on_start
             client.cancel([f for f in futures if not f.done()])
 
 
-def _prepare_worker() -> None:
-    """Import the simulator on a worker before its first task (seconds on a loaded
-    machine), so that the tasks' CPU times are the points' alone; a worker that joins
-    later pays it in its first task."""
-    import fdlab.simulation  # noqa: F401
-    import fdlab.sweep.points  # noqa: F401
+def _prepare_worker(spec, timeout: float | None = POINT_TIMEOUT) -> None:
+    """Import the simulator on a worker and solve one point before its first task
+    (seconds on a loaded machine: the imports and loading the compiled kernels from
+    numba's cache), so that this is paid once per worker at start-up, not in the first
+    task, and the tasks' CPU times are the points' alone. A worker that joins later
+    pays it in its first task."""
+    warm_up(spec, timeout)
+
+
+def warm_up(spec, timeout: float | None = POINT_TIMEOUT) -> None:
+    """Solve the sweep's first point once in this process (imports, compiled kernels)."""
+    run_block(spec, tuple((0, 1) for _ in spec.shape), timeout)
 
 
 def _dashboard(client) -> str | None:
-    try:
-        import bokeh  # noqa: F401
-    except ImportError:
-        return None
+    """The address of the cluster's dashboard, None when it has none (no bokeh)."""
     with contextlib.suppress(Exception):
-        return client.dashboard_link
+        if "dashboard" in client.scheduler_info().get("services", {}):
+            return client.dashboard_link
     return None

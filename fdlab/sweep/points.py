@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fdlab.errors import FdlabError
+from fdlab.sweep.deadline import PointTimeout, deadline
 
 #: Regime codes of the ``regime`` variable (0: no periodic solution was found).
 REGIMES = ("none", "stick", "stick-slip", "continuous")
@@ -74,19 +75,24 @@ def _reason(text: str) -> str:
 
 
 def solve_point(spec, index: tuple[int, ...], out: dict[str, np.ndarray],
-                at: tuple[int, ...]) -> None:
+                at: tuple[int, ...], timeout: float | None = None) -> None:
     """Solve the grid point ``index`` and store it at ``at`` of the block arrays ``out``.
 
     Never raises for a point: a scene invalid at this combination, a shooting that does
-    not converge or an integrator failure is recorded in ``reason`` (``converged``
-    False, e_d NaN); so one point never stops the sweep.
+    not converge, an integrator failure or a point still running after ``timeout``
+    seconds (reason ``timeout: ...``, see :mod:`fdlab.sweep.deadline`) is recorded in
+    ``reason`` (``converged`` False, e_d NaN); so one point never stops the sweep.
     """
     from fdlab.simulation import find_periodic_solution
 
     try:
-        scene = spec.scene_at(index)
-        out["f_r"][at] = scene.f_r
-        sol = find_periodic_solution(scene, **spec.solver)
+        with deadline(timeout):
+            scene = spec.scene_at(index)
+            out["f_r"][at] = scene.f_r
+            sol = find_periodic_solution(scene, **spec.solver)
+    except PointTimeout:
+        out["reason"][at] = f"timeout: no periodic solution within {timeout:g} s"
+        return
     except FdlabError as exc:
         out["reason"][at] = _reason(exc)
         return
@@ -123,12 +129,14 @@ class BlockResult:
     wall_s: float
 
 
-def run_block(spec, block: tuple[tuple[int, int], ...]) -> BlockResult:
-    """Solve every point of ``block`` (``(start, stop)`` per axis), in C order."""
+def run_block(spec, block: tuple[tuple[int, int], ...],
+              timeout: float | None = None) -> BlockResult:
+    """Solve every point of ``block`` (``(start, stop)`` per axis), in C order, each
+    within ``timeout`` seconds (None: no limit)."""
     cpu0, wall0 = time.thread_time(), time.perf_counter()
     shape = tuple(stop - start for start, stop in block)
     out = empty_block(shape, spec.n_multipliers)
     for local in np.ndindex(*shape):
         index = tuple(start + i for (start, _), i in zip(block, local, strict=True))
-        solve_point(spec, index, out, local)
+        solve_point(spec, index, out, local, timeout)
     return BlockResult(block, out, time.thread_time() - cpu0, time.perf_counter() - wall0)

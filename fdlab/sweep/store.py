@@ -19,6 +19,10 @@ Why this never leaves an unreadable store:
   half written; a block not yet written reads as its fill values (NaN, 0, False);
 * ``chunk_done`` of a block is written after all its variables, so a block marked done
   is complete; a kill between the two costs that block only (it runs again on resume).
+* Zarr's temporaries (``<chunk>.<hex>.partial``) are left behind only by a write cut
+  short by a kill or by the end of the process (Zarr removes them on an error, not on
+  an interrupt): :func:`remove_partials` removes them when a run ends and before a
+  resume; they are never read.
 """
 
 from __future__ import annotations
@@ -169,6 +173,24 @@ def read_state(path: str | Path) -> StoreState | None:
     except Exception as exc:  # noqa: BLE001  any failure to read it: not a sweep store
         raise FdlabInputError(f"{path}: exists but is not a readable fdlab sweep store "
                               f"({type(exc).__name__}: {exc}); choose another -o") from None
+
+
+#: How Zarr's local store names a chunk file being written (then renamed over the chunk).
+PARTIAL = "*.partial"
+
+
+def remove_partials(path: str | Path) -> int:
+    """Remove Zarr's temporaries left in the store by writes cut short; their count.
+
+    The caller holds the store's :class:`fdlab.atomic.OutputLock` and writes nothing
+    meanwhile, so every temporary found is a stray one.
+    """
+    n = 0
+    for tmp in Path(path).rglob(PARTIAL):
+        if tmp.is_file():
+            tmp.unlink(missing_ok=True)
+            n += 1
+    return n
 
 
 class ChunkWriter:
