@@ -6,10 +6,12 @@ channel was recorded with engineering units on; a channel recorded with EU off s
 volts (``quantity == "voltage"``) until :func:`fdlab.campaign.assign_roles` applies the
 sensitivity from ``rig.toml``.
 
-A :class:`RunRecord` is one record by role, in SI, with its manifest fields: what the
-run-file reader (:mod:`fdlab.runfile.reader`) yields and what the processing
-(:mod:`fdlab.processing.record`) takes, the one record type from the run file to the
-results.
+The same :class:`Record` carries, once the channels are assigned to their roles, the
+role mapping and the manifest fields: what the run-file reader (:mod:`fdlab.runfile.reader`)
+yields (:meth:`Record.from_arrays`) and what the processing
+(:mod:`fdlab.processing.record`) takes, so one record type goes from the file readers
+through the run file to the results. ``RunRecord`` is another name of it, kept for the
+code that names a record by role so.
 """
 
 from __future__ import annotations
@@ -43,7 +45,9 @@ class Clipping:
         Number of runs of consecutive such samples.
     method : str
         ``"vrng"`` (compared with the channel's Vrng in volts) or ``"plateau"`` (no Vrng
-        known, as in a ``.txt`` export: runs of equal samples at the channel's extremes).
+        known, as in a ``.txt`` export: runs of equal samples at the channel's extremes);
+        ``"run-file"`` for a record read back from a run file (the count the ingest
+        stored; ``runs`` then only says whether there were any).
     """
 
     samples: int = 0
@@ -128,7 +132,8 @@ class Record:
         Samples per second.
     trig_delay : int
         Trigger delay in samples; the first sample is at ``t0 = trig_delay / sample_rate``
-        seconds (negative for pre-trigger).
+        seconds (negative for pre-trigger). Whole for a file's record; a record made
+        from arrays with a start between samples has a fractional one.
     channels : tuple of Channel
         In file column order.
     sha256 : str
@@ -143,6 +148,21 @@ class Record:
         Generator function (``OutFunction``), ``""`` when absent.
     out_f1 : float
         Generator frequency in Hz (``OutF1``), NaN when absent.
+    roles : dict
+        Role (``force``, ``acceleration``, ``velocity``, ``displacement``) -> channel
+        label, once assigned (empty for a record just read from its file); the role
+        properties (:attr:`force`, ...) read the channels through it.
+    name, file : str
+        Run-file group name and source file name (manifest).
+    series, direction : str
+    excitation_hz, drive_v : float
+        Manifest fields; NaN when unknown.
+    sequence, manifest_index : int
+    check_values : bool
+        Refuse non-physical values at construction (:func:`check_record_values`); True
+        for every file reader. False for the records of a run file or of arrays: the
+        processing rejects a record with NaN samples on its own (drop code
+        ``nonfinite_samples``) instead of the whole run.
     """
 
     source: Path
@@ -155,6 +175,16 @@ class Record:
     acquired: str = ""
     out_function: str = ""
     out_f1: float = math.nan
+    roles: dict[str, str] = field(default_factory=dict, kw_only=True)
+    name: str = field(default="", kw_only=True)
+    file: str = field(default="", kw_only=True)
+    series: str = field(default="", kw_only=True)
+    excitation_hz: float = field(default=math.nan, kw_only=True)
+    drive_v: float = field(default=math.nan, kw_only=True)
+    direction: str = field(default="", kw_only=True)
+    sequence: int = field(default=0, kw_only=True)
+    manifest_index: int = field(default=0, kw_only=True)
+    check_values: bool = field(default=True, kw_only=True, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         labels = [c.label for c in self.channels]
@@ -169,7 +199,8 @@ class Record:
             raise FdlabInputError(
                 f"{self.source}: channels have different lengths {sorted(lengths)}"
             )
-        check_record_values(self)
+        if self.check_values:
+            check_record_values(self)
 
     @property
     def n_samples(self) -> int:
@@ -203,6 +234,92 @@ class Record:
         """A copy with some fields changed."""
         return dataclasses.replace(self, **changes)
 
+    # ------------------------------------------------------------ by role
+    @classmethod
+    def from_arrays(cls, force: np.ndarray, acceleration: np.ndarray | None = None,
+                    velocity: np.ndarray | None = None, displacement: np.ndarray | None = None,
+                    *, sample_rate: float, t0: float = 0.0, excitation_hz: float,
+                    labels: dict[str, str] | None = None,
+                    overload: dict[str, bool] | None = None,
+                    clipped: dict[str, int] | None = None, sha256: str = "",
+                    format_name: str = "arrays", **manifest) -> Record:
+        """A record by role from SI arrays (the run file's records, or arrays in Python).
+
+        Each array becomes a channel of its role (quantity = role, SI units, EU and range
+        unknown: NaN), labelled ``labels[role]`` (default: the role). ``t0`` [s] gives
+        the trigger delay ``t0 * sample_rate`` (whole samples when it is within 1e-6 of
+        them, as for every record of a file). ``overload``/``clipped``: role -> flag /
+        clipped sample count. ``format_name``: what :attr:`format` says (``run-file`` for
+        the run-file reader's). ``manifest``: ``name``, ``file``, ``series``, ``drive_v``,
+        ``direction``, ``sequence``, ``manifest_index``. Values are not checked
+        (``check_values = False``).
+        """
+        labels, overload, clipped = labels or {}, overload or {}, clipped or {}
+        arrays = {"force": force, "acceleration": acceleration, "velocity": velocity,
+                  "displacement": displacement}
+        channels = tuple(
+            Channel(labels.get(role, role), k + 1, data, role, SI_UNIT[role], True, math.nan,
+                    1.0, math.nan, bool(overload.get(role, False)),
+                    Clipping(int(clipped.get(role, 0)), int(bool(clipped.get(role, 0))),
+                             "run-file"), "file")
+            for k, (role, data) in enumerate(arrays.items()) if data is not None)
+        delay = float(t0) * float(sample_rate)
+        whole = round(delay)
+        return cls(Path(str(manifest.get("file", ""))), format_name, float(sample_rate),
+                   whole if abs(delay - whole) < 1e-6 else delay, channels, sha256,
+                   roles={c.quantity: c.label for c in channels},
+                   excitation_hz=float(excitation_hz), check_values=False, **manifest)
+
+    def role(self, role: str) -> Channel | None:
+        """The channel of ``role``, or None (no such role assigned)."""
+        label = self.roles.get(role)
+        return None if label is None else self.channel(label)
+
+    def _data(self, role: str) -> np.ndarray | None:
+        ch = self.role(role)
+        return None if ch is None else ch.data
+
+    @property
+    def force(self) -> np.ndarray | None:
+        """Force samples, N (role ``force``)."""
+        return self._data("force")
+
+    @property
+    def acceleration(self) -> np.ndarray | None:
+        """Acceleration samples, m/s^2 (None in a loop campaign)."""
+        return self._data("acceleration")
+
+    @property
+    def velocity(self) -> np.ndarray | None:
+        """Velocity samples, m/s (None in a loop campaign)."""
+        return self._data("velocity")
+
+    @property
+    def displacement(self) -> np.ndarray | None:
+        """Displacement samples, m; None when the rig has no displacement channel."""
+        return self._data("displacement")
+
+    @property
+    def overload(self) -> dict[str, bool]:
+        """Role -> the analyzer's overload flag of that channel."""
+        return {r: self.channel(lab).overload for r, lab in self.roles.items()}
+
+    @property
+    def clipped(self) -> dict[str, bool]:
+        """Role -> whether samples of that channel were found at the range limit."""
+        return {r: self.channel(lab).clipping.clipped for r, lab in self.roles.items()}
+
+    @property
+    def flagged(self) -> bool:
+        """True when any channel of a role has the overload flag or was clipped."""
+        return any(self.overload.values()) or any(self.clipped.values())
+
+    @property
+    def meta(self) -> dict:
+        """The manifest fields that lead a row of ``records.csv``."""
+        return {"file": self.file, "series": self.series, "excitation_hz": self.excitation_hz,
+                "direction": self.direction, "drive_v": self.drive_v, "sequence": self.sequence}
+
 
 def check_record_values(record: Record) -> None:
     """Refuse a record that no measurement can give, with one line naming the file and
@@ -231,68 +348,5 @@ def check_record_values(record: Record) -> None:
                 raise FdlabInputError(f"{exc}{hint}") from None
 
 
-@dataclass(frozen=True, kw_only=True)
-class RunRecord:
-    """One record by role, all arrays in SI, with its manifest fields.
-
-    The run-file reader yields these (:meth:`fdlab.runfile.RunFile.iter_records`) and the
-    processing takes them (:func:`fdlab.processing.record.process_batch`); a record made
-    from arrays needs only the samples, ``sample_rate`` and ``excitation_hz``.
-
-    Attributes
-    ----------
-    name : str
-        Group name = source file name.
-    file, sha256 : str
-        Source file name and SHA-256.
-    series, direction : str
-    excitation_hz, drive_v : float
-    sequence, manifest_index : int
-    sample_rate : float
-        Hz.
-    t0 : float
-        Time of the first sample, s (negative = pre-trigger).
-    force, acceleration, velocity : numpy.ndarray
-        N, m/s^2, m/s.
-    displacement : numpy.ndarray or None
-        m; None when the rig has no displacement channel.
-    overload, clipped : dict
-        role -> bool, per channel.
-    """
-
-    force: np.ndarray
-    acceleration: np.ndarray
-    velocity: np.ndarray
-    displacement: np.ndarray | None = None
-    sample_rate: float
-    t0: float = 0.0
-    excitation_hz: float
-    name: str = ""
-    file: str = ""
-    sha256: str = ""
-    series: str = ""
-    drive_v: float = math.nan
-    direction: str = ""
-    sequence: int = 0
-    manifest_index: int = 0
-    overload: dict[str, bool] = field(default_factory=dict)
-    clipped: dict[str, bool] = field(default_factory=dict)
-
-    @property
-    def flagged(self) -> bool:
-        """True when any channel has the overload flag or was clipped."""
-        return any(self.overload.values()) or any(self.clipped.values())
-
-    @property
-    def n_samples(self) -> int:
-        return int(self.force.shape[0])
-
-    @property
-    def meta(self) -> dict:
-        """The manifest fields that lead a row of ``records.csv``."""
-        return {"file": self.file, "series": self.series, "excitation_hz": self.excitation_hz,
-                "direction": self.direction, "drive_v": self.drive_v, "sequence": self.sequence}
-
-    def time(self) -> np.ndarray:
-        """Sample instants in s: ``t0 + k / sample_rate``."""
-        return self.t0 + np.arange(self.n_samples) / self.sample_rate
+#: the record by role (the run-file reader's and the processing's name of :class:`Record`)
+RunRecord = Record

@@ -125,14 +125,22 @@ def test_reader_records_go_to_the_processing_as_they_are(tmp_path):
     process_arrays gives for the same samples and manifest fields (one record per call:
     a batch of several may differ in the last bit, its matrix products are summed in
     another order)."""
+    import numpy as np
+
     from fdlab.processing.record import process_arrays, process_batch
-    from fdlab.record import RunRecord
+    from fdlab.record import Record, RunRecord
     from fdlab.runfile import open_run
 
-    _small_run(tmp_path / "run.h5")
+    meta = _small_run(tmp_path / "run.h5")
     with open_run(tmp_path / "run.h5") as run:
         recs = list(run.iter_records())
-    assert all(type(r) is RunRecord for r in recs)
+    # one record type: what the file readers return is what the run-file reader yields
+    assert RunRecord is Record and all(type(r) is Record for r in recs)
+    for i, rec in enumerate(recs):  # the writer's sines by role, under the rig's labels
+        assert rec.roles == meta.roles and rec.file == f"r{i}.vos" and rec.drive_v == 0.1 + i
+        t = rec.time()
+        np.testing.assert_array_equal(rec.velocity, (1 + i) * np.sin(2 * np.pi * 16.0 * t + 2))
+        assert rec.t0 == 0.0 and rec.flagged is False
     rows = [process_batch([rec], 1.32)[0].row for rec in recs]
     for rec, row in zip(recs, rows, strict=True):
         alone = process_arrays(rec.force, rec.acceleration, rec.velocity, None, rec.sample_rate,

@@ -99,7 +99,7 @@ def _snippet(force: np.ndarray, disp: np.ndarray, rec, cycles) -> dict[str, np.n
 def process_loop_records(records, mass: float, keep_flagged: bool = False,
                          progress: Callable[[int, int], None] | None = None,
                          total: int = 0) -> LoopRunResult:
-    """The loop results of records (:class:`fdlab.record.RunRecord`), one at a time."""
+    """The loop results of records (:class:`fdlab.record.Record`), one at a time."""
     rows, cycle_rows, snippets = [], [], {}
     for done, rec in enumerate(records, start=1):
         meta = rec.meta

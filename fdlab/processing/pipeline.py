@@ -46,7 +46,7 @@ from fdlab.processing.threshold import (
     optimum_entry,
     scaled_friction,
 )
-from fdlab.record import RunRecord
+from fdlab.record import Record
 from fdlab.runfile import open_run
 from fdlab.runfile.h5cache import bound_metadata_cache
 from fdlab.runfile.results import SnippetWriter, write_drop_log, write_results_table
@@ -90,7 +90,7 @@ def file_sha256(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
     return h.hexdigest()
 
 
-def _flag_reason(rec: RunRecord) -> Drop | None:
+def _flag_reason(rec: Record) -> Drop | None:
     """Why a record with overload or clipping on a channel the quantities use is rejected
     (the displacement enters no quantity: a flag there does not reject the record)."""
     bad = [r for r in REQUIRED_ROLES if rec.overload.get(r) or rec.clipped.get(r)]
@@ -100,7 +100,7 @@ def _flag_reason(rec: RunRecord) -> Drop | None:
                 + " (process with keep_flagged to use it anyway)")
 
 
-def _nonfinite_reason(rec: RunRecord) -> Drop | None:
+def _nonfinite_reason(rec: Record) -> Drop | None:
     """Why a record with NaN or Inf samples is rejected (ingest refuses such files, so a
     run file that has them was written or edited by something else)."""
     for role in ("force", "acceleration", "velocity", "displacement"):
@@ -207,17 +207,17 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
             bound_metadata_cache(h5)
             snippets = SnippetWriter(h5.create_group("snippets"))
             # a record to process, or the row and drop-log entry of one rejected as read
-            batch: list[RunRecord | tuple[dict, Drop]] = []
+            batch: list[Record | tuple[dict, Drop]] = []
 
             def flush() -> None:
                 nonlocal n_rows
-                todo = [w for w in batch if isinstance(w, RunRecord)]
+                todo = [w for w in batch if isinstance(w, Record)]
                 # an absurd record (samples of 1e308) overflows on its way to a status
                 # of nonfinite: no RuntimeWarning on the terminal for it
                 with np.errstate(all="ignore"):
                     done = iter(process_batch(todo, mass, params))
                 for work in batch:
-                    if isinstance(work, RunRecord):
+                    if isinstance(work, Record):
                         res = next(done)
                         rows.append(res.row)
                         drop_log.extend(res.drops)

@@ -24,7 +24,7 @@ from fdlab.processing.quantities import blocks_quantities, displacement_drift
 from fdlab.processing.stats import mean, std1
 from fdlab.processing.status import OK, Drop
 from fdlab.processing.stickslip import classify_regimes_stacked, combine_blocks
-from fdlab.record import RunRecord
+from fdlab.record import Record
 
 
 @dataclass(frozen=True)
@@ -90,13 +90,14 @@ def process_arrays(
 
     Returns a :class:`RecordResult` whose ``row`` holds the manifest fields (``meta``:
     ``file``, ``series``, ``direction``, ``drive_v``, ``sequence``, as in
-    :attr:`fdlab.record.RunRecord.meta`) plus the quantities and a ``status`` (``ok`` or
+    :attr:`fdlab.record.Record.meta`) plus the quantities and a ``status`` (``ok`` or
     why the record was rejected), and whose ``drops`` lists every block or record that
     was rejected, each a :class:`~fdlab.processing.status.Drop` (code and detail).
     """
-    rec = RunRecord(**{**(meta or {}), "force": force, "acceleration": acceleration,
-                       "velocity": velocity, "displacement": displacement,
-                       "sample_rate": sample_rate, "t0": t0, "excitation_hz": excitation_hz})
+    manifest = {k: v for k, v in (meta or {}).items() if k != "excitation_hz"}
+    rec = Record.from_arrays(force, acceleration, velocity, displacement,
+                                sample_rate=sample_rate, t0=t0, excitation_hz=excitation_hz,
+                                **manifest)
     return process_batch([rec], mass, params)[0]
 
 
@@ -104,7 +105,7 @@ def process_arrays(
 class _Pending:
     """A record between the per-block quantities and its regimes (:func:`process_batch`)."""
 
-    rec: RunRecord
+    rec: Record
     row: dict
     grid: SampleGrid
     halfwidth: int  # of the parabola at the force extremes (Eq. 20), samples
@@ -112,7 +113,7 @@ class _Pending:
     drops: list[Drop]
 
 
-def process_batch(records: list[RunRecord], mass: float,
+def process_batch(records: list[Record], mass: float,
                   params: ProcessParams | None = None) -> list[RecordResult]:
     """:func:`process_arrays` of several records, each exactly as alone.
 
@@ -163,7 +164,7 @@ def process_batch(records: list[RunRecord], mass: float,
             for res in results]
 
 
-def _plan(rec: RunRecord, params: ProcessParams) -> RecordResult | _Pending:
+def _plan(rec: Record, params: ProcessParams) -> RecordResult | _Pending:
     """The blocks of one record (``kept`` lists them all, before the transient check), or
     the record rejected as too short."""
     row = rec.meta

@@ -28,7 +28,7 @@ from h5py import h5a, h5d, h5g, h5s, h5t
 from fdlab.campaign import DIRECTIONS, MODE_ROLES
 from fdlab.checks import in_physical_range, require_physical
 from fdlab.errors import FdlabInputError
-from fdlab.record import RunRecord
+from fdlab.record import Record
 from fdlab.runfile.h5cache import bound_metadata_cache
 from fdlab.runfile.meta import CampaignMeta
 from fdlab.runfile.schema import H5_READ_ERRORS, format_version, merged_fields
@@ -71,13 +71,13 @@ def _fields(attrs) -> dict:
     return merged_fields({k: _value(v) for k, v in attrs.items()})
 
 
-#: the numeric fields of a record's compound ``record`` attribute that a RunRecord needs;
+#: the numeric fields of a record's compound ``record`` attribute that a Record needs;
 #: read as a subset (HDF5 converts compound fields by name), so that the variable-length
 #: strings of the other fields are not converted for every record
 _RECORD_NUMERIC = (("manifest_index", "<i8"), ("sample_rate_hz", "<f8"), ("t0_s", "<f8"),
                    ("n_samples", "<i8"), ("flagged", "i1"), ("overload", "i1"),
                    ("clipped", "i1"))
-_FLAGS = (("overload", "i1"), ("clipped", "i1"))
+_FLAGS = (("overload", "i1"), ("clipped", "i1"), ("clipped_samples", "i8"))
 
 
 class _AttrReader:
@@ -246,7 +246,7 @@ class RunFile:
                     f"{self.path}: record {name}, channel {role}: {dset.shape} samples of "
                     f"{dset.dtype} but n_samples is {n} numbers; {_SEE_VALIDATE}")
 
-    def read_record(self, name: str) -> RunRecord:
+    def read_record(self, name: str) -> Record:
         """Read one record's samples and metadata.
 
         Low-level reads (one group open, named attributes, datasets read whole into new
@@ -263,7 +263,7 @@ class RunFile:
             _check_record(where, r, meta)
             return self._read_record(name, g, r, meta)
 
-    def _read_record(self, name: str, g, r: np.void, meta: tuple | None = None) -> RunRecord:
+    def _read_record(self, name: str, g, r: np.void, meta: tuple | None = None) -> Record:
         """:meth:`read_record` of the open group ``g`` whose numeric ``record`` fields
         are ``r`` (and manifest attributes ``meta``, read here when None)."""
         at = self._attrs
@@ -293,26 +293,27 @@ class RunFile:
                 cal = {role: at.read(h5d.open(g, role.encode()), b"calibration", _FLAGS)
                        for role in present}
             overload = {role: bool(cal[role]["overload"]) for role in present}
-            clipped = {role: bool(cal[role]["clipped"]) for role in present}
+            # a clipped channel counts at least one sample (a file written without counts)
+            clipped = {role: max(int(cal[role]["clipped_samples"]), 1) if cal[role]["clipped"]
+                       else 0 for role in present}
         else:
-            overload = clipped = dict.fromkeys(present, False)
+            overload, clipped = dict.fromkeys(present, False), dict.fromkeys(present, 0)
         for role in self._required:
             if role not in channels:
                 raise FdlabInputError(f"{self.path}: record {name}: no {role} channel; "
                                       f"{_SEE_VALIDATE}")
-        return RunRecord(
-            name=name, file=file, sha256=sha256, series=series,
-            excitation_hz=float(excitation_hz), drive_v=float(drive_v), direction=direction,
-            sequence=int(sequence),
-            manifest_index=int(r["manifest_index"]),
+        return Record.from_arrays(
+            channels["force"], channels.get("acceleration"), channels.get("velocity"),
+            channels.get("displacement"),
             sample_rate=float(r["sample_rate_hz"]), t0=float(r["t0_s"]),
-            force=channels["force"], acceleration=channels.get("acceleration"),
-            velocity=channels.get("velocity"), displacement=channels.get("displacement"),
-            overload=overload, clipped=dict(clipped),
+            excitation_hz=float(excitation_hz), labels=self.campaign.roles,
+            overload=overload, clipped=clipped, sha256=sha256, format_name="run-file",
+            name=name, file=file, series=series, drive_v=float(drive_v), direction=direction,
+            sequence=int(sequence), manifest_index=int(r["manifest_index"]),
         )
 
     def iter_records(self, *, series: str | None = None, excitation_hz: float | None = None,
-                     include_flagged: bool = True) -> Iterator[RunRecord]:
+                     include_flagged: bool = True) -> Iterator[Record]:
         """Yield records one at a time in manifest order (only one is held in memory).
 
         Parameters
@@ -388,7 +389,7 @@ def open_run(path: str | os.PathLike) -> Iterator[RunFile]:
         ``.campaign`` (:class:`~fdlab.runfile.meta.CampaignMeta`: ``sledge_mass_kg``, roles, provenance,
         refusals), ``.record_names``, ``.read_record(name)`` and
         ``.iter_records(series=..., excitation_hz=..., include_flagged=...)`` yielding
-        :class:`~fdlab.record.RunRecord` one at a time.
+        :class:`~fdlab.record.Record` one at a time.
 
     Raises
     ------
