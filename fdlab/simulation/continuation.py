@@ -302,6 +302,8 @@ def continue_periodic(
 ) -> Branch:
     """Follow a branch of periodic solutions from ``p_start`` towards ``p_stop``.
 
+    Predictor, corrector, step control and stability as in the module docstring.
+
     Parameters
     ----------
     scene_at : callable
@@ -679,17 +681,12 @@ def parameter_response(
     return branch, branch_table(branch, scene_at)
 
 
-def frequency_response(
-    scene: Scene,
-    w_start: float,
-    w_stop: float,
-    count: int = 200,
-    progress: Callable[[float], None] | None = None,
-    **options,
-) -> tuple[Branch, pd.DataFrame]:
+def frequency_response(scene: Scene, w_start: float, w_stop: float, count: int = 200,
+                       **options) -> tuple[Branch, pd.DataFrame]:
     """The frequency response curve: :func:`parameter_response` in the excitation's
-    ``w0`` [rad/s] (first column ``w0``)."""
-    return parameter_response(scene, "w0", w_start, w_stop, count, progress, **options)
+    ``w0`` from ``w_start`` to ``w_stop`` [rad/s] (first column ``w0``); ``options``
+    (``progress``, ``tol``, ...) as there."""
+    return parameter_response(scene, "w0", w_start, w_stop, count, **options)
 
 
 __all__ = [

@@ -75,13 +75,16 @@ def _reason(text: str) -> str:
 
 
 def solve_point(spec, index: tuple[int, ...], out: dict[str, np.ndarray],
-                at: tuple[int, ...], timeout: float | None = None) -> None:
+                at: tuple[int, ...], timeout: float | None = None,
+                guess: np.ndarray | None = None):
     """Solve the grid point ``index`` and store it at ``at`` of the block arrays ``out``.
 
     Never raises for a point: a scene invalid at this combination, a shooting that does
     not converge, an integrator failure or a point still running after ``timeout``
     seconds (reason ``timeout: ...``, see :mod:`fdlab.sweep.deadline`) is recorded in
     ``reason`` (``converged`` False, e_d NaN); so one point never stops the sweep.
+    ``guess``: Newton's first iterate (a continuation, :mod:`fdlab.sweep.along`).
+    Returns the periodic solution where it converged, else None.
     """
     from fdlab.simulation import find_periodic_solution
 
@@ -89,25 +92,25 @@ def solve_point(spec, index: tuple[int, ...], out: dict[str, np.ndarray],
         with deadline(timeout):
             scene = spec.scene_at(index)
             out["f_r"][at] = scene.f_r
-            sol = find_periodic_solution(scene, **spec.solver)
+            sol = find_periodic_solution(scene, guess=guess, **spec.shooting_options)
     except PointTimeout:
         out["reason"][at] = f"timeout: no periodic solution within {timeout:g} s"
-        return
+        return None
     except FdlabError as exc:
         out["reason"][at] = _reason(exc)
-        return
+        return None
     except Exception as exc:  # noqa: BLE001  a failure of one point is data, not a crash
         out["reason"][at] = _reason(f"{type(exc).__name__}: {exc}")
-        return
+        return None
     out["residual"][at] = sol.residual
     out["iterations"][at] = sol.iterations
     if not sol.converged:
         out["reason"][at] = _reason(sol.message or "shooting did not converge")
-        return
+        return None
     e_d = sol.e_d
     if not math.isfinite(e_d):  # find_periodic_solution already refuses it; never store one
         out["reason"][at] = _reason(f"e_d = {e_d} is not a finite number")
-        return
+        return None
     out["converged"][at] = True
     out["e_d"][at] = e_d
     out["E_d"][at] = sol.E_d
@@ -117,6 +120,8 @@ def solve_point(spec, index: tuple[int, ...], out: dict[str, np.ndarray],
     mult = np.asarray(sol.floquet, dtype=complex)
     out["floquet_real"][at + (slice(0, mult.size),)] = mult.real
     out["floquet_imag"][at + (slice(0, mult.size),)] = mult.imag
+    out["reason"][at] = ""  # (a retry from rest after a failed continued start)
+    return sol
 
 
 @dataclass
@@ -136,7 +141,12 @@ def run_block(spec, block: tuple[tuple[int, int], ...],
     cpu0, wall0 = time.thread_time(), time.perf_counter()
     shape = tuple(stop - start for start, stop in block)
     out = empty_block(shape, spec.n_multipliers)
-    for local in np.ndindex(*shape):
-        index = tuple(start + i for (start, _), i in zip(block, local, strict=True))
-        solve_point(spec, index, out, local, timeout)
+    if spec.continuation is not None:  # [solver] continuation = "AXIS"
+        from fdlab.sweep.along import solve_lines
+
+        solve_lines(spec, block, out, timeout)
+    else:
+        for local in np.ndindex(*shape):
+            index = tuple(start + i for (start, _), i in zip(block, local, strict=True))
+            solve_point(spec, index, out, local, timeout)
     return BlockResult(block, out, time.thread_time() - cpu0, time.perf_counter() - wall0)

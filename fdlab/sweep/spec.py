@@ -21,8 +21,9 @@ one axis, in the order given, and the map has one dimension per axis::
     gamma = [0.5, 0.7, 1.0]      # a list
     law = ["coulomb", "stribeck"]  # several laws
 
-    [solver]                     # optional: rtol, method, tol, max_iter
+    [solver]                     # optional: rtol, method, tol, max_iter, continuation
     rtol = 1e-12
+    continuation = "vs"          # solve along this axis by continuation (fdlab.sweep.along)
 
 An axis may be any scene parameter (``m``, ``k``, ``c``, ``wn_ratio`` = w_n/w0, which
 sets ``k = m (wn_ratio w0)^2``), excitation parameter (``F0``, ``w0``, ``f_hz``,
@@ -65,7 +66,7 @@ SWEEP_FORMAT = 1
 
 _SCENE_AXES = ("m", "k", "c", "wn_ratio")
 _EXCITATION_AXES = ("F0", "w0", "f_hz", "a0")
-_SOLVER_KEYS = ("rtol", "method", "tol", "max_iter")
+_SOLVER_KEYS = ("rtol", "method", "tol", "max_iter", "continuation")
 _METHODS = ("Radau", "BDF", "LSODA")
 
 
@@ -205,6 +206,16 @@ class SweepSpec:
         return ", ".join(f"{a.name}={a.values[i] if a.is_law else format(a.values[i], 'g')}"
                          for a, i in zip(self.axes, index, strict=True))
 
+    @property
+    def continuation(self) -> str | None:
+        """The axis solved by continuation (``[solver] continuation``), or None."""
+        return self.solver.get("continuation")
+
+    @property
+    def shooting_options(self) -> dict:
+        """The ``[solver]`` options of :func:`~fdlab.simulation.find_periodic_solution`."""
+        return {k: v for k, v in self.solver.items() if k != "continuation"}
+
     # ----------------------------------------------------------------- identity
     def identity(self) -> dict:
         """What the results depend on (not the file's name): the digest's input."""
@@ -269,6 +280,8 @@ def _solver_options(table: dict, where: str) -> dict:
         out["tol"] = require_range(table["tol"], where, "tol", 0.0, 1e-3, low_open=True)
     if "max_iter" in table:
         out["max_iter"] = require_int(table["max_iter"], where, "max_iter", 1, 1000)
+    if "continuation" in table:  # an axis name, checked against the axes (load_sweep)
+        out["continuation"] = table["continuation"]
     return out
 
 
@@ -304,6 +317,10 @@ def load_sweep(path: str | Path) -> SweepSpec:
     spec = SweepSpec(path=path, scene=tables["scene"], excitation=tables["excitation"],
                      friction=tables["friction"],
                      solver=_solver_options(tables["solver"], f"{path} [solver]"), axes=axes)
+    if spec.continuation is not None:
+        from fdlab.sweep.along import continuation_axis
+
+        continuation_axis(spec.continuation, axes, f"{path} [solver]")
     _check_values(spec)
     return spec
 

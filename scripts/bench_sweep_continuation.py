@@ -1,0 +1,82 @@
+"""Benchmark of ``[solver] continuation``: a sweep's lines solved point by point (each from
+rest) against by continuation along the last axis (:mod:`fdlab.sweep.along`).
+
+    PYTHONPATH=$PWD python scripts/bench_sweep_continuation.py [--count 21] [--repeat 2]
+
+For each map below (a spring-mass-damper, k = 1, c = 0.05, over f_r x w0 with ``--count``
+frequencies per line), every line along w0 is one block of
+:func:`fdlab.sweep.points.run_block` (the unit of a task; the store is left out: it costs
+the same either way), once without and once with ``continuation = "w0"``, alternating,
+``--repeat`` times each; the CPU time of the blocks (their thread's) is summed and the
+smallest total of the repeats kept (on a loaded machine the spread is 10-20 %).
+Printed per map: CPU seconds per point of both, their ratio, the Newton iterations, and
+the largest difference of e_d between the two maps (the shooting tolerance).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+MAPS = {
+    "coulomb": '[friction]\nlaw = "coulomb"\n',
+    "stribeck": '[friction]\nlaw = "stribeck"\ngamma = 0.4\nvs = 0.5\n',
+    "tanh (eta 1e-3)": '[friction]\nlaw = "tanh"\neta = 1e-3\n',
+}
+
+
+def _spec(friction: str, count: int, folder: Path):
+    from fdlab.sweep.spec import load_sweep
+
+    path = folder / "bench.toml"
+    path.write_text(f'[scene]\nk = 1.0\nc = 0.05\n{friction}[sweep]\nfr = [0.3, 0.9]\n'
+                    f'w0 = "1.4:2.4:{count}"\n')
+    return load_sweep(path)
+
+
+def _run(spec) -> tuple[float, dict]:
+    from fdlab.sweep.points import run_block
+
+    cpu, e_d, its = 0.0, [], 0
+    n = spec.shape[1]
+    for i in range(spec.shape[0]):
+        res = run_block(spec, ((i, i + 1), (0, n)))
+        cpu += res.cpu_s
+        e_d.append(res.arrays["e_d"])
+        its += int(res.arrays["iterations"].sum())
+    return cpu, {"e_d": np.concatenate(e_d, axis=None), "iterations": its}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--count", type=int, default=21, help="frequencies per line")
+    ap.add_argument("--repeat", type=int, default=2)
+    args = ap.parse_args()
+    from fdlab.simulation import find_periodic_solution
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, friction in MAPS.items():
+            points = _spec(friction, args.count, Path(tmp))
+            along = dataclasses.replace(points, solver=dict(points.solver, continuation="w0"))
+            find_periodic_solution(points.scene_at((0, 0)))  # the first call's imports
+            best = {"points": np.inf, "along": np.inf}
+            out = {}
+            for _ in range(args.repeat):
+                for key, spec in (("points", points), ("along", along)):
+                    cpu, out[key] = _run(spec)
+                    best[key] = min(best[key], cpu)
+            n = points.n_points
+            diff = float(np.nanmax(np.abs(out["along"]["e_d"] - out["points"]["e_d"])))
+            print(f"{name}: {n} points ({points.shape[0]} lines of {points.shape[1]}); CPU per point "
+                  f"{best['points'] / n * 1e3:.1f} ms point by point, {best['along'] / n * 1e3:.1f} ms "
+                  f"continued (ratio {best['along'] / best['points']:.2f}); Newton iterations "
+                  f"{out['points']['iterations']} -> {out['along']['iterations']}; "
+                  f"max |e_d difference| {diff:.1e}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
