@@ -319,13 +319,28 @@ def run_curve(case: Case, compiled: bool) -> tuple[np.ndarray, float, bool]:
     return table["e_d"].to_numpy(dtype=float), dt, bool(table["converged"].all())
 
 
-def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> None:
-    """Compiled kernels against the pure-Python reference (issue 13 targets), and both
-    baselines (run from rest; shooting on the half-period map) per level on
-    ``baseline_levels`` of the case's levels (the baselines take seconds per level)."""
-    print(f"{'case':<28} {'n':>5} {'reference s':>12} {'compiled s':>11} {'ratio':>7} "
-          f"{'err ref':>9} {'err comp':>9} {'|comp-ref|':>10}")
-    per_level = []
+def _per_level_baselines(case: Case, baseline_levels: int) -> tuple[int, float, float, float]:
+    """Both baselines on ``baseline_levels`` levels spread over the case (they take tens
+    of ms per level): (levels run, run-from-rest s/level, shooting s/level, shooting's
+    worst e_d error against the case's reference)."""
+    idx = np.linspace(0, case.fr.size - 1, min(baseline_levels, case.fr.size)).astype(int)
+    sub = Case(case.name, case.law, case.params, case.fr[idx], case.bound)
+    tol = BASELINE["fig2" if case.law == "coulomb" else "fig4a"]
+    sub_ref = reference(sub)[0]
+    _, t_run, _ = run_baseline(sub, tol)
+    e_sh, t_sh, _ = run_baseline(sub, tol, shooting_ed)
+    n = sub.fr.size
+    return n, t_run / n, t_sh / n, float(np.max(np.abs(e_sh - sub_ref)))
+
+
+def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> list[dict]:
+    """Compiled kernels against the pure-Python reference (issue 13 targets), in this
+    process, and per level against both baselines (run from rest; shooting on the
+    half-period map), run on ``baseline_levels`` of the case's levels. Prints the kernel
+    lines; returns the README rows."""
+    import benchkit
+
+    rows = []
     for case in cases:
         ref_vals, name = reference(case)
         run_curve(case, True)  # load (or compile) the kernels outside the timing
@@ -335,28 +350,112 @@ def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> Non
             t_ref = min(t_ref, t)
             e_jit, t, ok_jit = run_curve(case, True)
             t_jit = min(t_jit, t)
-        print(f"{case.name:<28} {case.fr.size:>5} {t_ref:>12.3f} {t_jit:>11.4f} {t_ref / t_jit:>7.1f} "
-              f"{np.max(np.abs(e_ref - ref_vals)):>9.1e} {np.max(np.abs(e_jit - ref_vals)):>9.1e} "
-              f"{np.max(np.abs(e_jit - e_ref)):>10.1e}  (converged: {ok_ref and ok_jit}; error against {name})",
-              flush=True)
+        err_ref, err_jit = np.max(np.abs(e_ref - ref_vals)), np.max(np.abs(e_jit - ref_vals))
+        n = case.fr.size
+        print(f"[{case.name}, {n} levels] e_d error against the {name}: compiled {err_jit:.1e}, "
+              f"reference {err_ref:.1e}, |compiled - reference| {np.max(np.abs(e_jit - e_ref)):.1e}; "
+              f"converged: {ok_ref and ok_jit}")
+        benchkit.print_pair("kernel:", t_jit, t_ref,
+                            f"energy_curve compiled against FDLAB_NO_JIT=1: {t_ref / t_jit:.1f}x faster")
+        target = 100.0 if case.law == "coulomb" else 10.0
+        row = {"benchmark": f"{case.name}, {n} levels, in process (`energy_curve`), e_d error <= {case.bound:g}",
+               "baseline": f"the pure-Python reference (FDLAB_NO_JIT=1) {t_ref:.3f} s",
+               "fdlab": f"compiled {t_jit:.4f} s, error {err_jit:.1e}",
+               "ratio": f"{t_ref / t_jit:.1f}x faster",
+               "target": f">= {target:g}x ({'met' if t_ref / t_jit >= target else 'not met'})"}
         if baseline_levels:
-            sub = Case(case.name, case.law, case.params,
-                       case.fr[np.linspace(0, case.fr.size - 1, min(baseline_levels, case.fr.size)).astype(int)],
-                       case.bound)
-            tol = BASELINE["fig2" if case.law == "coulomb" else "fig4a"]
-            sub_ref = reference(sub)[0]
-            _, t_run, _ = run_baseline(sub, tol)
-            e_sh, t_sh, _ = run_baseline(sub, tol, shooting_ed)
-            per_level.append((case.name, sub.fr.size, t_run / sub.fr.size, t_sh / sub.fr.size,
-                              float(np.max(np.abs(e_sh - sub_ref))), t_ref / case.fr.size,
-                              t_jit / case.fr.size))
-    if per_level:
-        print()
-        print(f"{'per level (s)':<28} {'n':>5} {'run-from-rest':>14} {'shooting':>10} {'err shoot':>10} "
-              f"{'reference':>10} {'compiled':>10} {'rest/comp':>10} {'shoot/comp':>10}")
-        for name, n, tr, ts, es, tref, tj in per_level:
-            print(f"{name:<28} {n:>5} {tr:>14.4f} {ts:>10.4f} {es:>10.1e} {tref:>10.2e} {tj:>10.2e} "
-                  f"{tr / tj:>10.0f} {ts / tj:>10.0f}")
+            nb, tr, ts, es = _per_level_baselines(case, baseline_levels)
+            tj = t_jit / n
+            benchkit.print_pair("kernel:", tj, tr, f"per level, run-from-rest solve_ivp + events "
+                                f"({nb} levels): {tr / tj:.0f}x faster")
+            benchkit.print_pair("kernel:", tj, ts, f"per level, secant shooting on the half-period "
+                                f"map with solve_ivp + events ({nb} levels, error {es:.1e}): "
+                                f"{ts / tj:.0f}x faster")
+            row["baseline"] += (f"; per level: run-from-rest solve_ivp {1e3 * tr:.1f} ms, shooting "
+                                f"solve_ivp {1e3 * ts:.1f} ms ({nb} levels)")
+            row["ratio"] += f" (per level: {tr / tj:.0f}x, {ts / tj:.0f}x)"
+        rows.append(row)
+    return rows
+
+
+def _fr_flag(n: int) -> str:
+    """``--fr`` of :func:`levels` (``n`` levels inside (0, 1))."""
+    return f"{1.0 / (n + 1)!r}:{n / (n + 1)!r}:{n}"
+
+
+def whole_commands(repeat: int, n_curve: int, n_baseline: int) -> list[dict]:
+    """The commands a user runs, process start to exit, CPU of the child (benchkit):
+    ``fdlab curve`` (warm numba cache) against FDLAB_NO_JIT=1 (the reference) with and
+    without the plot; ``fdlab curve`` on the Fig. 2 levels against both baselines as
+    scripts; ``fdlab simulate`` and ``fdlab --help`` against an empty interpreter."""
+    import os
+    import tempfile
+
+    import benchkit
+
+    rows = []
+    best = lambda argv, env=None: benchkit.best_of(repeat, lambda: benchkit.run_command(argv, env=env).cpu_s)  # noqa: E731
+    with tempfile.TemporaryDirectory() as tmp:
+        for plot in (True, False):
+            argv = benchkit.fdlab_command("curve", "--fr", f"0.01:0.99:{n_curve}", "--no-progress",
+                                          "-o", os.path.join(tmp, "c.csv"), *([] if plot else ["--no-plot"]))
+            benchkit.run_command(argv)  # warm: the numba cache, bytecode
+            t_jit = best(argv)
+            t_ref = best(argv, {"FDLAB_NO_JIT": "1"})
+            what = "" if plot else " --no-plot"
+            benchkit.print_pair("whole command:", t_jit, t_ref,
+                                f"fdlab curve --fr 0.01:0.99:{n_curve}{what}, warm cache, against "
+                                f"FDLAB_NO_JIT=1: {t_ref / t_jit:.2f}x faster")
+            rows.append({"benchmark": f"`fdlab curve --fr 0.01:0.99:{n_curve}{what}` (Coulomb), whole command, warm numba cache",
+                         "baseline": f"the same with FDLAB_NO_JIT=1 (pure Python) {t_ref:.2f} s",
+                         "fdlab": f"{t_jit:.2f} s", "ratio": f"{t_ref / t_jit:.2f}x faster",
+                         "target": ">= 3x (" + ("met" if t_ref / t_jit >= 3 else "not met") + ")"})
+        argv = benchkit.fdlab_command("curve", "--fr", _fr_flag(n_baseline), "--no-progress",
+                                      "-o", os.path.join(tmp, "f2.csv"))
+        t_jit = best(argv)
+        for method in ("rest", "shoot"):
+            base = [sys.executable, __file__, "--baseline-run", method, "--levels", str(n_baseline)]
+            t_base = benchkit.best_of(1, lambda base=base: benchkit.run_command(base).cpu_s)
+            label = ("run-from-rest solve_ivp + events" if method == "rest"
+                     else "secant shooting on the half-period map with solve_ivp + events")
+            benchkit.print_pair("whole command:", t_jit, t_base,
+                                f"fdlab curve on the {n_baseline} Fig. 2 levels against the {label} "
+                                f"as a script (one run): {t_base / t_jit:.1f}x faster")
+            rows.append({"benchmark": f"Fig. 2, {n_baseline} Coulomb levels, whole command (`fdlab curve` with its plot)",
+                         "baseline": f"{label}, as a script: {t_base:.2f} s",
+                         "fdlab": f"{t_jit:.2f} s", "ratio": f"{t_base / t_jit:.1f}x faster", "target": ""})
+    empty = best([sys.executable, "-c", "pass"])
+    for args, target in ((("simulate", "--fr", "0.45"), 0.4), (("--help",), 0.15)):
+        argv = benchkit.fdlab_command(*args)
+        benchkit.run_command(argv)
+        t = best(argv)
+        _drop_pyc()  # fdlab's own .pyc files (a checkout run with PYTHONDONTWRITEBYTECODE=1)
+        t_nopyc = best(argv, {"PYTHONDONTWRITEBYTECODE": "1"})
+        benchkit.print_pair("whole command:", t, empty,
+                            f"fdlab {' '.join(args)}; without bytecode caches {t_nopyc:.3f} s")
+        rows.append({"benchmark": f"`fdlab {' '.join(args)}`, whole command, CPU",
+                     "baseline": f"`python -c pass` {empty:.3f} s",
+                     "fdlab": f"{t:.3f} s ({t_nopyc:.3f} s without bytecode caches)",
+                     "ratio": f"{t / empty:.2f}x the empty interpreter",
+                     "target": f"<= {target:g} s ({'met' if t <= target else 'not met'})"})
+    return rows
+
+
+def _drop_pyc() -> None:
+    """Remove the ``.pyc`` files of this checkout's ``fdlab`` package (not numba's cache):
+    the start-up a user sees in a source checkout with PYTHONDONTWRITEBYTECODE=1 (the
+    installed libraries keep the bytecode pip wrote)."""
+    from pathlib import Path
+
+    for path in (Path(__file__).resolve().parents[1] / "fdlab").rglob("*.pyc"):
+        path.unlink()
+
+
+def baseline_run(method: str, n: int) -> None:
+    """``--baseline-run``: a baseline over the Fig. 2 levels as a whole script (what the
+    whole-command line times)."""
+    case = Case("fig2 Coulomb", "coulomb", {}, levels(n), 1e-9)
+    run_baseline(case, BASELINE["fig2"], baseline_ed if method == "rest" else shooting_ed)
 
 
 def reference(case: Case) -> tuple[np.ndarray, str]:
@@ -364,6 +463,12 @@ def reference(case: Case) -> tuple[np.ndarray, str]:
         return np.asarray(theory.coulomb_ed(case.fr)), "closed form"
     ref, _, _ = run_baseline(case, REFERENCE)
     return ref, f"baseline rtol={REFERENCE.rtol:g} steady={REFERENCE.steady:g}"
+
+
+def _machine() -> str:
+    import benchkit
+
+    return benchkit.machine()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -386,7 +491,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline-levels", type=int, default=10,
                     help="with --compiled: levels (spread over each case) on which both baselines "
                          "run, for their per-level time (default 10; 0: none)")
+    ap.add_argument("--whole", action="store_true",
+                    help="with --compiled: also the whole commands (fdlab curve, simulate, --help), "
+                         "process start to exit")
+    ap.add_argument("--save", action="store_true",
+                    help="with --compiled: write the rows to docs/benchmarks/simulate.json "
+                         "(scripts/benchmark_table.py puts them in the README)")
+    ap.add_argument("--baseline-run", choices=["rest", "shoot"], default=None,
+                    help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.baseline_run:
+        baseline_run(args.baseline_run, args.levels or 200)
+        return 0
     global _clock
     _clock = _CLOCK[args.clock]
     print(f"times: {args.clock} seconds", file=sys.stderr)
@@ -399,7 +515,16 @@ def main(argv: list[str] | None = None) -> int:
             cases = cases[:1]
         elif args.only == "fig4a":
             cases = cases[1:]
-        compiled_report(cases, args.repeat, args.baseline_levels)
+        print(f"kernels in process, CPU time, quickest of {args.repeat}; machine: "
+              f"{_machine()}")
+        rows = compiled_report(cases, args.repeat, args.baseline_levels)
+        if args.whole:
+            rows += whole_commands(args.repeat, args.levels or 2000, n2)
+        if args.save:
+            import benchkit
+
+            cmd = "python scripts/bench_simulate.py " + " ".join(sys.argv[1:] if argv is None else argv)
+            benchkit.save_rows("simulate", cmd, rows)
         return 0
 
     n2 = args.levels or 200

@@ -113,3 +113,25 @@ def test_curve_param_overlays_one_curve_per_value(tmp_path):
     assert bad.exit_code == 1 and "expected NAME=V1,V2" in bad.output
     twice = CliRunner().invoke(main, [*args, "--eps", "5", "--param", "eps=1,2", "-o", str(out)])
     assert twice.exit_code == 1 and "--eps is given too" in twice.output
+
+
+def test_curve_csv_is_what_pandas_writes(tmp_path, monkeypatch):
+    """``fdlab curve`` writes its CSV without pandas: the text must be pandas' own
+    ``to_csv(index=False, float_format="%.12g")`` of :func:`energy_curve`'s table for
+    the same levels (an independent writer), NaN cells (no theory with a spring),
+    strings (regime, method), booleans and integers included."""
+    from fdlab.cli.simulate_cmd import law_flags, scene_builder
+    from fdlab.simulation.curve import energy_curve
+
+    monkeypatch.setenv("FDLAB_NO_JIT", "1")  # the same path on both sides, no compile
+    out = tmp_path / "c.csv"
+    res = _run(["curve", "--fr", "0.2:0.9:4", "--k", "0.5", "--no-plot", "--no-progress",
+                "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert not out.with_suffix(".png").exists() and ".png" not in res.output
+    opts = dict.fromkeys(["scene_file", "law", "m", "c", "F0", "w0", "rtol", "method",
+                          *law_flags()])
+    at, _ = scene_builder({**opts, "k": 0.5}, None)
+    table = energy_curve(at, np.linspace(0.2, 0.9, 4))
+    assert table["e_d_theory"].isna().all() and table["method"].str.contains(" ").all()
+    assert out.read_text() == table.to_csv(index=False, float_format="%.12g")

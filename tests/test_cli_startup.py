@@ -40,17 +40,30 @@ def test_top_level_help_loads_no_heavy_module():
     assert _loaded_after(code) == []
 
 
-def test_simulate_loads_no_scipy_pandas_or_plotting_for_a_coulomb_scene():
+def test_simulate_loads_no_scipy_pandas_numba_or_plotting_for_a_coulomb_scene():
     # the event-driven Coulomb scene needs numpy only: scipy (solve_ivp, brentq) is
-    # imported where a smooth law or a bracket search uses it. The reference path
-    # (FDLAB_NO_JIT=1): the compiled Coulomb kernel imports numba, measured 1.6 s of
-    # import for one level (open, reported)
-    code = ("import os\nos.environ['FDLAB_NO_JIT'] = '1'\nfrom fdlab.cli import main\n"
+    # imported where a smooth law or a bracket search uses it, and a single solution
+    # stays in Python (numba and its cache cost more than the solution: 1.6 s)
+    code = ("import os\nos.environ.pop('FDLAB_NO_JIT', None)\nfrom fdlab.cli import main\n"
             "try:\n    main(['simulate', '--fr', '0.45'], prog_name='fdlab')\n"
             "except SystemExit as e:\n    assert e.code == 0, e.code")
     loaded = _loaded_after(code)
     assert "numpy" in loaded and "fdlab.simulation" in loaded  # the probe sees imports
     assert not {"scipy", "pandas", "matplotlib", "h5py", "numba", "fdlab.ingest"} & set(loaded)
+
+
+def test_curve_without_plot_loads_no_pandas_or_matplotlib(tmp_path):
+    # the CSV is written without pandas, the PNG only with the plot (the reference path
+    # here: the compiled one adds numba only, test_simulation_jit checks it has no
+    # scipy.integrate)
+    out = tmp_path / "c.csv"
+    code = ("import os\nos.environ['FDLAB_NO_JIT'] = '1'\nfrom fdlab.cli import main\n"
+            f"try:\n    main(['curve', '--fr', '0.2:0.8:4', '--no-plot', '--no-progress', '-o', {str(out)!r}],"
+            " prog_name='fdlab')\n"
+            "except SystemExit as e:\n    assert e.code == 0, e.code")
+    loaded = _loaded_after(code)
+    assert "fdlab.simulation" in loaded and out.exists() and not out.with_suffix(".png").exists()
+    assert not {"scipy", "pandas", "matplotlib", "h5py", "numba"} & set(loaded)
 
 
 def test_the_command_table_matches_the_commands():

@@ -264,3 +264,25 @@ def test_compiled_dop853_equals_scipy(rtol):
     assert st == k.OK and not stopped and t_end == 2.5
     assert steps - 1 == ref.t.size - 1  # accepted steps (the count includes the start)
     np.testing.assert_allclose(y_out, ref.y[:, -1], rtol=1e-13, atol=1e-13 * np.max(np.abs(ref.y[:, -1])))
+
+
+def test_dop853_tableau_equals_scipys():
+    """The tableau written out for the kernels (so that loading them imports no
+    scipy.integrate) is scipy's, coefficient for coefficient (exact equality: the same
+    decimal literals)."""
+    from scipy.integrate._ivp import dop853_coefficients as scipy_dop
+
+    from fdlab.simulation.jit import dop853_tableau as ours
+
+    assert (ours.N_STAGES, ours.N_STAGES_EXTENDED) == (scipy_dop.N_STAGES, scipy_dop.N_STAGES_EXTENDED)
+    for name in ("A", "B", "C", "E3", "E5"):
+        mine, theirs = getattr(ours, name), getattr(scipy_dop, name)
+        assert mine.shape == theirs.shape and np.array_equal(mine, theirs), name
+
+
+def test_loading_the_kernels_imports_no_scipy_integrate():
+    code = ("import sys\nfrom fdlab.simulation.jit import setvalued\n"
+            "print('scipy.integrate' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=dict(os.environ), timeout=300, check=True).stdout
+    assert out.strip().splitlines()[-1] == "False"

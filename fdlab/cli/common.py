@@ -22,8 +22,6 @@ def user_errors(func):
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        from fdlab.atomic import write_error
-
         try:
             return func(*args, **kwargs)
         except FdlabError as exc:
@@ -39,6 +37,8 @@ def user_errors(func):
                 os._exit(1)
             raise click.ClickException(str(exc)) from None
         except (OSError, RuntimeError) as exc:
+            from fdlab.atomic import write_error  # (socket, ctypes: only where it is needed)
+
             if write_error(exc) is None:
                 raise
             where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""

@@ -120,6 +120,3 @@ def _require_file(run_file: Path) -> None:
     if run_file.is_dir():
         raise FdlabInputError(f"{run_file}: is a folder, not a run file; give the .h5 file that "
                               "`fdlab ingest` wrote")
-
-
-COMMANDS = [ingest_cmd, validate_cmd, info_cmd]

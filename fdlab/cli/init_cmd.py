@@ -41,6 +41,3 @@ def init_cmd(folder: Path, write: bool) -> None:
     click.echo(result.rig_toml, nl=False)
     click.echo(f"\n==> {MANIFEST_FILE} <==")
     click.echo(result.manifest_csv, nl=False)
-
-
-COMMANDS = [init_cmd]

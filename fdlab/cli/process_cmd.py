@@ -258,6 +258,3 @@ def demo_cmd(out_dir: Path, scene: Path | None, pdf: bool, overwrite: bool, quie
     _print_result(result)
     click.echo(f"ground truth: {campaign_dir / 'truth.csv'}")
     click.echo(f"done in {time.perf_counter() - started:.1f} s")
-
-
-COMMANDS = [process_cmd, report_cmd, demo_cmd]

@@ -195,6 +195,3 @@ def closed_form_reference(scene_at, table, name: str):
     if not (np.isfinite(amp).any() or np.isfinite(ed).any()):
         return None
     return pd.DataFrame({name: ps, "amplitude": amp, "e_d": ed})
-
-
-COMMANDS = [response]

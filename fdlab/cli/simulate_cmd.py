@@ -78,7 +78,7 @@ def scene_options(func):
 
 def scene_builder(opts: dict, fr: float | None):
     """A function ``f_r -> Scene`` from the CLI flags (and the scene file they override)."""
-    from fdlab.scene import build_scene, read_scene_tables
+    from fdlab.scene import build_law, build_scene, read_scene_tables
 
     where = opts.get("scene_file") or "command line"
     scene, exc, fric = read_scene_tables(opts["scene_file"]) if opts.get("scene_file") else ({}, {}, {})
@@ -118,12 +118,19 @@ def scene_builder(opts: dict, fr: float | None):
             f"it takes {', '.join(sorted(accepted))}"
         )
 
+    built: list = []  # the first level's scene: later levels only swap its law
+
     def at(fr_value: float):
         f = dict(fric)
         f.pop("Fs", None)
         f.pop("Fd", None)
         f["fr"] = fr_value
-        return build_scene(scene, exc, f, where=where)
+        if not built:
+            built.append(build_scene(scene, exc, f, where=where))
+            return built[0]
+        # the same law build_scene makes; the scene's own checks do not involve the law,
+        # and its excitation (0.7 ms to build) is shared by every level
+        return built[0].with_law(build_law(f, built[0].excitation.amplitude, where=f"{where} [friction]"))
 
     base = build_scene(scene, exc, fric, where=where) if ("fr" in fric or "Fs" in fric or "Fd" in fric) else None
     return at, base
@@ -195,23 +202,24 @@ def simulate(fr, start, as_json, **opts):
 @click.option("--param", "param", default=None, metavar="NAME=V1,V2,...",
               help="Overlay one curve per value of a scene or law flag (e.g. eps=1,10,100,1000 "
                    "as in Fig. 3b); the CSV gets a column NAME.")
+@click.option("--no-plot", is_flag=True, help="Write the CSV only (no PNG; matplotlib is not loaded).")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @user_errors
-def curve(fr_range, output, param, no_progress, **opts):
+def curve(fr_range, output, param, no_plot, no_progress, **opts):
     """e_d against f_r for any law, beside the analytical Coulomb curve.
 
     One periodic solution per friction level, as in Figs. 2-6 of the paper; writes the
     CSV and a PNG beside it.
     """
-    import pandas as pd
+    import numpy as np
 
     from fdlab.atomic import OutputLock, check_target, file_set
-    from fdlab.plots.curve_plot import plot_curves
-    from fdlab.simulation.curve import energy_curve, parse_range, theory_gamma
+    from fdlab.simulation.curve import CURVE_COLUMNS, curve_columns, parse_range, theory_gamma
 
     levels = parse_range(fr_range)
     out, png = curve_outputs(Path(output))
-    for target in (out, png):  # before any work: a refused output costs nothing
+    targets = [out] if no_plot else [out, png]
+    for target in targets:  # before any work: a refused output costs nothing
         check_target(target, [opts["scene_file"]] if opts.get("scene_file") else [],
                      what="curve output")
     name, values = _param_values(param, opts)
@@ -221,38 +229,59 @@ def curve(fr_range, output, param, no_progress, **opts):
     with progress_bar(len(levels) * len(values), f"{probe.law.name} curve",
                       enabled=not no_progress) as bar:
         for v, at in zip(values, builders, strict=True):
-            t = energy_curve(at, levels, progress=bar.update, **_solver_opts(opts))
+            t = curve_columns(at, levels, progress=bar.update, **_solver_opts(opts))
             if name:
-                t.insert(0, name, v)
+                t = {name: np.full(len(levels), v), **t}
             tables.append((f"{name} = {v:g}" if name else "", t))
-    table = pd.concat([t for _, t in tables], ignore_index=True)
+    header = ([name] if name else []) + list(CURVE_COLUMNS)
+    table = {c: np.concatenate([t[c] for _, t in tables]) for c in header}
     params = ", ".join(f"{k}={v:g}" for k, v in probe.law.describe().items()
                        if k not in ("law", "Fs", "Fd") and k != name)
     title = f"{probe.law.name} friction" + (f": {params}" if params else " (Fs = Fd)")
     if not probe.free_mass:
         title += f"; k={probe.stiffness:g} N/m, c={probe.damping:g} N s/m"
     # the CSV and its PNG are one set: both written, then both renamed
-    with OutputLock(out), file_set([out, png]) as (tmp_csv, tmp_png):
-        table.to_csv(tmp_csv, index=False, float_format="%.12g")
-        plot_curves(tables, tmp_png, title=title, gamma=theory_gamma(probe.law), fmt="png")
-    import numpy as np
+    with OutputLock(out), file_set(targets) as tmp:
+        write_csv(tmp[0], header, table)
+        if not no_plot:
+            from fdlab.plots.curve_plot import plot_curves
 
-    ok = int(table["converged"].sum())
-    err = np.nanmax(np.abs(table["e_d"] - table["e_d_theory"])) if table["e_d_theory"].notna().any() else float("nan")
-    line = f"wrote {out} and {png}: {len(table)} levels, {ok} converged"
+            plot_curves(tables, tmp[1], title=title, gamma=theory_gamma(probe.law), fmt="png")
+    converged = table["converged"]
+    ok = int(converged.sum())
+    e_d, theory_col, f_r = table["e_d"], table["e_d_theory"], table["f_r"]
+    err = np.nanmax(np.abs(e_d - theory_col)) if np.isfinite(theory_col).any() else float("nan")
+    line = f"wrote {out}" + ("" if no_plot else f" and {png}") + f": {len(f_r)} levels, {ok} converged"
     if name:
         line += f" ({len(levels)} per value of {name}: {', '.join(f'{v:g}' for v in values)})"
-    if table["e_d"].notna().any():
-        imax = int(table["e_d"].idxmax())
-        line += (f"; max e_d {table['e_d'][imax]:.4f} at f_r {table['f_r'][imax]:.4f} "
+    if np.isfinite(e_d).any():
+        imax = int(np.nanargmax(e_d))
+        line += (f"; max e_d {e_d[imax]:.4f} at f_r {f_r[imax]:.4f} "
                  f"(Coulomb theory 4/pi = 1.2732 at sqrt(2)/pi = 0.4502); "
                  f"max |e_d - Coulomb theory| {err:.2e}")
     click.echo(line)
-    if ok < len(table):
-        bad = ", ".join(f"{f:g}" for f in table.loc[~table["converged"], "f_r"])
+    if ok < len(f_r):
+        bad = ", ".join(f"{f:g}" for f in f_r[~converged])
         click.echo(f"warning: shooting did not converge at f_r = {bad}; their e_d is NaN in the CSV",
                    err=True)
         raise click.exceptions.Exit(2)
+
+
+def write_csv(path: Path, header: list[str], columns: dict) -> None:
+    """The curve table as pandas' ``to_csv(index=False, float_format="%.12g")`` writes it
+    (NaN as an empty field, True/False, minimal quoting), without importing pandas."""
+    import csv
+
+    def cell(value) -> str:
+        if isinstance(value, float):
+            return "" if value != value else f"{value:.12g}"
+        return str(value)
+
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(header)
+        for row in zip(*(columns[c].tolist() for c in header), strict=True):
+            w.writerow([cell(v) for v in row])
 
 
 def _param_values(param: str | None, opts: dict) -> tuple[str, list[float]]:
@@ -285,6 +314,3 @@ def curve_outputs(output: Path) -> tuple[Path, Path]:
     if output.suffix.lower() == ".png":
         return output.with_suffix(".csv"), output
     return output, output.with_suffix(".png")
-
-
-COMMANDS = [simulate, curve]

@@ -210,6 +210,3 @@ def plot_sweep_cmd(store, output, x_axis, y_axis, at):
     total = int(ds["chunk_done"].size)
     note = "" if done == total else f" (the map is incomplete: {done} of {total} chunks)"
     click.echo(f"wrote {out}{note}")
-
-
-COMMANDS = [sweep, plot_sweep_cmd]

@@ -58,6 +58,3 @@ def synth(scene_file: Path, out_dir: Path, seed: int | None, overwrite: bool,
                f"{summary.overloaded} overloaded) to {summary.folder} in "
                f"{summary.seconds:.1f} s ({per * 1e3:.0f} ms per record); "
                f"ground truth: {summary.folder / 'truth.csv'}")
-
-
-COMMANDS = [synth]

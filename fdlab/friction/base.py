@@ -79,6 +79,10 @@ def param(default: Any = dataclasses.MISSING, *, help: str, unit: str = "",  # n
     return dataclasses.field(default=default, metadata={"fdlab_param": decl})
 
 
+#: :meth:`FrictionLaw.parameters` per law class (the declarations are frozen)
+_PARAMETERS: dict[type, tuple[Parameter, ...]] = {}
+
+
 def _compiled_disabled() -> bool:
     return os.environ.get("FDLAB_NO_JIT", "") not in ("", "0")
 
@@ -123,7 +127,11 @@ class FrictionLaw:
     # ----------------------------------------------------------------- declarations
     @classmethod
     def parameters(cls) -> tuple[Parameter, ...]:
-        """The declared parameters (the dataclass fields), in order."""
+        """The declared parameters (the dataclass fields), in order (built once per class:
+        every law checks them at construction, one per level of a curve)."""
+        cached = _PARAMETERS.get(cls)
+        if cached is not None:
+            return cached
         out = []
         for f in fields(cls):
             decl = f.metadata.get("fdlab_param")
@@ -131,7 +139,8 @@ class FrictionLaw:
                 continue
             default = None if f.default is dataclasses.MISSING else f.default
             out.append(Parameter(name=f.name, default=default, **decl))
-        return tuple(out)
+        _PARAMETERS[cls] = tuple(out)
+        return _PARAMETERS[cls]
 
     @classmethod
     def accepted(cls) -> dict[str, Parameter]:

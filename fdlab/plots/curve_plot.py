@@ -10,21 +10,28 @@ beside a curve it does not belong to. The legend sits beside the axes, off the p
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Union
 
 import numpy as np
-import pandas as pd
 
 from fdlab import theory
 from fdlab.plots.figure import new_figure, save_figure
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+#: a curve table: a DataFrame, or the columns of ``curve_columns`` (``fdlab curve``
+#: imports no pandas)
+Table = Union["pd.DataFrame", Mapping[str, np.ndarray]]
 
 _MARKERS = {"stick-slip": ("o", "tab:red"), "continuous": ("s", "tab:blue"), "stick": ("x", "0.4")}
 #: line styles of several curves, in the order of the paper's Figs. 3-6 captions
 _STYLES = ((":", None), ("--", None), ("-.", None), ("-", "+"), (":", "x"), ("--", "o"))
 
 
-def curve_figure(tables: Sequence[tuple[str, pd.DataFrame]], title: str = "",
+def curve_figure(tables: Sequence[tuple[str, Table]], title: str = "",
                  gamma: float = 1.0):
     """The figure of one or more curve tables (columns f_r, e_d, regime), each with its
     legend label (``""`` for a single curve)."""
@@ -41,11 +48,12 @@ def curve_figure(tables: Sequence[tuple[str, pd.DataFrame]], title: str = "",
                label=f"threshold f_r = {threshold:.3f} ({which})")
     if len(tables) == 1:
         table = tables[0][1]
-        ax.plot(table["f_r"], table["e_d"], "-", color="0.6", lw=0.8, zorder=1)
+        f_r, e_d = np.asarray(table["f_r"], dtype=float), np.asarray(table["e_d"], dtype=float)
+        ax.plot(f_r, e_d, "-", color="0.6", lw=0.8, zorder=1)
         for regime, (mk, col) in _MARKERS.items():
-            sel = table["regime"] == regime
+            sel = np.asarray(table["regime"] == regime, dtype=bool)
             if sel.any():
-                ax.plot(table.loc[sel, "f_r"], table.loc[sel, "e_d"], mk, ms=4, color=col,
+                ax.plot(f_r[sel], e_d[sel], mk, ms=4, color=col,
                         mfc="none", label=f"simulated, {regime}")
     else:
         for k, (label, table) in enumerate(tables):
@@ -53,8 +61,8 @@ def curve_figure(tables: Sequence[tuple[str, pd.DataFrame]], title: str = "",
             ax.plot(table["f_r"], table["e_d"], ls=ls, marker=marker, ms=4, color=f"C{k}",
                     lw=1.3, label=f"simulated, {label}")
     f_max = max((float(np.nanmax(t["f_r"])) for _, t in tables if len(t)), default=1.0)
-    e_max = max((float(np.nanmax(t["e_d"])) for _, t in tables if t["e_d"].notna().any()),
-                default=0.0)
+    e_max = max((float(np.nanmax(t["e_d"])) for _, t in tables
+                 if np.isfinite(np.asarray(t["e_d"], dtype=float)).any()), default=0.0)
     ax.set_xlim(0, max(1.05, 1.02 * f_max))
     ax.set_ylim(0, max(1.45, 1.08 * e_max))
     ax.set_xlabel(r"normalised friction force $f_r = F_s / F_0$")
@@ -66,14 +74,14 @@ def curve_figure(tables: Sequence[tuple[str, pd.DataFrame]], title: str = "",
     return fig
 
 
-def plot_curve(table: pd.DataFrame, path: str | Path, title: str = "", gamma: float = 1.0,
+def plot_curve(table: Table, path: str | Path, title: str = "", gamma: float = 1.0,
                fmt: str | None = None) -> Path:
     """Write the figure of a curve table (columns f_r, e_d, regime) to ``path`` atomically,
     in the format ``fmt`` (default: from the suffix of ``path``, else PNG)."""
     return save_figure(curve_figure([("", table)], title, gamma), path, fmt)
 
 
-def plot_curves(tables: Sequence[tuple[str, pd.DataFrame]], path: str | Path, title: str = "",
+def plot_curves(tables: Sequence[tuple[str, Table]], path: str | Path, title: str = "",
                 gamma: float = 1.0, fmt: str | None = None) -> Path:
     """Several labelled curves in one figure (``curve --param``), written as :func:`plot_curve`."""
     return save_figure(curve_figure(tables, title, gamma), path, fmt)

@@ -6,12 +6,13 @@ from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from fdlab import theory
 from fdlab.simulation.periodic import find_periodic_solution
 
 if TYPE_CHECKING:
+    import pandas as pd
+
     from fdlab.scene import Scene
 
 #: Columns of the curve table, in order.
@@ -103,6 +104,22 @@ def energy_curve(
         (with the law's gamma = Fd/Fs where it has one) for the free mass under a sine;
         NaN where it does not apply (spring/damper or non-sine scenes).
     """
+    import pandas as pd
+
+    cols = curve_columns(scene_at, fr_values, progress, continuation, **solver_options)
+    return pd.DataFrame(cols, columns=list(CURVE_COLUMNS))
+
+
+def curve_columns(
+    scene_at: Callable[[float], Scene],
+    fr_values: Iterable[float],
+    progress: Callable[[int], None] | None = None,
+    continuation: bool = True,
+    **solver_options,
+) -> dict[str, np.ndarray]:
+    """The columns of :func:`energy_curve` as numpy arrays (float; ``regime`` and
+    ``method`` of dtype object, ``converged`` bool, ``iterations`` int), without pandas:
+    what ``fdlab curve`` writes. Parameters as :func:`energy_curve`."""
     fr_list = [float(fr) for fr in fr_values]
     scenes = [scene_at(fr) for fr in fr_list]
     cols = _compiled_columns(scenes, fr_list, continuation, solver_options)
@@ -110,33 +127,7 @@ def energy_curve(
         if progress is not None and fr_list:
             progress(len(fr_list))
     else:
-        cols = {name: [] for name in CURVE_COLUMNS}
-        run_f: list[float] = []  # the preceding run of converged continuous-sliding levels
-        run_z: list[np.ndarray] = []
-        for fr, scene in zip(fr_list, scenes, strict=True):
-            guess = None
-            use = continuation and scene.law.monotone and "start" not in solver_options
-            if use and run_f and fr not in run_f:
-                guess = extrapolated_state(run_f[-3:], run_z[-3:], fr)
-            sol = find_periodic_solution(scene, guess=guess, **solver_options)
-            if sol.converged and sol.regime == "continuous":
-                run_f.append(fr)
-                run_z.append(sol.state0)
-            else:
-                run_f, run_z = [], []
-            row = {
-                "f_r": sol.f_r, "e_d": sol.e_d if sol.converged else float("nan"),
-                "e_d_theory": float("nan"), "regime": sol.regime,
-                "stick_fraction": sol.stick_fraction, "E_d": sol.E_d, "W_in": sol.W_in,
-                "energy_mismatch": sol.energy_mismatch, "phase_lag_rad": sol.phase_lag,
-                "converged": sol.converged, "residual": sol.residual, "iterations": sol.iterations,
-                "floquet_max": float(np.max(np.abs(sol.floquet))) if len(sol.floquet) else 0.0,
-                "method": sol.method,
-            }
-            for name in CURVE_COLUMNS:
-                cols[name].append(row[name])
-            if progress is not None:
-                progress(1)
+        cols = _reference_columns(scenes, fr_list, progress, continuation, solver_options)
     # the theory column: one vectorised call per gamma
     sine: dict[int, bool] = {}  # is_sine per excitation object (the levels share one)
     theory_at = []
@@ -146,11 +137,47 @@ def energy_curve(
             sine[key] = sc.excitation.is_sine
         theory_at.append(theory_gamma(sc.law) if sc.free_mass and sine[key] else None)
     cols["e_d_theory"] = np.full(len(scenes), np.nan)
-    table = pd.DataFrame({name: cols[name] for name in CURVE_COLUMNS}, columns=list(CURVE_COLUMNS))
+    f_r = np.asarray(cols["f_r"], dtype=float)
     for gamma in {g for g in theory_at if g is not None}:
         sel = np.array([g == gamma for g in theory_at])
-        table.loc[sel, "e_d_theory"] = np.atleast_1d(theory.coulomb_ed(table.loc[sel, "f_r"].to_numpy(), gamma=gamma))
-    return table
+        cols["e_d_theory"][sel] = np.atleast_1d(theory.coulomb_ed(f_r[sel], gamma=gamma))
+    return {name: cols[name] for name in CURVE_COLUMNS}
+
+
+#: dtypes of the columns that are not float
+_DTYPES = {"regime": object, "method": object, "converged": bool, "iterations": int}
+
+
+def _reference_columns(scenes, fr_list, progress, continuation, solver_options) -> dict:
+    """The columns by one :func:`find_periodic_solution` per level (the reference path)."""
+    cols: dict[str, list] = {name: [] for name in CURVE_COLUMNS if name != "e_d_theory"}
+    run_f: list[float] = []  # the preceding run of converged continuous-sliding levels
+    run_z: list[np.ndarray] = []
+    for fr, scene in zip(fr_list, scenes, strict=True):
+        guess = None
+        use = continuation and scene.law.monotone and "start" not in solver_options
+        if use and run_f and fr not in run_f:
+            guess = extrapolated_state(run_f[-3:], run_z[-3:], fr)
+        sol = find_periodic_solution(scene, guess=guess, **solver_options)
+        if sol.converged and sol.regime == "continuous":
+            run_f.append(fr)
+            run_z.append(sol.state0)
+        else:
+            run_f, run_z = [], []
+        row = {
+            "f_r": sol.f_r, "e_d": sol.e_d if sol.converged else float("nan"),
+            "regime": sol.regime,
+            "stick_fraction": sol.stick_fraction, "E_d": sol.E_d, "W_in": sol.W_in,
+            "energy_mismatch": sol.energy_mismatch, "phase_lag_rad": sol.phase_lag,
+            "converged": sol.converged, "residual": sol.residual, "iterations": sol.iterations,
+            "floquet_max": float(np.max(np.abs(sol.floquet))) if len(sol.floquet) else 0.0,
+            "method": sol.method,
+        }
+        for name in cols:
+            cols[name].append(row[name])
+        if progress is not None:
+            progress(1)
+    return {name: np.array(values, dtype=_DTYPES.get(name, float)) for name, values in cols.items()}
 
 
 #: Solver options the compiled curve loop takes (others go through the reference).

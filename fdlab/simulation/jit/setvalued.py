@@ -31,9 +31,11 @@ import math
 
 import numpy as np
 from numba import njit
-from scipy.integrate._ivp import dop853_coefficients as _dop
 
-# DOP853 of scipy.integrate.solve_ivp (Hairer's tableau, scipy's step control)
+from fdlab.simulation.jit import dop853_tableau as _dop
+
+# DOP853 of scipy.integrate.solve_ivp (Hairer's tableau, written out in dop853_tableau
+# so that loading the kernels does not import scipy.integrate; scipy's step control)
 DOP_N = _dop.N_STAGES
 DOP_A = np.ascontiguousarray(_dop.A[:DOP_N, :DOP_N])
 DOP_B = np.ascontiguousarray(_dop.B)
