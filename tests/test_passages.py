@@ -84,3 +84,18 @@ def test_departure_zeros_against_a_dense_grid():
     assert np.array_equal(has_st, np.isfinite(ref[:, 1]))
     assert_allclose(st[has_st], ref[has_st, 1], atol=1e-5)
     assert has_r.sum() > E // 3 and (~has_r).sum() > 10  # both cases are exercised
+
+
+def test_block_stick_counts_every_passage_not_only_the_timed_ones():
+    # a block of 25 periods of 200 samples (50 passages), each resting 10 samples
+    # (stick fraction 50 * 10 / 5000 = 0.1), of which only 49 were timed (the last one's
+    # departure window ran past the block's end): still 0.1, not 49 * 10 / 5000
+    n = 5000
+    timing = passages.PassageTiming(np.zeros(49, dtype=int), np.full(49, 10.0), np.zeros(49))
+    est, se, count = passages.block_stick(timing, 1, n, np.array([50.0]))
+    assert count[0] == 49
+    assert_allclose(est[0], 0.1, rtol=1e-12)
+    assert se[0] == 0.0
+    # more passages timed than expected (a motion with more stops per period): those
+    t2 = passages.PassageTiming(np.zeros(60, dtype=int), np.full(60, 10.0), np.zeros(60))
+    assert_allclose(passages.block_stick(t2, 1, n, np.array([50.0]))[0][0], 60 * 10 / n)

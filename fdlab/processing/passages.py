@@ -19,10 +19,13 @@ acceleration zero where the velocity is zero"):
   ``t2`` is the fitted velocity's last zero, kept between the last sample at rest and
   the first moving one (the random trigger phase spreads the departures evenly over
   that sample, so the clipping leaves the mean unbiased). Ramp or jump is the friction
-  law's, the same at every passage of a block, and is decided once per block: the mean
-  over its passages of a (clipped) likelihood ratio (the samples between the two candidate zeros
-  at rest or on the fitted motion, plus the miss of the fitted velocity at the
-  acceleration's zero; the jump pays :data:`JUMP_PENALTY` for its extra freedom).
+  law's, the same at every passage of a block, and is decided once per block: the
+  median over its passages of a likelihood ratio (the samples between the two
+  candidate zeros at rest or on the fitted motion, plus the miss of the fitted velocity
+  at the acceleration's zero) above :data:`JUMP_MEDIAN`. The median, not the mean: a
+  ramp's evidence is 0 at most passages, and a few passages whose fit missed the
+  departure (Stribeck friction, whose acceleration grows fast once sliding) once
+  pulled a block's mean over the jump's threshold and its stick fraction 0.5 % high.
 * The rest at the passage lasts ``d = t2 - t1``. In continuous sliding just above the
   threshold the acceleration after the passage is small but already past zero: its zero
   lies *before* ``t1`` and ``d`` is negative (the "virtual" stick, smooth through the
@@ -47,6 +50,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fdlab.processing.stats import grouped_medians
+
 #: samples per side of a passage that the arrival and departure fits use, per period
 #: (1/16 of a period: 12 samples at 197 samples per period), at least MIN_WINDOW
 WINDOW_PER_PERIOD = 1.0 / 16.0
@@ -55,11 +60,14 @@ MIN_WINDOW = 5
 K_SIGMA = 4.0
 #: the departure is looked for up to this many samples before the window
 SEARCH_BACK = 8.0
-#: chi-square a departure with a jump of the acceleration pays for its extra parameter
-#: (a ramp's evidence averages 0.5: half the passages miss by chi-square(1), half not at
-#: all; a jump of 12 sigma of the acceleration, Fs = 1.1 Fd, averages 3-6)
-JUMP_PENALTY = 1.5
-#: the most one passage's evidence may weigh in its block's decision
+#: median evidence of a block's passages above which its departures are jumps. Measured
+#: on the synthetic rig (2560 Hz, 13-18 Hz, its noise): ramps (Coulomb Fs = Fd, Stribeck;
+#: 454 blocks of synthetic/threshold_fine.toml with a true stick above 0.3 %) have a
+#: median of at most 0.12, jumps (Fs = Fd / 0.9, 15 and 18 Hz) at least 2.07 at a stick
+#: of 0.5 % and 25 (the clip) from 2 %
+JUMP_MEDIAN = 1.0
+#: the most one passage's evidence may weigh (a passage whose fit failed could weigh
+#: thousands)
 EVIDENCE_CLIP = 25.0
 #: fraction trimmed from each end of the passages' rest durations before the mean
 TRIM = 0.1
@@ -351,20 +359,17 @@ def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np
                         + ((a_s[idx] - _pa(c2, kt)) / sa[:, None]) ** 2, 0.0)
     # ramp (t2 at the acceleration's zero, where the fitted velocity must touch 0) or
     # jump (t2 at the velocity's zero, the samples before it at rest): the smaller
-    # chi-square, the jump paying JUMP_PENALTY for its extra freedom
+    # chi-square
     with np.errstate(divide="ignore", invalid="ignore"):
         miss = np.where((v_st < 0) & (se_st > 0), (v_st / se_st) ** 2, 0.0)
     # the kind of departure is the friction law's, the same at every passage of a block:
-    # decided once per block from the evidence of all its passages
-    # (the mean over its passages, each clipped to +-EVIDENCE_CLIP: a passage whose fit
-    # failed could weigh thousands)
+    # decided once per block from the median evidence of its passages (a passage
+    # without a number counts as undecided, 0)
     evidence = np.clip(chi_move.sum(axis=1) + miss - chi_rest.sum(axis=1), -EVIDENCE_CLIP,
                        EVIDENCE_CLIP)
     nrow = int(row.max()) + 1 if len(row) else 0
-    total = np.bincount(row, weights=np.where(np.isfinite(evidence), evidence, 0.0),
-                        minlength=nrow)
-    count = np.bincount(row, minlength=nrow)
-    rows_jump = total > JUMP_PENALTY * count
+    rows_jump = grouped_medians(np.where(np.isfinite(evidence), evidence, 0.0), row,
+                                nrow) > JUMP_MEDIAN
     jump = rows_jump[row]
     t2 = np.where(has_st, np.where(has_r & jump & (rr > stc), r, st),
                   np.where(has_r, r, hi))
@@ -373,12 +378,17 @@ def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np
     return PassageTiming(row[valid], rest[valid], (p + t1 - start)[valid])
 
 
-def block_stick(timing: PassageTiming, rows: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def block_stick(timing: PassageTiming, rows: int, n: int,
+                passages: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Stick fraction (signed), its standard error and the passages timed, per row.
 
-    The stick fraction is the trimmed mean rest per passage times passages per sample
-    (:data:`TRIM` of the passages cut from each end: a passage whose fit went wrong,
-    e.g. a noise spike beside it, would otherwise dominate).
+    The stick fraction is the trimmed mean rest per timed passage (:data:`TRIM` of
+    them cut from each end: a passage whose fit went wrong, e.g. a noise spike beside
+    it, would otherwise dominate) times ``passages`` (per row: the velocity passages the
+    row holds) over the row's ``n`` samples. Not times the passages *timed*: one whose
+    departure window runs past the row's end is not timed, and the longer the stick
+    the likelier that is (at a stick of 13 %, one of the 50 passages of a 25-period
+    block: the stick fraction 2 % low).
     """
     est = np.full(rows, np.nan)
     se = np.full(rows, np.nan)
@@ -391,9 +401,10 @@ def block_stick(timing: PassageTiming, rows: int, n: int) -> tuple[np.ndarray, n
         cut = int(np.floor(TRIM * len(d)))
         core = d[cut:len(d) - cut]
         m = len(d)
-        est[b] = core.mean() * m / n
+        per = max(float(passages[b]), m) / n
+        est[b] = core.mean() * per
         # the trimmed mean's standard error from the winsorised variance
         wins = np.clip(d, core[0], core[-1])
         var = wins.var(ddof=1) if m > 1 else 0.0
-        se[b] = np.sqrt(var / m) / (1 - 2 * cut / m) * m / n
+        se[b] = np.sqrt(var / m) / (1 - 2 * cut / m) * per
     return est, se, count

@@ -326,7 +326,11 @@ def classify_regimes_stacked(va: np.ndarray, samples_per_period: float,
         flip = before != np.sign(vs.ravel()[q])
         timing = time_passages(v.ravel(), a.ravel(), sig[:rows], sig[rows:], p[flip], q[flip],
                                before[flip], n, samples_per_period, float(sample_rate))
-        timed = block_stick(timing, rows, n)
+        # the passages each row holds: two per period of a block of whole periods
+        # (a stick cut by the block's ends is one, its two parts in the block), or
+        # as many as were found if more
+        found = np.bincount(p[flip] // n, minlength=rows)
+        timed = block_stick(timing, rows, n, np.maximum(found, 2.0 * n / samples_per_period))
     # longest run of rest inside each passage (flat indices: row * n + sample)
     longest = np.zeros(len(p), dtype=np.intp)
     if len(p):
