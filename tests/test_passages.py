@@ -43,10 +43,10 @@ def grid_zeros(c, s, lo, hi, v_from, step=1e-4):
     out = []
     for e in range(len(c)):
         res = []
-        for f, a0 in ((lambda t: passages._pv(c[e:e + 1], t[None, :])[0], v_from[e]),
-                      (lambda t: passages._pa(c[e:e + 1], t[None, :])[0], lo[e])):
+        ce = c[e:e + 1]
+        for f, a0 in ((passages._pv, v_from[e]), (passages._pa, lo[e])):
             g = np.arange(a0, hi[e] + step / 2, step)
-            y = s[e] * f(g)
+            y = s[e] * f(ce, g[None, :])[0]
             k = np.flatnonzero((y[:-1] <= 0) & (y[1:] > 0))
             res.append(np.nan if not len(k) else g[k[-1]] - y[k[-1]] * step / (y[k[-1] + 1] - y[k[-1]]))
         out.append(res)
