@@ -73,3 +73,16 @@ def test_bad_scene_is_one_line_before_processing(reliability_run, tmp_path):
     assert res.exit_code == 1 and "missing.toml" in res.output
     assert len(res.output.strip().splitlines()) == 1, res.output
     assert not out.exists()
+
+
+def test_scene_with_loop_mode_is_refused(reliability_run, tmp_path):
+    """--scene simulates the free-mass rig; with --mode loop it is refused in one line
+    before anything is written."""
+    from fdlab.cli import main
+
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["process", str(reliability_run), "-o", str(out), "-q",
+                                    "--mode", "loop", "--scene",
+                                    str(reliability_run.parent / "scene.toml")])
+    assert res.exit_code == 1 and "does not apply to --mode loop" in res.output, res.output
+    assert len(res.output.strip().splitlines()) == 1 and not out.exists()
