@@ -23,6 +23,8 @@ def test_fixed_decimals_per_quantity():
     assert fmt(-0.0004, "error_pct") == "+0.0" and fmt(-0.04, "F0_N") == "-0.040"
     assert fmt(-1e-9, "e_d") == "0.000"  # no "-0.000"
     assert fmt(12, "count") == "12"
+    # the crossing acceleration of a short stick (0.002-0.008 of the peak) keeps 2 digits
+    assert fmt(0.0023, "crossing_accel") == "0.0023" and fmt(0.0027, "crossing_accel") == "0.0027"
 
 
 @pytest.mark.parametrize("missing", [None, math.nan, math.inf, "text", True])
@@ -67,7 +69,7 @@ def test_threshold_md_and_summary_use_the_table():
     # (no interval in this summary: "-" in the interval columns)
     assert "| 0.1000 - 0.1086 | 1.090 - 1.208 | 1.200 | - | 0.644 | - | 0.650 | 1.300 | +2.1 % " \
            "| 0.450 | +0.0 % |" in md
-    assert "| a.vos | 0.1000 | 1.090 | stick-slip | stick-slip | 1.23 | - | 1.00 | 0.004 | 0.644 " \
+    assert "| a.vos | 0.1000 | 1.090 | stick-slip | stick-slip | 1.23 | - | 1.00 | 0.0040 | 0.644 " \
            "| no |" in md
     assert "f_r|threshold = 0.5370 (Eq. 6)" in md
     line = summary_lines(_summary())[1]

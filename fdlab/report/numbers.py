@@ -57,8 +57,9 @@ FORMATS: dict[str, Format] = {
     "stick_fraction_se": Format(".2f", "%", 100.0),
     "regime_confidence": Format(".2f"),
     "confidence": Format(".2f"),
-    # minimum |acceleration| at a velocity crossing over its peak
-    "crossing_accel": Format(".3f"),
+    # minimum |acceleration| at a velocity crossing over its peak: 0.002-0.008 in true
+    # stick-slip, >= 0.017 just above the threshold; 4 decimals give 2 digits there
+    "crossing_accel": Format(".4f"),
     # deviation from theory, percent, signed
     "error_pct": Format("+.1f", "%"),
     # phases, rad
