@@ -305,6 +305,9 @@ def run_curve(case: Case, compiled: bool) -> tuple[np.ndarray, float, bool]:
         law = Coulomb(Fs=f * F0) if case.law == "coulomb" else Stribeck(Fs=f * F0, **case.params)
         return base.with_law(law)
 
+    if compiled:  # loaded: energy_curve then runs compiled however short the curve
+        from fdlab.simulation.jit import setvalued  # noqa: F401
+
     old = os.environ.get("FDLAB_NO_JIT")
     os.environ["FDLAB_NO_JIT"] = "" if compiled else "1"
     try:
@@ -366,11 +369,12 @@ def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> lis
         if baseline_levels:
             nb, tr, ts, es = _per_level_baselines(case, baseline_levels)
             tj = t_jit / n
-            benchkit.print_pair("kernel:", tj, tr, f"per level, run-from-rest solve_ivp + events "
-                                f"({nb} levels): {tr / tj:.0f}x faster")
-            benchkit.print_pair("kernel:", tj, ts, f"per level, secant shooting on the half-period "
-                                f"map with solve_ivp + events ({nb} levels, error {es:.1e}): "
-                                f"{ts / tj:.0f}x faster")
+            # the baselines' mean time per level on nb levels, times the case's n levels
+            benchkit.print_pair("kernel:", t_jit, tr * n, f"run-from-rest solve_ivp + events, "
+                                f"{n} x its mean per level on {nb} levels: {tr / tj:.0f}x faster")
+            benchkit.print_pair("kernel:", t_jit, ts * n, f"secant shooting on the half-period map "
+                                f"with solve_ivp + events, {n} x its mean per level on {nb} levels "
+                                f"(error {es:.1e}): {ts / tj:.0f}x faster")
             row["baseline"] += (f"; per level: run-from-rest solve_ivp {1e3 * tr:.1f} ms, shooting "
                                 f"solve_ivp {1e3 * ts:.1f} ms ({nb} levels)")
             row["ratio"] += f" (per level: {tr / tj:.0f}x, {ts / tj:.0f}x)"

@@ -52,12 +52,12 @@ def test_simulate_loads_no_scipy_pandas_numba_or_plotting_for_a_coulomb_scene():
     assert not {"scipy", "pandas", "matplotlib", "h5py", "numba", "fdlab.ingest"} & set(loaded)
 
 
-def test_curve_without_plot_loads_no_pandas_or_matplotlib(tmp_path):
-    # the CSV is written without pandas, the PNG only with the plot (the reference path
-    # here: the compiled one adds numba only, test_simulation_jit checks it has no
-    # scipy.integrate)
+def test_short_curve_without_plot_loads_no_pandas_matplotlib_or_numba(tmp_path):
+    # the CSV is written without pandas, the PNG only with the plot; a short curve is
+    # quicker in Python than loading numba (curve.worth_loading), so it stays there (the
+    # compiled path adds numba only: test_simulation_jit checks it has no scipy.integrate)
     out = tmp_path / "c.csv"
-    code = ("import os\nos.environ['FDLAB_NO_JIT'] = '1'\nfrom fdlab.cli import main\n"
+    code = ("import os\nos.environ.pop('FDLAB_NO_JIT', None)\nfrom fdlab.cli import main\n"
             f"try:\n    main(['curve', '--fr', '0.2:0.8:4', '--no-plot', '--no-progress', '-o', {str(out)!r}],"
             " prog_name='fdlab')\n"
             "except SystemExit as e:\n    assert e.code == 0, e.code")

@@ -286,3 +286,17 @@ def test_loading_the_kernels_imports_no_scipy_integrate():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=dict(os.environ), timeout=300, check=True).stdout
     assert out.strip().splitlines()[-1] == "False"
+
+
+def test_a_curve_loads_numba_only_where_that_pays():
+    """Loading numba and the kernels costs ~1.5 s CPU: a curve too short to recover it
+    runs the reference (unless the kernels are loaded already), a long one compiled."""
+    from fdlab.friction import Stribeck
+    from fdlab.simulation.curve import LOAD_SECONDS, REFERENCE_SECONDS_PER_LEVEL, worth_loading
+
+    coulomb, stribeck = Coulomb(Fs=0.5), Stribeck(Fs=0.5, gamma=0.7, vs=0.01)
+    n_closed = int(LOAD_SECONDS / REFERENCE_SECONDS_PER_LEVEL[True])
+    assert 500 < n_closed < 2000  # fdlab curve's default 50 levels: Python; 2000: compiled
+    assert not worth_loading(50, coulomb, False) and worth_loading(2000, coulomb, False)
+    assert not worth_loading(20, stribeck, False) and worth_loading(400, stribeck, False)
+    assert worth_loading(1, coulomb, True) and worth_loading(1, stribeck, True)

@@ -180,6 +180,22 @@ def _reference_columns(scenes, fr_list, progress, continuation, solver_options) 
     return {name: np.array(values, dtype=_DTYPES.get(name, float)) for name, values in cols.items()}
 
 
+#: CPU seconds to load numba and the cached kernels (import ~0.6 s, target set-up and
+#: cache load ~0.8 s, measured on the loaded 2-core machine of issue 13), and the
+#: reference's seconds per level there (closed-form slip: 2000 Coulomb levels in 3.5 s;
+#: numerical slip: the Fig. 4a Stribeck levels, 4-40 ms)
+LOAD_SECONDS = 1.5
+REFERENCE_SECONDS_PER_LEVEL = {True: 1.75e-3, False: 1e-2}
+
+
+def worth_loading(n_levels: int, law, loaded: bool) -> bool:
+    """Whether a curve of ``n_levels`` levels of ``law`` runs compiled: always once the
+    kernels are loaded in this process; otherwise only when the reference would take
+    longer than loading them (about 860 closed-form levels, 150 numerical ones), so a
+    short curve (``fdlab curve`` of 50 Coulomb levels: 0.09 s) does not pay numba."""
+    return loaded or n_levels * REFERENCE_SECONDS_PER_LEVEL[bool(law.constant_slip)] > LOAD_SECONDS
+
+
 #: Solver options the compiled curve loop takes (others go through the reference).
 _COMPILED_OPTIONS = {"tol", "rtol", "max_iter", "use_symmetry"}
 
@@ -190,7 +206,7 @@ def _compiled_columns(scenes, fr_list, continuation, options) -> dict | None:
     if not scenes or set(options) - _COMPILED_OPTIONS:
         return None
     kernels = scenes[0].law.compiled()  # None under FDLAB_NO_JIT=1
-    if kernels is None:
+    if kernels is None or not worth_loading(len(scenes), scenes[0].law, kernels.loaded()):
         return None
     if not all(s.law.set_valued and not (
             s.law.static_force == 0 and s.position_neutral and s.damping == 0) for s in scenes):
