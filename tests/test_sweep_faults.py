@@ -67,11 +67,15 @@ def test_a_deadline_reached_as_its_block_ends_never_raises_after_it():
     assert fired > 0  # the race was run: some timers fired inside their blocks
 
 
-def test_no_time_limit_means_no_timer():
-    with deadline(None):
-        time.sleep(0.01)
-    with deadline(0):
-        time.sleep(0.01)
+def test_no_time_limit_arms_nothing_and_a_limit_is_disarmed_at_the_end():
+    from fdlab.sweep import deadline as module
+
+    for limit in (None, 0):
+        with deadline(limit):
+            assert not module._watchdog.armed
+    with deadline(60):
+        assert len(module._watchdog.armed) == 1
+    assert not module._watchdog.armed
 
 
 def _stop_after(n: int):
