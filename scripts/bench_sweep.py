@@ -205,6 +205,8 @@ def main() -> None:
         report(res)
         compare_maps(res["serial"]["out"], res["dask"]["out"])
         return
+    if args.keep is not None:
+        args.keep.mkdir(parents=True, exist_ok=True)
     folder = Path(tempfile.mkdtemp(prefix=f"bench_sweep_{args.mode}_", dir=args.keep))
     try:
         res = {}
