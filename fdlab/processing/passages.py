@@ -56,8 +56,12 @@ from fdlab.processing.stats import grouped_medians
 #: (1/16 of a period: 12 samples at 197 samples per period), at least MIN_WINDOW
 WINDOW_PER_PERIOD = 1.0 / 16.0
 MIN_WINDOW = 5
-#: noise band half-width, standard deviations
+#: noise band half-width, standard deviations (the band of the velocity and the
+#: acceleration here and in :mod:`fdlab.processing.stickslip`)
 K_SIGMA = 4.0
+#: the velocity's moving average spans about this fraction of a period (the velocity
+#: is continuous; an odd number of samples, at least one)
+SMOOTH_PER_PERIOD = 1.0 / 64.0
 #: the departure is looked for up to this many samples before the window
 SEARCH_BACK = 8.0
 #: median evidence of a block's passages above which its departures are jumps. Measured
@@ -96,6 +100,11 @@ class PassageTiming:
 def window_length(samples_per_period: float) -> int:
     """Samples per side of a passage used by the fits."""
     return max(MIN_WINDOW, int(round(samples_per_period * WINDOW_PER_PERIOD)))
+
+
+def velocity_smoothing(samples_per_period: float) -> int:
+    """Width in samples of the velocity's moving average before its band is applied."""
+    return max(1, int(round(samples_per_period * SMOOTH_PER_PERIOD)) | 1)
 
 
 def _design(tau: np.ndarray, sv: np.ndarray, sa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -270,7 +279,7 @@ def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np
     samples_per_period, sample_rate : float
     """
     W = window_length(samples_per_period)
-    smooth = max(1, int(round(samples_per_period / 64.0)) | 1)
+    smooth = velocity_smoothing(samples_per_period)
     a_s = a / sample_rate  # velocity change per sample
     row = p // n
     start, stop = row * n, row * n + n

@@ -45,11 +45,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from fdlab.processing.passages import block_stick, time_passages
+from fdlab.processing.passages import (  # noqa: F401  (K_SIGMA re-exported)
+    K_SIGMA,
+    block_stick,
+    time_passages,
+    velocity_smoothing,
+)
 from fdlab.processing.stats import grouped_medians, row_medians
 
-#: noise band half-width in standard deviations
-K_SIGMA = 4.0
 #: relative floor of the noise estimate (fraction of the channel's peak magnitude)
 REL_FLOOR = 2.5e-4
 #: fraction of the block at rest above which a record is "stick"
@@ -65,7 +68,6 @@ STICK_DECIDE = 0.0025
 STICK_MIN = 0.005
 #: fewest timed passages a decision rests on
 MIN_PASSAGES = 4
-
 
 
 @dataclass(frozen=True)
@@ -284,7 +286,7 @@ def classify_regimes_stacked(va: np.ndarray, samples_per_period: float,
     their acceleration rows (``2 B`` rows), as the noise estimate takes them."""
     rows, n = va.shape[0] // 2, va.shape[1]
     v, a = va[:rows], va[rows:]
-    smooth = max(1, int(round(samples_per_period / 64.0)) | 1)
+    smooth = velocity_smoothing(samples_per_period)
     min_run = max(3, int(round(samples_per_period / 200.0)))
     sig = noise_sigmas(va)
     sig_v, sig_a = sig[:rows] / np.sqrt(smooth), sig[rows:] / np.sqrt(SMOOTH_A)
