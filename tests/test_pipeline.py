@@ -128,6 +128,30 @@ def test_threshold_and_optimum_against_truth(processed):
     np.testing.assert_allclose(t["e_d"], m * w**2 * t["Ed_J"] / t["F0_N"] ** 2, rtol=1e-12)
 
 
+def test_phase_at_the_optimum_is_read_at_the_interpolated_optimum(processed):
+    # issue 12: the friction phase at the e_d maximum comes from the neighbouring records
+    # at the fitted f_r opt, not from the record with the largest e_d. Recomputed here
+    # from records.csv: the five records around the largest e_d in f_r, a straight line
+    # through their phases, evaluated at the summary's f_r_opt
+    t = processed.table
+    checked = 0
+    for sweep in processed.result.summary["sweeps"]:
+        opt = sweep["optimum"]
+        if not opt["method"].startswith("interpolated"):
+            continue
+        sel = t[(t["series"] == sweep["series"]) & (t["excitation_hz"] == sweep["excitation_hz"])
+                & (t["direction"] == sweep["direction"])].sort_values("f_r")
+        f, e, ph = (sel[c].to_numpy(float) for c in ("f_r", "e_d", "phase_friction_rad"))
+        k = int(np.argmax(e))
+        near = slice(max(0, k - 2), k + 3)
+        line = np.polyfit(f[near], ph[near], 1)
+        assert opt["f_r_opt"] != f[k]
+        np.testing.assert_allclose(opt["phase_friction_at_max_rad"],
+                                   np.polyval(line, opt["f_r_opt"]), rtol=1e-9)
+        checked += 1
+    assert checked >= 2
+
+
 def test_short_record_and_flagged_record_are_rejected_with_reason():
     fs, f = 1280.0, 13.0
     t = np.arange(int(10 * fs / f)) / fs  # 10 periods < 25 per block

@@ -383,11 +383,15 @@ def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np
     t2 = np.where(has_st, np.where(has_r & jump & (rr > stc), r, st),
                   np.where(has_r, r, hi))
     # a ramp whose fitted acceleration is on the new side already where the search
-    # starts, SEARCH_BACK before t1: its zero lies earlier still (continuous sliding
-    # farther from the threshold), the rest is at most -SEARCH_BACK; not 0 (the
-    # velocity's zero), which mixed 0 with the -7.5 of the passages found just inside
-    # the search and made a continuous record's estimate scatter by 1 % (undecided)
-    censored = ~has_st & ~jump & (lo < t1) & (s_new * _pa(c2, lo[:, None])[:, 0] > 0)
+    # starts, SEARCH_BACK before t1, and whose fitted velocity is within half a sample
+    # of the arrival: continuous sliding farther from the threshold, the acceleration's
+    # zero earlier still, the rest at most -SEARCH_BACK; not 0 (the velocity's zero),
+    # which mixed 0 with the -7.5 of the passages found just inside the search and made
+    # a continuous record's estimate scatter by 1 % (undecided). A velocity zero later
+    # than that is a rest seen (LuGre friction creeps while it sticks: its acceleration
+    # is not 0 at rest)
+    censored = (~has_st & ~jump & (lo < t1) & (rr <= t1 + 0.5)
+                & (s_new * _pa(c2, lo[:, None])[:, 0] > 0))
     t2 = np.where(censored, lo, t2)
     rest = t2 - t1
     valid &= np.isfinite(rest)
