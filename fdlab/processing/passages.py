@@ -37,10 +37,13 @@ times the passages per sample; its standard error follows from the scatter of ``
 
 Measured on synthetic records of the rig (2560 Hz, 13-18 Hz, 16-bit, the synthetic
 scenes' noise: 0.5 % of the peak acceleration, 0.2 % of the peak velocity; README,
-"Stick detection"): the stick fraction within 0.15 % of the truth from 0.25 to 10 %
-stick for Coulomb (Fs = Fd and Fs = 1.1 Fd) and Stribeck friction, a standard error of
-0.02-0.05 % per 25-period block, every truly continuous record below the 0.25 %
-at which :func:`fdlab.processing.stickslip.decide` calls a record stick-slip.
+"Stick detection"): the stick fraction within 0.11 % of the truth from 0.25 to 13 %
+stick on ``synthetic/threshold_fine.toml`` (Coulomb Fs = Fd, Stribeck), within 0.24 %
+up to 30 % on ``synthetic/paper.toml`` (also Fs = Fd / 0.9), a standard error of
+0.02-0.05 % per 25-period block, every truly continuous record below the 0.25 % at
+which :func:`fdlab.processing.stickslip.decide` calls a record stick-slip. Longer
+sticks read low: up to 0.66 % at 30-42 % stick (paper scene), 0.42 % at 22 % with 98
+samples per period (``synthetic/small.toml``, 1280 Hz).
 """
 
 from __future__ import annotations
