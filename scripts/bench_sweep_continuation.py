@@ -1,7 +1,8 @@
 """Benchmark of ``[solver] continuation``: a sweep's lines solved point by point (each from
 rest) against by continuation along the last axis (:mod:`fdlab.sweep.along`).
 
-    PYTHONPATH=$PWD python scripts/bench_sweep_continuation.py [--count 21] [--repeat 2]
+    PYTHONPATH=$PWD python scripts/bench_sweep_continuation.py [--count 21] [--repeat 2] [--jit]
+        [--maps coulomb,stribeck]
 
 For each map below (a spring-mass-damper, k = 1, c = 0.05, over f_r x w0 with ``--count``
 frequencies per line), every line along w0 is one block of
@@ -10,7 +11,10 @@ the same either way), once without and once with ``continuation = "w0"``, altern
 ``--repeat`` times each; the CPU time of the blocks (their thread's) is summed and the
 smallest total of the repeats kept (on a loaded machine the spread is 10-20 %).
 Printed per map: CPU seconds per point of both, their ratio, the Newton iterations, and
-the largest difference of e_d between the two maps (the shooting tolerance).
+the largest difference of e_d between the two maps (the shooting tolerance). With
+``--jit`` the compiled kernels are loaded first, so that the points of the set-valued
+laws are shot by them (:func:`fdlab.simulation.find_periodic_solution` uses them once
+loaded), the continued starts as well.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import numpy as np
 MAPS = {
     "coulomb": '[friction]\nlaw = "coulomb"\n',
     "stribeck": '[friction]\nlaw = "stribeck"\ngamma = 0.4\nvs = 0.5\n',
-    "tanh (eta 1e-3)": '[friction]\nlaw = "tanh"\neta = 1e-3\n',
+    "tanh": '[friction]\nlaw = "tanh"\neta = 1e-3\n',
 }
 
 
@@ -55,11 +59,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--count", type=int, default=21, help="frequencies per line")
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--jit", action="store_true", help="load the compiled kernels first")
+    ap.add_argument("--maps", default=",".join(MAPS), help="comma-separated names of MAPS")
     args = ap.parse_args()
     from fdlab.simulation import find_periodic_solution
 
+    if args.jit:
+        import fdlab.simulation.jit.setvalued  # noqa: F401
+
     with tempfile.TemporaryDirectory() as tmp:
-        for name, friction in MAPS.items():
+        for name in args.maps.split(","):
+            friction = MAPS[name]
             points = _spec(friction, args.count, Path(tmp))
             along = dataclasses.replace(points, solver=dict(points.solver, continuation="w0"))
             find_periodic_solution(points.scene_at((0, 0)))  # the first call's imports
