@@ -189,15 +189,18 @@ def _write_outputs(run_path: Path, out: Path, params: ProcessParams, extra,
 #: (16 records of 8192 x 4 float64 samples: 4 MB)
 BATCH_RECORDS = 16
 #: result rows are kept as dicts only this many at a time, then as a table: the memory
-#: of a long campaign then grows by ~0.4 KB per record (a dict row costs ~3 KB)
-TABLE_CHUNK_ROWS = 4096
+#: of a long campaign then grows by ~0.5 KB per record (a dict row costs ~3 KB; 256 dicts
+#: are under 1 MB, and a table of 256 rows has a few KB of fixed cost)
+TABLE_CHUNK_ROWS = 256
+#: snippet rows buffered before they are written to results.h5 (SnippetWriter)
+SNIPPET_FLUSH_ROWS = 1 << 16
 
 
 def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
                      progress) -> tuple[pd.DataFrame, dict, list[Drop]]:
     """Stream the records through process_batch; write results.h5; the table and summary."""
     rows: list[dict] = []  # the newest rows, as dicts (up to TABLE_CHUNK_ROWS)
-    chunks: list[pd.DataFrame] = []  # the older rows, as tables (~0.4 KB per row, not ~3)
+    chunks: list[pd.DataFrame] = []  # the older rows, as tables (~0.5 KB per row, not ~3)
     n_rows = 0
     drop_log: list[Drop] = []
     with open_run(run_path) as run, atomic_path(out / "results.h5") as tmp_h5:
@@ -205,7 +208,7 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
         total = len(run)
         with h5py.File(tmp_h5, "w") as h5:
             bound_metadata_cache(h5)
-            snippets = SnippetWriter(h5.create_group("snippets"))
+            snippets = SnippetWriter(h5.create_group("snippets"), SNIPPET_FLUSH_ROWS)
             # a record to process, or the row and drop-log entry of one rejected as read
             batch: list[Record | tuple[dict, Drop]] = []
 
@@ -232,7 +235,7 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
                         progress(n_rows, total)
                 batch.clear()
                 if len(rows) >= TABLE_CHUNK_ROWS:
-                    chunks.append(pd.DataFrame(rows))
+                    chunks.append(_row_table(rows))
                     rows.clear()
 
             for rec in run.iter_records():
@@ -245,7 +248,7 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
             flush()
             with np.errstate(all="ignore"):  # float32 of 1e300: inf (a rejected record)
                 snippets.close()
-            table = pd.DataFrame(rows)
+            table = _row_table(rows)
             if chunks:
                 table = pd.concat([*chunks, table], ignore_index=True)
             table = _finish_table(table, mass)
@@ -254,6 +257,25 @@ def _process_records(run_path: Path, out: Path, params: ProcessParams, sha: str,
             write_results_table(h5, table, summary)
             write_drop_log(h5, drop_log)
     return table, summary, drop_log
+
+
+def _row_table(rows: list[dict]) -> pd.DataFrame:
+    """The rows (dicts; a key a row lacks is NaN there) as a table, built column by column.
+
+    ``pd.DataFrame(rows)`` of dicts goes through one object array of every value, which
+    its text columns keep as views: the table would hold a pointer and a float object
+    for every cell, ~1.1 KB per row instead of ~0.4. Each repeated text value (series,
+    direction, status, regime) becomes one string object: decoded from the run file per
+    record, each would cost ~55 bytes per row.
+    """
+    pool: dict[str, str] = {}
+
+    def shared(value):
+        return pool.setdefault(value, value) if isinstance(value, str) else value
+
+    keys = dict.fromkeys(key for row in rows for key in row)
+    return pd.DataFrame({key: [shared(row.get(key, math.nan)) for row in rows]
+                         for key in keys})
 
 
 def _finish_table(table: pd.DataFrame, mass: float) -> pd.DataFrame:

@@ -177,28 +177,34 @@ class RunFile:
     @property
     def record_names(self) -> list[str]:
         """Record group names in manifest order."""
-        return [name for name, _, _ in self._index(meta=False)]
+        return self._order(meta=False)
 
-    def _index(self, meta: bool = True) -> list[tuple[str, np.void, tuple | None]]:
+    def _scan(self, meta: bool = True) -> Iterator[tuple[str, np.void, tuple | None]]:
         """(name, numeric fields of its ``record`` compound, its manifest attributes or
-        None) of every record, in manifest order, read in one pass over the groups and
-        handed to :meth:`_read_record`, which then only reads the samples: the first
-        attribute read of a group decodes its header (opening the 13-field compound
-        alone costs ~45 us), so a second pass over the attributes would cost that twice.
-        A few values per record, like the one row per record that the processing keeps.
-        """
+        None) of every record in storage order, each checked (:func:`_check_record`)."""
         with _reading(f"{self.path}: /records"):
             gid = self._f["records"].id
             names = list(self._f["records"])
-        rows = []
         for n in names:
             with _reading(f"{self.path}: record {n}"):
                 g = h5g.open(gid, n.encode())
                 r = self._attrs.read(g, b"record", _RECORD_NUMERIC)
                 m = self._manifest_attrs(g) if meta else None
                 _check_record(f"{self.path}: record {n}", r, m)
-            rows.append((n, r, m))
-        return sorted(rows, key=lambda row: int(row[1]["manifest_index"]))
+            yield n, r, m
+
+    def _index(self) -> list[tuple[str, np.void, tuple]]:
+        """:meth:`_scan` in manifest order, kept (a few hundred bytes per record)."""
+        return sorted(self._scan(), key=lambda row: int(row[1]["manifest_index"]))
+
+    def _order(self, meta: bool = True) -> list[str]:
+        """The record names in manifest order, every record checked first (a damaged
+        record is refused before any is processed); only the names are kept: the
+        fields of a campaign of 20,000 records kept as read cost ~0.6 KB each, 12 MB,
+        and :meth:`iter_records` reads them again per record (~0.05 ms, under 1 % of a
+        record's processing)."""
+        order = sorted((int(r["manifest_index"]), n) for n, r, _ in self._scan(meta))
+        return [n for _, n in order]
 
     def _manifest_attrs(self, g) -> tuple:
         """source_file, source_sha256, series, excitation_hz, drive_v, direction, sequence
@@ -326,7 +332,11 @@ class RunFile:
             False skips records with overload or clipping.
         """
         gid = self._f["records"].id
-        for name, r, meta in self._index():
+        for name in self._order():
+            with _reading(f"{self.path}: record {name}"):
+                g = h5g.open(gid, name.encode())
+                r = self._attrs.read(g, b"record", _RECORD_NUMERIC)
+                meta = self._manifest_attrs(g)
             if not include_flagged and int(r["flagged"]):
                 continue
             if series is not None and meta[2] != series:
@@ -334,8 +344,6 @@ class RunFile:
             if excitation_hz is not None and not math.isclose(meta[3], excitation_hz,
                                                               rel_tol=1e-9):
                 continue
-            with _reading(f"{self.path}: record {name}"):
-                g = h5g.open(gid, name.encode())
             yield self._read_record(name, g, r, meta)
 
     def __len__(self) -> int:

@@ -101,8 +101,10 @@ class SnippetWriter:
     ``samples`` (rows x :data:`SNIPPET_KEYS`), and per record ``names`` with its rows
     ``start:stop``. Snippets are buffered and written every ``flush_rows`` rows, so that
     the file costs a few HDF5 calls per thousand records instead of a group and six
-    datasets per record (about 1 ms each record), and memory stays bounded; the float32
-    table of a flush is built column by column from the buffered snippets.
+    datasets per record (about 1 ms each record); the float32 table of a flush is built
+    column by column from the buffered snippets. The names and bounds are written with
+    the samples of each flush, so the memory held is that of one buffer, whatever the
+    number of records (kept as lists to the end they cost ~110 bytes per record).
     """
 
     def __init__(self, group: h5py.Group, flush_rows: int = 1 << 16) -> None:
@@ -112,17 +114,18 @@ class SnippetWriter:
         self.samples = group.create_dataset("samples", shape=(0, len(SNIPPET_KEYS)),
                                             maxshape=(None, len(SNIPPET_KEYS)),
                                             chunks=(4096, len(SNIPPET_KEYS)), dtype=np.float32)
-        self.names: list[str] = []
-        self.bounds: list[int] = [0]
+        self._names = group.create_dataset("names", shape=(0,), maxshape=(None,),
+                                           chunks=(1024,), dtype=h5py.string_dtype())
+        self._bounds = group.create_dataset("bounds", data=np.zeros(1, dtype=np.int64),
+                                            maxshape=(None,), chunks=(1024,))
         self._buffer: list[dict[str, np.ndarray]] = []
+        self._buffer_names: list[str] = []
         self._buffered = 0
 
     def add(self, name: str, snippet: dict[str, np.ndarray]) -> None:
-        n = len(snippet["t"])
         self._buffer.append(snippet)
-        self._buffered += n
-        self.names.append(name)
-        self.bounds.append(self.bounds[-1] + n)
+        self._buffer_names.append(name)
+        self._buffered += len(snippet["t"])
         if self._buffered >= self.flush_rows:
             self._flush()
 
@@ -144,13 +147,16 @@ class SnippetWriter:
         start = self.samples.shape[0]
         self.samples.resize(start + len(data), axis=0)
         self.samples[start:] = data
-        self._buffer, self._buffered = [], 0
+        stops = start + np.cumsum([len(snip["t"]) for snip in self._buffer], dtype=np.int64)
+        k = self._names.shape[0]
+        self._names.resize(k + len(stops), axis=0)
+        self._names[k:] = np.array(self._buffer_names, dtype=object)
+        self._bounds.resize(k + 1 + len(stops), axis=0)
+        self._bounds[k + 1:] = stops
+        self._buffer, self._buffer_names, self._buffered = [], [], 0
 
     def close(self) -> None:
         self._flush()
-        self.group.create_dataset("names", data=np.array(self.names, dtype=object),
-                                  dtype=h5py.string_dtype())
-        self.group.create_dataset("bounds", data=np.asarray(self.bounds, dtype=np.int64))
 
 
 def read_snippet(path: str | os.PathLike, name: str) -> dict[str, np.ndarray] | None:
