@@ -128,3 +128,24 @@ def test_response_command_imports_no_heavy_module_at_start():
                          env=dict(os.environ), check=True)
     assert "response" in COMMANDS
     assert out.stdout.strip() == "", out.stdout
+
+
+def test_the_closed_form_reference_follows_the_parameter():
+    # the plot's reference along k is Den Hartog's amplitude of the scene at each k, along
+    # fr on the free mass the Coulomb e_d of Eqs. 5-9; none for a Stribeck scene
+    from fdlab.cli.response_cmd import closed_form_reference
+    from fdlab.simulation.continuation import scene_family
+
+    spring = build_scene({"k": 1, "c": 0.05}, {"w0": 1.5}, {"law": "coulomb", "fr": 0.3})
+    ref = closed_form_reference(scene_family(spring, "k"), pd.DataFrame({"k": [0.5, 2.0]}), "k")
+    assert ref["k"].iloc[0] == 0.5 and ref["k"].iloc[-1] == 2.0 and ref["e_d"].isna().all()
+    for k, amp in zip(ref["k"].iloc[::150], ref["amplitude"].iloc[::150], strict=True):
+        assert amp == den_hartog.steady_state(1.5, 1.0, k, 0.05, 1.0, 0.3).amplitude
+    free = build_scene({}, {}, {"law": "coulomb", "fr": 0.3})
+    ref = closed_form_reference(scene_family(free, "fr"), pd.DataFrame({"fr": [0.1, 0.9]}), "fr")
+    assert ref["amplitude"].isna().all()
+    # f_r goes through Fs = f_r F0 and back (rounding): 1e-14
+    assert ref["e_d"].to_numpy() == pytest.approx(theory.coulomb_ed(ref["fr"].to_numpy()), abs=1e-14)
+    stribeck = build_scene({"k": 1}, {}, {"law": "stribeck", "fr": 0.9, "gamma": 0.4, "vs": 0.5})
+    assert closed_form_reference(scene_family(stribeck, "vs"), pd.DataFrame({"vs": [0.1, 1.0]}),
+                                 "vs") is None
