@@ -501,6 +501,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--save", action="store_true",
                     help="with --compiled: write the rows to docs/benchmarks/simulate.json "
                          "(scripts/benchmark_table.py puts them in the README)")
+    ap.add_argument("--save-name", default="simulate",
+                    help="with --save: the file's name, docs/benchmarks/NAME.json (default simulate)")
     ap.add_argument("--baseline-run", choices=["rest", "shoot"], default=None,
                     help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -528,7 +530,7 @@ def main(argv: list[str] | None = None) -> int:
             import benchkit
 
             cmd = "python scripts/bench_simulate.py " + " ".join(sys.argv[1:] if argv is None else argv)
-            benchkit.save_rows("simulate", cmd, rows)
+            benchkit.save_rows(args.save_name, cmd, rows)
         return 0
 
     n2 = args.levels or 200
