@@ -24,12 +24,16 @@ independent ``find_periodic_solution`` per level (the "per-level" columns).
     python scripts/bench_simulate.py --repeat 1        # one run of each side
     python scripts/bench_simulate.py --levels 20       # reduced set, quick
     python scripts/bench_simulate.py --baseline-only   # without fdlab's simulator
+    python scripts/bench_simulate.py --compiled        # compiled set-valued kernels
+    python scripts/bench_simulate.py --smooth          # compiled smooth laws (arctan, LuGre)
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -292,7 +296,6 @@ def run_curve(case: Case, compiled: bool) -> tuple[np.ndarray, float, bool]:
     ``FDLAB_NO_JIT=1`` (the pure-Python reference), in this process. The levels are one
     scene with its law swapped (:meth:`fdlab.scene.Scene.with_law`), what a caller who
     makes many levels writes."""
-    import os
 
     from fdlab.excitation import Excitation
     from fdlab.friction import Coulomb, Stribeck
@@ -308,18 +311,25 @@ def run_curve(case: Case, compiled: bool) -> tuple[np.ndarray, float, bool]:
     if compiled:  # loaded: energy_curve then runs compiled however short the curve
         from fdlab.simulation.jit import setvalued  # noqa: F401
 
-    old = os.environ.get("FDLAB_NO_JIT")
-    os.environ["FDLAB_NO_JIT"] = "" if compiled else "1"
-    try:
+    with jit_switch(compiled):
         t0 = _clock()
         table = energy_curve(scene_at, case.fr)
         dt = _clock() - t0
+    return table["e_d"].to_numpy(dtype=float), dt, bool(table["converged"].all())
+
+
+@contextlib.contextmanager
+def jit_switch(compiled: bool):
+    """The compiled kernels on, or off (``FDLAB_NO_JIT=1``), within the block."""
+    old = os.environ.get("FDLAB_NO_JIT")
+    os.environ["FDLAB_NO_JIT"] = "" if compiled else "1"
+    try:
+        yield
     finally:
         if old is None:
             os.environ.pop("FDLAB_NO_JIT")
         else:
             os.environ["FDLAB_NO_JIT"] = old
-    return table["e_d"].to_numpy(dtype=float), dt, bool(table["converged"].all())
 
 
 def _per_level_baselines(case: Case, baseline_levels: int) -> tuple[int, float, float, float]:
@@ -462,6 +472,106 @@ def baseline_run(method: str, n: int) -> None:
     run_baseline(case, BASELINE["fig2"], baseline_ed if method == "rest" else shooting_ed)
 
 
+#: the smooth laws of the issue's targets (the work-precision scenes): arctan eps = 1e3
+#: (100 levels) and LuGre gamma = 0.8, v_s = 0.01 (20 levels), the paper's free mass
+SMOOTH_CASES = {"arctan": ({"eps": 1e3}, 100), "lugre": ({"gamma": 0.8, "vs": 0.01}, 20)}
+
+
+def _smooth_curve(law: str, fr: np.ndarray, compiled: bool, **options) -> tuple[object, float]:
+    """``energy_curve`` of a smooth law, compiled or with ``FDLAB_NO_JIT=1``; (table, CPU s)."""
+    from fdlab.excitation import Excitation
+    from fdlab.friction import make_law
+    from fdlab.scene import Scene
+    from fdlab.simulation.curve import energy_curve
+
+    params = SMOOTH_CASES[law][0]
+    base = Scene(m=M, law=make_law(law, **{"Fd" if law == "arctan" else "Fs": 0.5}, **params),
+                 excitation=Excitation.sine(F0=F0, w0=W0))
+    key = "Fd" if law == "arctan" else "Fs"
+    with jit_switch(compiled):
+        t0 = _clock()
+        table = energy_curve(lambda f: base.with_law(make_law(law, **{key: f * F0}, **params)), fr,
+                             **options)
+        dt = _clock() - t0
+    return table, dt
+
+
+def _smooth_costs(law: str, fr: float) -> dict[str, float]:
+    """CPU seconds of the parts of one compiled periodic solution: the shooting (period
+    maps and the finite-difference monodromy, so the Floquet multipliers), the final
+    period with energies and dense output, the stick fraction (8192 samples of the dense
+    output) and the phase lag (16384 samples); each the quickest of 5."""
+    from fdlab.excitation import Excitation
+    from fdlab.friction import make_law
+    from fdlab.scene import Scene
+    from fdlab.simulation import periodic
+    from fdlab.simulation.jit import smoothlaws
+
+    params = SMOOTH_CASES[law][0]
+    scene = Scene(m=M, law=make_law(law, **{"Fd" if law == "arctan" else "Fs": fr * F0}, **params),
+                  excitation=Excitation.sine(F0=F0, w0=W0))
+    rtol, method, tol = periodic.solver_settings(scene)
+    integrate = smoothlaws.integrator(scene)
+    full0 = periodic._start_state(scene, None)
+    best: dict[str, float] = {}
+
+    def timed(name, fn):
+        t0 = _clock()
+        out = fn()
+        best[name] = min(best.get(name, math.inf), _clock() - t0)
+        return out
+
+    for _ in range(5):
+        res, y0 = timed("shooting + Floquet", lambda: periodic._solve_from(
+            scene, full0, tol, rtol, method, 40, True, integrate=integrate))
+        sol = timed("final period + dense", lambda y0=y0: integrate(scene, 0.0, y0, scene.period, rtol, method,
+                                                             energies=True, dense=True))
+        segment = periodic.DenseSegment(0.0, scene.period, sol.sol, 2 + scene.law.n_states, sol.y[:, -1])
+        timed("stick fraction", lambda seg=segment: seg.stuck_time(scene))
+        whole = timed("whole solution", lambda: smoothlaws.periodic_solution(scene, full0, None, tol, 40,
+                                                                             True, rtol))
+        timed("phase lag", lambda sol=whole: sol.phase_lag)
+    return best
+
+
+def smooth_report(repeat: int, n_levels: int | None) -> None:
+    """The smooth laws (issue 13 targets: arctan 100 levels, LuGre 20, >= 30x): today's
+    path (``FDLAB_NO_JIT=1``: LSODA at rtol 1e-11) against the compiled Radau IIA (its
+    default rtol 1e-9), ``energy_curve`` in process, CPU, the quickest of ``repeat``; the
+    e_d error of both against the compiled Radau at rtol 1e-12 (its own error estimated by
+    the difference to 1e-11), and what the parts of one solution cost."""
+    from fdlab.simulation.jit import smoothlaws
+
+    smoothlaws.load()
+    print(f"{'case':<22} {'n':>4} {'today s':>9} {'compiled s':>11} {'ratio':>7} {'err today':>10} "
+          f"{'err comp':>9} {'ref err':>8}")
+    for law, (_, count) in SMOOTH_CASES.items():
+        fr = levels(n_levels or count)
+        _smooth_curve(law, fr[:2], True)  # load the kernels outside the timing
+        ref, _ = _smooth_curve(law, fr, True, rtol=1e-12)
+        ref11, _ = _smooth_curve(law, fr, True, rtol=1e-11)
+        t_py = t_jit = math.inf
+        for _ in range(max(1, repeat)):
+            py, t = _smooth_curve(law, fr, False)
+            t_py = min(t_py, t)
+            jit, t = _smooth_curve(law, fr, True)
+            t_jit = min(t_jit, t)
+        e_ref = ref["e_d"].to_numpy()
+        ok = bool(py["converged"].all() and jit["converged"].all() and ref["converged"].all())
+        print(f"{law + ' e_d curve':<22} {fr.size:>4} {t_py:>9.3f} {t_jit:>11.4f} {t_py / t_jit:>7.1f} "
+              f"{np.max(np.abs(py['e_d'].to_numpy() - e_ref)):>10.1e} "
+              f"{np.max(np.abs(jit['e_d'].to_numpy() - e_ref)):>9.1e} "
+              f"{np.max(np.abs(ref11['e_d'].to_numpy() - e_ref)):>8.1e}  (converged: {ok}; "
+              f"methods {py['method'].iloc[0]} / {jit['method'].iloc[0]})", flush=True)
+    print()
+    print("parts of one compiled solution (CPU ms, quickest of 5):")
+    for law in SMOOTH_CASES:
+        for f in (0.3, 0.8):
+            costs = _smooth_costs(law, f)
+            print(f"  {law} f_r={f}: " + ", ".join(f"{k} {1e3 * v:.2f}" for k, v in costs.items()),
+                  flush=True)
+
+
 def reference(case: Case) -> tuple[np.ndarray, str]:
     if case.law == "coulomb":
         return np.asarray(theory.coulomb_ed(case.fr)), "closed form"
@@ -492,6 +602,10 @@ def main(argv: list[str] | None = None) -> int:
                     help="compiled kernels against the pure-Python reference (energy_curve in "
                          "process; Coulomb 2000 levels and the fig4a set, unless --levels), and "
                          "both baselines per level")
+    ap.add_argument("--smooth", action="store_true",
+                    help="the smooth laws (arctan 100 levels, LuGre 20, unless --levels): compiled "
+                         "Radau IIA against today's pure-Python path, and the cost of each part "
+                         "of one solution")
     ap.add_argument("--baseline-levels", type=int, default=10,
                     help="with --compiled: levels (spread over each case) on which both baselines "
                          "run, for their per-level time (default 10; 0: none)")
@@ -514,6 +628,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"times: {args.clock} seconds", file=sys.stderr)
     n2 = args.levels or 200
     n4 = args.levels or 100
+    if args.smooth:
+        smooth_report(args.repeat, args.levels)
+        return 0
     if args.compiled:
         cases = [Case("coulomb e_d curve", "coulomb", {}, levels(args.levels or 2000), 1e-12)]
         cases += [Case(c.name, c.law, c.params, c.fr, 1e-9) for c in make_cases(n2, n4, args.vs)[1:]]

@@ -241,3 +241,20 @@ def sweepkit():
 
     return SimpleNamespace(coulomb=SWEEP_COULOMB, arctan=SWEEP_ARCTAN.format, env=env,
                            serial=serial)
+
+
+# ---- simulator (issue 13): the compiled kernels against the pure-Python reference --------
+
+
+@pytest.fixture
+def no_jit(monkeypatch):
+    """``no_jit(fn, *args)`` calls ``fn`` with ``FDLAB_NO_JIT=1`` (the pure-Python reference)."""
+
+    def run(fn, *args, **kw):
+        monkeypatch.setenv("FDLAB_NO_JIT", "1")
+        try:
+            return fn(*args, **kw)
+        finally:
+            monkeypatch.delenv("FDLAB_NO_JIT")
+
+    return run

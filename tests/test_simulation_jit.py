@@ -60,20 +60,6 @@ SCENES = {
 }
 
 
-@pytest.fixture
-def no_jit(monkeypatch):
-    """Run the body's calls through the reference."""
-
-    def run(fn, *args, **kw):
-        monkeypatch.setenv("FDLAB_NO_JIT", "1")
-        try:
-            return fn(*args, **kw)
-        finally:
-            monkeypatch.delenv("FDLAB_NO_JIT")
-
-    return run
-
-
 def _curve(kind, gamma, levels):
     base = Scene(law=Coulomb(Fs=0.5), **SCENES[kind])
     return energy_curve(lambda f: base.with_law(Coulomb(Fs=f * base.F0, Fd=gamma * f * base.F0)), levels)

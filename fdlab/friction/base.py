@@ -115,6 +115,9 @@ class FrictionLaw:
     kernels: ClassVar[str | None] = None
     #: the default integrator, as reported in ``PeriodicSolution.method`` and the help
     solver: ClassVar[str] = ""
+    #: the integrator of the compiled kernels where it is not :attr:`solver` (smooth
+    #: laws: Radau IIA); "" for the set-valued laws (their kernels are the same algorithm)
+    compiled_solver: ClassVar[str] = ""
 
     def __post_init__(self) -> None:
         where = f"friction law {self.name!r}"
@@ -306,6 +309,14 @@ class SmoothLaw(FrictionLaw):
     cap_step: ClassVar[bool] = False
     #: names of the internal states (``z`` for LuGre's bristles)
     state_names: ClassVar[tuple[str, ...]] = ()
+    #: the law's right-hand side in the compiled kernels (a key of
+    #: ``fdlab.simulation.jit.smoothlaws.law_vector``), None: none
+    compiled_kind: ClassVar[str | None] = None
+    compiled_solver: ClassVar[str] = "Radau"
+    #: whether :attr:`compiled_solver` becomes the default once the kernels are loaded
+    #: (only where its error at its default rtol is at most that of :attr:`solver`'s,
+    #: measured; else the compiled kernels run only when that method is asked for)
+    compiled_default: ClassVar[bool] = False
 
     def force(self, v: Any, applied: Any = 0.0, z: Any = None) -> np.ndarray:
         """Friction force (vectorised) at velocity ``v``, applied force ``applied`` and
@@ -327,8 +338,23 @@ class SmoothLaw(FrictionLaw):
         return math.inf
 
     def default_method(self, scene: Scene | None = None) -> str:
-        """The default solve_ivp method (``scene``: where the law's stiffness picks it)."""
-        return self.solver
+        """The default solve_ivp method (``scene``: where the law's stiffness picks it):
+        :attr:`solver`, or :attr:`compiled_solver` once the compiled kernels are loaded
+        (:meth:`compiled_method`)."""
+        return self.compiled_method() or self.solver
+
+    def compiled_method(self) -> str | None:
+        """:attr:`compiled_solver` where the law's compiled kernels are loaded in this
+        process (a curve loads them) and not switched off (``FDLAB_NO_JIT=1``), else None.
+        The default changes with it only for a law whose compiled method at its default
+        rtol is at least as accurate as :attr:`solver` (arctan and LuGre, Radau at 1e-10:
+        their ``solver_rtol``)."""
+        if not self.compiled_default:
+            return None
+        kernels = self.compiled()
+        if kernels is not None and kernels.loaded():
+            return self.compiled_solver
+        return None
 
     def default_rtol(self, method: str | None = None) -> float:
         method = method or self.solver
@@ -342,7 +368,16 @@ class SmoothLaw(FrictionLaw):
     @classmethod
     def solver_help(cls) -> str:
         """The default method and tolerance in words (for the command-line help)."""
-        return f"{cls.solver} at rtol {cls.solver_rtol.get(cls.solver, SOLVER_RTOL[cls.solver]):g}"
+        return (f"{cls.solver} at rtol {cls.solver_rtol.get(cls.solver, SOLVER_RTOL[cls.solver]):g}"
+                f"{cls.compiled_help()}")
+
+    @classmethod
+    def compiled_help(cls) -> str:
+        """What the compiled kernels use, in words (empty for a law without them)."""
+        if not cls.compiled_default:
+            return ""
+        rtol = cls.solver_rtol.get(cls.compiled_solver, SOLVER_RTOL[cls.compiled_solver])
+        return f" (curves: compiled {cls.compiled_solver} at rtol {rtol:g})"
 
 
 #: A smooth law counts as sticking where |v| <= min(band, STICK_V * v0) and

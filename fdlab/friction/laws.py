@@ -21,7 +21,7 @@ from typing import ClassVar
 import numpy as np
 
 from fdlab.errors import FdlabInputError
-from fdlab.friction.base import Parameter, SetValuedLaw, SmoothLaw, param
+from fdlab.friction.base import SOLVER_RTOL, Parameter, SetValuedLaw, SmoothLaw, param
 
 _FS = {"help": "Static friction force", "unit": "N", "low": 0.0, "force": True, "flag": False}
 _FD = {"help": "Friction force", "unit": "N", "low": 0.0, "force": True, "flag": False}
@@ -253,6 +253,7 @@ class RegularisedCoulomb(SmoothLaw):
 
     level: ClassVar[str] = "Fd"
     stiff_parameters: ClassVar[tuple[str, ...]] = ("eta",)
+    kernels: ClassVar[str | None] = "fdlab.simulation.jit.smoothlaws"
 
     @property
     def monotone(self) -> bool:
@@ -278,6 +279,7 @@ class ViscousStick(RegularisedCoulomb):
 
     name: ClassVar[str] = "viscous"
     summary: ClassVar[str] = "viscous-regularised stick, Eq. 11"
+    compiled_kind: ClassVar[str | None] = "viscous"
 
     def force(self, v, applied=0.0, z=None):
         """Friction force for velocity ``v`` (``applied`` is unused by this law)."""
@@ -313,6 +315,14 @@ class Arctan(SmoothLaw):
     summary: ClassVar[str] = "arctan regularisation, Eq. 12"
     level: ClassVar[str] = "Fd"
     stiff_parameters: ClassVar[tuple[str, ...]] = ("eps",)
+    kernels: ClassVar[str | None] = "fdlab.simulation.jit.smoothlaws"
+    compiled_kind: ClassVar[str | None] = "arctan"
+    compiled_default: ClassVar[bool] = True
+    #: Radau at 1e-10 (the compiled default): e_d error at most 3.5e-12 where LSODA at
+    #: 1e-11 has 1.5e-10 .. 2e-9 (spring-damper scenes; the free mass 1e-12 .. 2e-11
+    #: against 1.2e-10 .. 3e-10), against Radau at 1e-12 .. 1e-13; at 1e-9 Radau's error
+    #: reached 1.9e-9 there, above LSODA's
+    solver_rtol: ClassVar[dict[str, float]] = {"Radau": 1e-10}
 
     @property
     def monotone(self) -> bool:
@@ -443,6 +453,14 @@ class LuGre(_StribeckCurve, SmoothLaw):
     n_states: ClassVar[int] = 1
     state_names: ClassVar[tuple[str, ...]] = ("z",)
     stiff_parameters: ClassVar[tuple[str, ...]] = ("sigma0", "sigma1", "vs")
+    kernels: ClassVar[str | None] = "fdlab.simulation.jit.smoothlaws"
+    compiled_kind: ClassVar[str | None] = "lugre"
+    compiled_default: ClassVar[bool] = True
+    #: Radau at 1e-10 (the compiled default): e_d error at most 3.5e-12 where LSODA at
+    #: 1e-11 has 1.5e-10 .. 2e-9 (spring-damper scenes; the free mass 1e-12 .. 2e-11
+    #: against 1.2e-10 .. 3e-10), against Radau at 1e-12 .. 1e-13; at 1e-9 Radau's error
+    #: reached 1.9e-9 there, above LSODA's
+    solver_rtol: ClassVar[dict[str, float]] = {"Radau": 1e-10}
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -454,15 +472,18 @@ class LuGre(_StribeckCurve, SmoothLaw):
         return (factor * self.Fs / self.sigma0,)
 
     def default_method(self, scene=None) -> str:
-        """LSODA, Radau above :data:`LUGRE_LSODA_MAX_STIFFNESS` = sigma0 / (m w0^2)."""
+        """LSODA, Radau above :data:`LUGRE_LSODA_MAX_STIFFNESS` = sigma0 / (m w0^2) (and
+        the compiled Radau once loaded, :meth:`compiled_method`)."""
+        if self.compiled_method():
+            return self.compiled_solver
         if scene is not None and self.sigma0 / (scene.m * scene.w0**2) > LUGRE_LSODA_MAX_STIFFNESS:
             return "Radau"
         return self.solver
 
     @classmethod
     def solver_help(cls) -> str:
-        return (f"{super().solver_help()}, Radau above sigma0/(m w0^2) = "
-                f"{LUGRE_LSODA_MAX_STIFFNESS:g}")
+        return (f"{cls.solver} at rtol {SOLVER_RTOL[cls.solver]:g}, Radau above sigma0/(m w0^2) = "
+                f"{LUGRE_LSODA_MAX_STIFFNESS:g}{cls.compiled_help()}")
 
     def bristle_rate(self, v, z):
         """dz/dt."""

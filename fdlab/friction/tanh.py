@@ -34,6 +34,7 @@ class TanhCoulomb(RegularisedCoulomb):
 
     name: ClassVar[str] = "tanh"
     summary: ClassVar[str] = "tanh-regularised Coulomb friction, Fd tanh(v/eta)"
+    compiled_kind: ClassVar[str | None] = "tanh"
 
     def force(self, v, applied=0.0, z=None):
         """Friction force for velocity ``v`` (vectorised)."""

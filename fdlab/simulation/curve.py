@@ -208,6 +208,11 @@ def _compiled_columns(scenes, fr_list, continuation, options) -> dict | None:
     kernels = scenes[0].law.compiled()  # None under FDLAB_NO_JIT=1
     if kernels is None or not worth_loading(len(scenes), scenes[0].law, kernels.loaded()):
         return None
+    if not scenes[0].law.set_valued:
+        # a smooth law's levels run one by one, each on the compiled integrator once loaded
+        if scenes[0].law.compiled_default:
+            kernels.load()
+        return None
     if not all(s.law.set_valued and not (
             s.law.static_force == 0 and s.position_neutral and s.damping == 0) for s in scenes):
         return None  # (a zero friction force on a free mass is the reference's error)

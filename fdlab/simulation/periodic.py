@@ -239,14 +239,17 @@ def _scales(scene) -> np.ndarray:
 
 
 def period_map(scene: Scene, rtol: float, method: str | None, base: np.ndarray | None = None,
-               t_end: float | None = None, sign: float = 1.0, keep: bool = True) -> PeriodMap:
+               t_end: float | None = None, sign: float = 1.0, keep: bool = True,
+               integrate=None) -> PeriodMap:
     """The map ``z -> sign * state(t_end)`` from ``z`` at t = 0, on :func:`shooting_indices`.
 
     ``base`` is the full state whose other components (the position of a scene without
     spring) stay fixed (default zeros); ``t_end`` defaults to the period. Set-valued laws
     are integrated event-driven (with the analytic ``dv1/dv0`` without spring, else the
     monodromy is left to finite differences: None), smooth laws by ``method``. The payload
-    is ``(phases, x1, v1)`` for set-valued laws, None otherwise.
+    is ``(phases, x1, v1)`` for set-valued laws, None otherwise. ``integrate`` replaces
+    :func:`fdlab.simulation.smooth.integrate_smooth` (the compiled integrator of
+    :mod:`fdlab.simulation.jit.smoothlaws`).
     """
     idx = shooting_indices(scene)
     full0 = np.zeros(2 + scene.law.n_states) if base is None else np.asarray(base, dtype=float)
@@ -270,8 +273,10 @@ def period_map(scene: Scene, rtol: float, method: str | None, base: np.ndarray |
             phases, x1, v1 = event_driven.integrate(scene, 0.0, y[0], y[1], t_end, rtol=rtol, keep=keep)
             return sign * np.array([x1, v1])[idx], None, (phases, x1, v1)
     else:
+        integrate = integrate or smooth.integrate_smooth
+
         def pmap(zr):
-            sol = smooth.integrate_smooth(scene, 0.0, full_from(zr), t_end, rtol=rtol, method=method)
+            sol = integrate(scene, 0.0, full_from(zr), t_end, rtol=rtol, method=method)
             return sign * sol.y[:, -1][idx], None, None
     return pmap
 
@@ -283,7 +288,8 @@ def fd_step_of(scene, rtol: float) -> float:
     return 1e-7 if scene.law.set_valued else max(1e-6, float(np.sqrt(rtol)))
 
 
-def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True, guess=None):
+def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True, guess=None,
+                integrate=None):
     T = scene.period
     full0 = _start_state(scene, start)
     idx = shooting_indices(scene)
@@ -301,11 +307,12 @@ def _solve_from(scene, start, tol, rtol, method, max_iter, use_symmetry=True, gu
     direct = z_guess is not None and scene.law.monotone
 
     if use_symmetry and scene.excitation.half_wave_symmetric:
-        res = _shoot_half_period(period_map(scene, rtol, method, full0, 0.5 * T, -1.0), full0[idx], scale, tol,
+        res = _shoot_half_period(period_map(scene, rtol, method, full0, 0.5 * T, -1.0,
+                                            integrate=integrate), full0[idx], scale, tol,
                                  max_iter, fd_step, z_guess, direct)
         if res is not None:
             return res, full_from(res.state)
-    res = _shoot_from_start(period_map(scene, rtol, method, full0, T), full0[idx], scale, tol, max_iter,
+    res = _shoot_from_start(period_map(scene, rtol, method, full0, T, integrate=integrate), full0[idx], scale, tol, max_iter,
                             fd_step, z_guess, direct)
     return res, full_from(res.state)
 
@@ -356,7 +363,7 @@ def _shoot_half_period(gmap, z0, scale, tol, max_iter, fd_step, z_guess=None, di
                           "converged (half-period symmetric shooting)", half.payload, half_period=True)
 
 
-def _finish(scene, res, y0, rtol, method, tol) -> PeriodicSolution:
+def _finish(scene, res, y0, rtol, method, tol, integrate=None) -> PeriodicSolution:
     T = scene.period
     if scene.law.set_valued:
         phases, x1, v1 = res.payload
@@ -366,7 +373,8 @@ def _finish(scene, res, y0, rtol, method, tol) -> PeriodicSolution:
         drift = 0.0 if res.half_period else x1 - y0[0]
         used = scene.law.method_name
     else:
-        sol = smooth.integrate_smooth(scene, 0.0, y0, T, rtol=rtol, method=method, energies=True, dense=True)
+        integrate = integrate or smooth.integrate_smooth
+        sol = integrate(scene, 0.0, y0, T, rtol=rtol, method=method, energies=True, dense=True)
         yend = sol.y[:, -1]
         trajectory = Trajectory([DenseSegment(0.0, T, sol.sol, 2 + scene.law.n_states, yend)], T)
         drift = yend[0] - y0[0]
@@ -510,7 +518,8 @@ def find_periodic_solution(
         not converge and ``finish_always`` is False. The compiled kernel where one
         applies (:mod:`fdlab.simulation.jit`), else the reference."""
         kernels = scene.law.compiled()  # None under FDLAB_NO_JIT=1
-        if kernels is not None and kernels.loaded() and kernels.applies(scene):
+        if kernels is not None and kernels.loaded() and kernels.applies(scene) and (
+                method is None or method == scene.law.compiled_solver):
             full0 = _start_state(scene, start_state)
             g = None if guess_state is None else _start_state(scene, guess_state)
             out = kernels.periodic_solution(scene, full0, g, tol_eff, max_iter, use_symmetry, rtol)
