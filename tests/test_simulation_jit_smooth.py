@@ -195,9 +195,15 @@ def test_compiled_radau_is_the_reference_radau(law, no_jit):
 
 
 def test_curve_runs_compiled_and_matches_reference(no_jit):
-    """``energy_curve`` loads the kernels for arctan and every level meets the reference's
+    """``energy_curve`` of arctan on the loaded kernels: every level meets the reference's
     (continuation along f_r for the monotone arctan on both paths); bound as in
-    :func:`test_compiled_defaults_meet_the_reference`."""
+    :func:`test_compiled_defaults_meet_the_reference`. A curve long enough loads them
+    itself (:func:`fdlab.simulation.curve.worth_loading`)."""
+    from fdlab.friction import Arctan as A
+    from fdlab.simulation.curve import worth_loading
+
+    assert worth_loading(20, A(Fd=0.3), False) and not worth_loading(10, A(Fd=0.3), False)
+    _loaded()
     base = Scene(m=1.0, law=Arctan(Fd=0.3, eps=100.0), excitation=SINE)
     levels = np.linspace(0.1, 0.9, 5)
 

@@ -183,9 +183,10 @@ def _reference_columns(scenes, fr_list, progress, continuation, solver_options) 
 #: CPU seconds to load numba and the cached kernels (import ~0.6 s, target set-up and
 #: cache load ~0.8 s, measured on the loaded 2-core machine of issue 13), and the
 #: reference's seconds per level there (closed-form slip: 2000 Coulomb levels in 3.5 s;
-#: numerical slip: the Fig. 4a Stribeck levels, 4-40 ms)
+#: numerical slip: the Fig. 4a Stribeck levels, 4-40 ms; "smooth": the smooth laws with
+#: compiled kernels, arctan 78-120 ms and LuGre 180-510 ms per level in issue 13)
 LOAD_SECONDS = 1.5
-REFERENCE_SECONDS_PER_LEVEL = {True: 1.75e-3, False: 1e-2}
+REFERENCE_SECONDS_PER_LEVEL = {True: 1.75e-3, False: 1e-2, "smooth": 8e-2}
 
 
 def worth_loading(n_levels: int, law, loaded: bool) -> bool:
@@ -193,7 +194,8 @@ def worth_loading(n_levels: int, law, loaded: bool) -> bool:
     kernels are loaded in this process; otherwise only when the reference would take
     longer than loading them (about 860 closed-form levels, 150 numerical ones), so a
     short curve (``fdlab curve`` of 50 Coulomb levels: 0.09 s) does not pay numba."""
-    return loaded or n_levels * REFERENCE_SECONDS_PER_LEVEL[bool(law.constant_slip)] > LOAD_SECONDS
+    key = bool(law.constant_slip) if law.set_valued else "smooth"
+    return loaded or n_levels * REFERENCE_SECONDS_PER_LEVEL[key] > LOAD_SECONDS
 
 
 #: Solver options the compiled curve loop takes (others go through the reference).
@@ -210,6 +212,7 @@ def _compiled_columns(scenes, fr_list, continuation, options) -> dict | None:
         return None
     if not scenes[0].law.set_valued:
         # a smooth law's levels run one by one, each on the compiled integrator once loaded
+        # (about 19 levels take longer in Python than loading it)
         if scenes[0].law.compiled_default:
             kernels.load()
         return None
