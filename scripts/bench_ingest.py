@@ -14,7 +14,7 @@ one dataset per channel. Two figures, both CPU time (the machine may be shared):
 2. whole command: ``python -m fdlab ingest DIR -o run.h5`` as a user runs it, in a
    subprocess from start to exit (imports, campaign checks, progress bar, summary),
    against the baseline as a whole script (``--baseline-only``) in a subprocess too;
-   the children's CPU time from ``resource.getrusage(RUSAGE_CHILDREN)``, after one
+   each child's own CPU time from ``os.wait4`` (:func:`benchkit.run_command`), after one
    warm-up run of each (bytecode caches written, as after an install).
 
 Target (issue 11): ingest <= 1.5x the baseline. ``--profile`` prints where ingest's
@@ -169,8 +169,7 @@ def main() -> None:
                 "fdlab": f"`ingest` {1e3 * i / n:.1f} ms/record; `fdlab ingest` start to exit "
                          f"{wi:.2f} s",
                 "ratio": f"kernel {k:.2f}x; whole command {w:.2f}x",
-                "target": "<= 1.5x (not met: SHA-256 and the schema's per-record attributes "
-                          "alone are ~1.66x; see issue notes)"}])
+                "target": "<= 1.5x (" + ("met" if k <= 1.5 else "not met") + ")"}])
 
         if args.profile:
             prof = cProfile.Profile()

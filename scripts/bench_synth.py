@@ -92,7 +92,7 @@ def main() -> None:
             "fdlab": f"`generate_campaign` {1e3 * s / n:.1f} ms/record; `fdlab synth` start to "
                      f"exit {ws:.2f} s",
             "ratio": f"kernel {k:.2f}x; whole command {w:.2f}x",
-            "target": "the generator's overhead small against the simulation"}])
+            "target": "the generator's overhead small against the simulation it needs"}])
 
 if __name__ == "__main__":
     main()

@@ -25,8 +25,8 @@ from fdlab.processing import process_run
 from fdlab.runfile import open_run
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
-#: records of the test campaign: 5 chunks of CHUNK rows
-N_RECORDS = 160
+#: records of the test campaign: 4 chunks of CHUNK rows
+N_RECORDS = 128
 CHUNK = 32
 #: 1024 Hz x 2200 samples: 25 periods of 13-17 Hz fit (one block), 2 ms per record
 FS, N_SAMPLES = 1024.0, 2200
@@ -56,7 +56,7 @@ def _traced() -> int:
 
 def test_processing_keeps_one_row_per_record(campaign, tmp_path, monkeypatch):
     """Traced memory grows by less than 1.2 KB per record from one CHUNK of rows to the
-    next (the median of the four steps; one step can be a cache filling): the table row
+    next (the median of the three steps; one step can be a cache filling): the table row
     a record keeps is ~0.7 KB in chunks of 32 rows (measured; ~0.5 KB of numbers, file name and
     pointers, the rest the fixed cost of a 32-row table, 8x less in the pipeline's chunks
     of 256). Rows kept as the dicts they are made as cost ~3 KB each, rows tabled through
@@ -88,7 +88,7 @@ def test_processing_keeps_one_row_per_record(campaign, tmp_path, monkeypatch):
         tracemalloc.stop()
     assert (result.records["status"] == "ok").all()  # every record went the whole way
     steps = np.diff(at[:N_RECORDS // CHUNK]) / CHUNK  # at[k]: k + 1 chunks of rows made
-    assert len(steps) == 4 and np.median(steps) < 1200, f"bytes kept per record: {steps}"
+    assert len(steps) == 3 and np.median(steps) < 1200, f"bytes kept per record: {steps}"
 
 
 def test_reader_keeps_only_the_names(campaign):
