@@ -200,9 +200,10 @@ class RunFile:
     def _order(self, meta: bool = True) -> list[str]:
         """The record names in manifest order, every record checked first (a damaged
         record is refused before any is processed); only the names are kept: the
-        fields of a campaign of 20,000 records kept as read cost ~0.6 KB each, 12 MB,
-        and :meth:`iter_records` reads them again per record (~0.05 ms, under 1 % of a
-        record's processing)."""
+        fields of a campaign of 20,000 records kept as read cost ~0.6 KB each, 12 MB.
+        :meth:`iter_records` reads them again per record, which costs time: measured
+        2.5 -> 3.3 ms CPU per record of 2200 x 4 samples read (load ~8 on 2 cores),
+        ~6 % of a record's processing at that load."""
         order = sorted((int(r["manifest_index"]), n) for n, r, _ in self._scan(meta))
         return [n for _, n in order]
 
