@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +20,46 @@ from fdlab.io.siglab_write import ChannelSpec, write_txt, write_vos
 # (a caught signal is reset to the default at exec).
 if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
+
+# ---- the numba cache: compiled on the second core while the suite runs on the first --------
+# On a fresh clone the compiled kernels' first compile costs about 4 min of CPU (issue 13),
+# paid by whichever test first runs them; pytest itself uses one core. When a run collects
+# the compiled-kernel tests and the cache is cold, those two files are run once more in a
+# background process at the start, output discarded, so that the cache is warm by the time
+# the suite reaches them (numba writes its cache files under temporary names and renames
+# them, so the two processes never see a half-written file). The tests themselves run, and
+# are judged, in the main process as always; the background run is stopped at the end.
+
+_WARM_FILES = ("test_simulation_jit.py", "test_simulation_jit_smooth.py")
+_WARM_ENV = "FDLAB_TESTS_WARMING_CACHE"
+_warming: list[subprocess.Popen] = []
+
+
+def _cache_cold() -> bool:
+    from fdlab.simulation import jit
+
+    cache = Path(os.environ.get("NUMBA_CACHE_DIR") or Path(jit.__file__).parent / "__pycache__")
+    return not any(cache.rglob("stiff.*.nbi")) or not any(cache.rglob("setvalued.*.nbi"))
+
+
+def pytest_collection_finish(session) -> None:
+    files = {Path(str(item.fspath)) for item in session.items}
+    warm = sorted(f for f in files if f.name in _WARM_FILES)
+    if (os.environ.get(_WARM_ENV) or not warm or len(files) <= len(warm)
+            or os.environ.get("FDLAB_NO_JIT", "") not in ("", "0") or not _cache_cold()):
+        return
+    _warming.append(subprocess.Popen(
+        [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
+         *map(str, warm)], env={**os.environ, _WARM_ENV: "1"},
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:  # noqa: ARG001
+    for proc in _warming:
+        if proc.poll() is None:
+            proc.terminate()
+        proc.wait()
+
 
 # ---- raw data (issue 3): SigLab records and campaign folders -----------------------------
 
