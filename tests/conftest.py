@@ -20,6 +20,11 @@ from fdlab.io.siglab_write import ChannelSpec, write_txt, write_vos
 # (a caught signal is reset to the default at exec).
 if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
+# A blocked signal is inherited too (the signal mask survives fork and exec): a CI harness
+# that runs the suite with SIGINT blocked made the same test fail, the child's Ctrl-C
+# staying pending until it exited 0 (reproduced by running pytest with SIGINT blocked).
+# Unblock both signals the tests send, in this thread, whose mask the children get.
+signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 # ---- the numba cache: compiled on the second core while the suite runs on the first --------
 # On a fresh clone the compiled kernels' first compile costs about 4 min of CPU (issue 13),
