@@ -1,10 +1,11 @@
 """Benchmark of ``fdlab sweep``: a Stribeck map, serial against a local Dask cluster.
 
     PYTHONPATH=$PWD python scripts/bench_sweep.py --points 10000 --workers 2
-    # or the two halves in two processes (at the same time, on a shared machine):
+    # or the parts one after another, each saved, then reported together:
     PYTHONPATH=$PWD python scripts/bench_sweep.py --points 10000 --mode serial --save ser.json --keep K
+    PYTHONPATH=$PWD python scripts/bench_sweep.py --points 10000 --mode pair --save pair.json --keep K
     PYTHONPATH=$PWD python scripts/bench_sweep.py --points 10000 --mode dask --save dsk.json --keep K
-    PYTHONPATH=$PWD python scripts/bench_sweep.py --compare ser.json dsk.json --keep K
+    PYTHONPATH=$PWD python scripts/bench_sweep.py --compare ser.json dsk.json pair.json --keep K
 
 Runs, in this process (the code path of the CLI without click):
 
@@ -20,6 +21,13 @@ CPU time is counted for every process: this one (``RUSAGE_SELF``: the client, wh
 holds the scheduler and the nannies and writes the store) and the cluster's
 (``RUSAGE_CHILDREN``: the worker processes, counted once they are reaped at the cluster's
 close). Wall times are shown too; on a shared machine only the CPU times mean something.
+
+``--mode pair`` (and ``both``) adds the baseline of a user who has two cores and no Dask:
+the same map cut in two halves along ``fr``, run at the same time in two serial processes
+(this script's ``--half``). Both cores then run the points under the same contention as
+the two Dask workers (shared cache and memory bandwidth, a lower clock with both cores
+busy), so the Dask path's overhead against the pair is what Dask itself adds; against the
+one serial process it also carries the cost of using the second core at all.
 
 The overhead of the Dask path against serial is split into: the fixed cost (3a); the
 cost by the second (3b's rate times the map's wall time); the rest, per task; and the
@@ -54,9 +62,17 @@ def _grid(points: int) -> tuple[int, int]:
     return n_fr, max(1, math.ceil(points / n_fr))
 
 
-def _sweep_text(n_fr: int, n_gamma: int) -> str:
+def _sweep_text(n_fr: int, n_gamma: int, half: int | None = None) -> str:
+    """The sweep file of the map; ``half`` 0 or 1: the first or second half of its ``fr``
+    values (the same values, written out), for the two-process baseline."""
     gamma = f'"0.5:1.0:{n_gamma}"' if n_gamma > 1 else "[0.7]"
     fr = f'"0.05:0.95:{n_fr}"' if n_fr > 1 else "[0.45]"
+    if half is not None and n_fr > 1:
+        import numpy as np
+
+        values = np.linspace(0.05, 0.95, n_fr)
+        part = values[: n_fr // 2] if half == 0 else values[n_fr // 2:]
+        fr = "[" + ", ".join(repr(float(v)) for v in part) + "]"
     return (f'[friction]\nlaw = "stribeck"\nvs = 0.01\n\n[sweep]\n'
             f'fr = {fr}\ngamma = {gamma}\n')
 
@@ -120,6 +136,41 @@ def serial_part(args, folder: Path) -> dict:
     return {"serial": ser, "grid": [n_fr, n_gamma]}
 
 
+def half_part(args, folder: Path) -> dict:
+    """One half of the map in this process (a child of :func:`pair_part`)."""
+    n_fr, n_gamma = _grid(args.points)
+    _run(folder, "warmup", _sweep_text(1, 1), "serial", 1, 1)
+    return _run(folder, f"half{args.half}", _sweep_text(n_fr, n_gamma, args.half), "serial", 1,
+                args.points_per_task)
+
+
+def pair_part(args, folder: Path) -> dict:
+    """The two halves at the same time, each in its own serial process (this script with
+    ``--half``); their CPU as each measured it around its half (imports and warm-up point
+    excluded, as for the serial run)."""
+    import subprocess
+    import sys
+
+    procs, outs = [], []
+    for half in (0, 1):
+        out = folder / f"half{half}.json"
+        outs.append(out)
+        procs.append(subprocess.Popen(
+            [sys.executable, __file__, "--points", str(args.points), "--points-per-task",
+             str(args.points_per_task), "--half", str(half), "--save", str(out),
+             "--keep", str(folder)], stdout=subprocess.DEVNULL))
+    wall0 = time.perf_counter()
+    for proc in procs:
+        if proc.wait() != 0:
+            raise SystemExit(f"a half of the pair baseline failed (exit {proc.returncode})")
+    halves = [json.loads(o.read_text()) for o in outs]
+    return {"pair": {"self": sum(h["self"] for h in halves),
+                     "task_cpu": sum(h["task_cpu"] for h in halves),
+                     "points": sum(h["points"] for h in halves),
+                     "tasks": sum(h["tasks"] for h in halves),
+                     "wall": time.perf_counter() - wall0, "halves": halves}}
+
+
 def dask_part(args, folder: Path) -> dict:
     n_fr, n_gamma = _grid(args.points)
     one = _sweep_text(1, 1)
@@ -169,6 +220,21 @@ def report(res: dict) -> None:
           f"(ratio {dsk['task_cpu'] / ser['task_cpu']:.4f})")
     print(f"  the rest, per task (transfer, scheduling, results received): {per_task:.2f} CPU s "
           f"= {per_task / tasks * 1e3:.1f} ms per task ({100 * per_task / cpu_ser:.1f} %)")
+    if "pair" in res:
+        pair = res["pair"]
+        assert pair["points"] == n, "the two halves are not the map"
+        cpu_pair = pair["self"]
+        over_pair = cpu_dsk - cpu_pair
+        print(f"two serial halves at once: {cpu_pair:9.2f} CPU s ({pair['task_cpu']:.2f} in the "
+              f"points, {pair['tasks']} tasks), wall {pair['wall']:.1f} s; "
+              f"{n / cpu_pair:.2f} points per CPU-second")
+        print(f"  the points' own CPU, two at once against one alone: ratio "
+              f"{pair['task_cpu'] / ser['task_cpu']:.4f} (the cost of the second core busy)")
+        print(f"overhead of the Dask path against the two serial halves (equal contention): "
+              f"{over_pair:.2f} CPU s = {over_pair / n * 1e3:.3f} ms per point "
+              f"({100 * over_pair / cpu_pair:.1f} %) with the fixed cost; without it "
+              f"{over_pair - cpu_fixed:.2f} CPU s ({100 * (over_pair - cpu_fixed) / cpu_pair:.1f} %)"
+              f"; the points' own CPU ratio dask/pair {dsk['task_cpu'] / pair['task_cpu']:.4f}")
     ser_write = cpu_ser - ser["task_cpu"]
     client_task = dsk["self"] - idle["client_per_s"] * dsk["wall"] - fixed["self"]
     print(f"this process per task (receive, write the store; without its per-second cost): "
@@ -193,15 +259,18 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--points-per-task", type=int, default=POINTS_PER_TASK)
     ap.add_argument("--idle", type=float, default=30.0, help="seconds of the idle measurement")
-    ap.add_argument("--mode", choices=("both", "serial", "dask"), default="both")
+    ap.add_argument("--mode", choices=("both", "serial", "pair", "dask"), default="both",
+                    help="both: serial, pair and dask in turn")
+    ap.add_argument("--half", type=int, choices=(0, 1), default=None, help=argparse.SUPPRESS)
     ap.add_argument("--save", type=Path, default=None, help="write the measurements as JSON")
-    ap.add_argument("--compare", type=Path, nargs=2, metavar=("SERIAL", "DASK"), default=None,
-                    help="report from two saved JSON files instead of running")
+    ap.add_argument("--compare", type=Path, nargs="+", metavar="JSON", default=None,
+                    help="report from saved JSON files (serial, dask, optionally pair) "
+                         "instead of running")
     ap.add_argument("--keep", type=Path, default=None, help="keep the stores in this folder")
     args = ap.parse_args()
 
     if args.compare:
-        res = {**json.loads(args.compare[0].read_text()), **json.loads(args.compare[1].read_text())}
+        res = {k: v for path in args.compare for k, v in json.loads(path.read_text()).items()}
         report(res)
         compare_maps(res["serial"]["out"], res["dask"]["out"])
         return
@@ -210,8 +279,14 @@ def main() -> None:
     folder = Path(tempfile.mkdtemp(prefix=f"bench_sweep_{args.mode}_", dir=args.keep))
     try:
         res = {}
+        if args.half is not None:
+            res = half_part(args, folder)
+            args.save.write_text(json.dumps(res, indent=1))
+            return
         if args.mode in ("both", "serial"):
             res.update(serial_part(args, folder))
+        if args.mode in ("both", "pair"):
+            res.update(pair_part(args, folder))
         if args.mode in ("both", "dask"):
             res.update(dask_part(args, folder))
         if args.save:
