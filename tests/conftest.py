@@ -28,16 +28,34 @@ signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 # ---- the numba cache: compiled on the second core while the suite runs on the first --------
 # On a fresh clone the compiled kernels' first compile costs about 4 min of CPU (issue 13),
-# paid by whichever test first runs them; pytest itself uses one core. When a run collects
-# the compiled-kernel tests and the cache is cold, those two files are run once more in a
-# background process at the start, output discarded, so that the cache is warm by the time
-# the suite reaches them (numba writes its cache files under temporary names and renames
-# them, so the two processes never see a half-written file). The tests themselves run, and
-# are judged, in the main process as always; the background run is stopped at the end.
+# paid by whichever test first runs them; pytest itself uses one core. When a whole-suite
+# run finds the cache cold:
+# - the test files that run the kernels (_KERNEL_FILES) are moved to the end of the run,
+#   in their own order (a file stays whole, so its module fixtures are unchanged);
+# - the same files run at the start in a background process, output discarded, on the
+#   second core: it compiles the kernels in the order the suite will need them, and
+#   numba caches each function as soon as it is compiled (under a temporary name, then
+#   renamed: the two processes never see a half-written file), so that the suite loads
+#   them from the cache when it gets there instead of compiling them itself.
+# The tests run, and are judged, in the main process as always; the background run is
+# stopped at the end. Without the move, an early file that loads the kernels (and so
+# makes later simulations of the same process use them) had the main process compile
+# them itself: a clean-clone run spent 171 s in one early fixture (645 s in all).
+# _KERNEL_FILES was found by running the suite with a plugin that noted, after each test,
+# whether a kernel module had been imported and then removed it from sys.modules; a file
+# missing from the list costs time on a cold cache, never a wrong result.
 
-_WARM_FILES = ("test_simulation_jit.py", "test_simulation_jit_smooth.py")
+_KERNEL_FILES = (
+    "reliability/test_campaign_faults.py", "reliability/test_simulate_faults.py",
+    "test_cli_simulate.py", "test_continuation.py", "test_extreme_cases.py",
+    "test_friction_tanh.py", "test_simulation_curve.py", "test_simulation_laws.py",
+    "test_simulation_symmetry.py", "test_sweep.py", "test_sweep_dask.py",
+    "test_simulation_jit.py", "test_simulation_jit_smooth.py",
+)
 _WARM_ENV = "FDLAB_TESTS_WARMING_CACHE"
+_TESTS = Path(__file__).resolve().parent
 _warming: list[subprocess.Popen] = []
+_kernel_files: list[Path] = []  # the kernel files of this run, when it warms the cache
 
 
 def _cache_cold() -> bool:
@@ -47,15 +65,34 @@ def _cache_cold() -> bool:
     return not any(cache.rglob("stiff.*.nbi")) or not any(cache.rglob("setvalued.*.nbi"))
 
 
-def pytest_collection_finish(session) -> None:
-    files = {Path(str(item.fspath)) for item in session.items}
-    warm = sorted(f for f in files if f.name in _WARM_FILES)
-    if (os.environ.get(_WARM_ENV) or not warm or len(files) <= len(warm)
+def _kernel_rank(path: Path) -> int | None:
+    try:
+        return _KERNEL_FILES.index(path.resolve().relative_to(_TESTS).as_posix())
+    except ValueError:
+        return None
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:  # noqa: ARG001
+    ranks = {}
+    for item in items:
+        path = Path(str(item.fspath))
+        if path not in ranks:
+            ranks[path] = _kernel_rank(path)
+    kernel = sorted((p for p, r in ranks.items() if r is not None), key=ranks.get)
+    if (os.environ.get(_WARM_ENV) or not kernel or len(kernel) == len(ranks)
             or os.environ.get("FDLAB_NO_JIT", "") not in ("", "0") or not _cache_cold()):
         return
+    _kernel_files.extend(kernel)
+    order = {p: (0, 0) if r is None else (1, r) for p, r in ranks.items()}
+    items.sort(key=lambda item: order[Path(str(item.fspath))])  # stable: file order kept
+
+
+def pytest_collection_finish(session) -> None:  # noqa: ARG001
+    if not _kernel_files:
+        return
     _warming.append(subprocess.Popen(
-        [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
-         *map(str, warm)], env={**os.environ, _WARM_ENV: "1"},
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+         *map(str, _kernel_files)], env={**os.environ, _WARM_ENV: "1"},
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
 
 
