@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -35,6 +35,13 @@ def dumps(obj: Any, **kwargs: Any) -> str:
     return json.dumps(jsonable(obj), allow_nan=False, **kwargs)
 
 
+def dump(obj: Any, fp: IO[str], **kwargs: Any) -> None:
+    """``json.dump`` of :func:`jsonable` ``(obj)`` to an open text file, piece by piece
+    (no string of the whole document: a long campaign's summary is megabytes); refuses
+    to write NaN or Inf."""
+    json.dump(jsonable(obj), fp, allow_nan=False, **kwargs)
+
+
 def nan_for_null(obj: Any) -> Any:
     """The inverse for reading: None (JSON ``null``) as NaN, in dicts and lists, so that
     numbers written as ``null`` format and compare as the NaN they were."""
@@ -47,4 +54,4 @@ def nan_for_null(obj: Any) -> Any:
     return obj
 
 
-__all__ = ["dumps", "jsonable", "nan_for_null"]
+__all__ = ["dump", "dumps", "jsonable", "nan_for_null"]

@@ -38,9 +38,11 @@ signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 #   renamed: the two processes never see a half-written file), so that the suite loads
 #   them from the cache when it gets there instead of compiling them itself.
 # The tests run, and are judged, in the main process as always; the background run is
-# stopped at the end. Without the move, an early file that loads the kernels (and so
-# makes later simulations of the same process use them) had the main process compile
-# them itself: a clean-clone run spent 171 s in one early fixture (645 s in all).
+# stopped at the end. A simulation uses the kernels once any test of the process has
+# loaded them (fdlab.simulation.jit.dispatch.loaded), so a test file must not load them at
+# import (pytest imports every file at collection): test_simulation_jit.py did, and a
+# clean-clone run compiled them in its first synth fixture, in the main process (171-238 s
+# in that fixture, 645 s in all).
 # _KERNEL_FILES was found by running the suite with a plugin that noted, after each test,
 # whether a kernel module had been imported and then removed it from sys.modules; a file
 # missing from the list costs time on a cold cache, never a wrong result.

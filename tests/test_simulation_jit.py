@@ -25,7 +25,17 @@ from fdlab.friction import Coulomb
 from fdlab.scene import Scene
 from fdlab.simulation import find_periodic_solution, jit
 from fdlab.simulation.curve import energy_curve
-from fdlab.simulation.jit import setvalued  # noqa: F401 - single solutions use loaded kernels only
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _kernels_loaded():
+    """Single solutions use the kernels once they are loaded in the process
+    (:func:`fdlab.simulation.jit.dispatch.loaded`): load them for this file's tests. Not
+    at import: pytest imports every test file at collection, and a module-level import
+    here switched every simulation of a whole-suite run to the kernels from its first
+    test on (on a cold cache, the first one compiled them in the main process)."""
+    from fdlab.simulation.jit import setvalued  # noqa: F401
+
 
 #: absolute tolerance on O(1) normalised quantities (e_d, energies of the paper scene,
 #: stick fraction, phase lag in rad): rounding of the two evaluation orders, measured

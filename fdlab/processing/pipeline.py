@@ -33,7 +33,7 @@ from fdlab.atomic import atomic_path, output_folder, write_text_atomic
 from fdlab.campaign import REQUIRED_ROLES
 from fdlab.checks import nonfinite_samples
 from fdlab.errors import FdlabInputError
-from fdlab.jsontext import dumps
+from fdlab.jsontext import dump
 from fdlab.normalise import normalised_energy, normalised_friction
 from fdlab.processing.outdir import default_out_dir  # noqa: F401  (re-exported)
 from fdlab.processing.plausibility import apply_checks
@@ -174,7 +174,7 @@ def _write_outputs(run_path: Path, out: Path, params: ProcessParams, extra,
     table, summary, drop_log = _process_records(run_path, out, params, sha, progress)
     files = [out / "results.h5"]
     files.append(_write_csv(out / "records.csv", table))
-    files.append(write_text_atomic(out / "threshold.json", dumps(summary, indent=2) + "\n"))
+    files.append(_write_json(out / "threshold.json", summary))
     from fdlab.processing.report import render_markdown
 
     files.append(write_text_atomic(out / "threshold.md", render_markdown(summary)))
@@ -361,7 +361,21 @@ def _summarise(table: pd.DataFrame, mass: float, run_path: Path, sha: str,
     }
 
 
+#: rows formatted at a time by ``to_csv`` (pandas' default, 100000 / columns, is ~2500
+#: rows of this table: a transient of ~7 MB at the end of a long campaign)
+CSV_CHUNK_ROWS = 512
+
+
 def _write_csv(path: Path, table: pd.DataFrame) -> Path:
     with atomic_path(path) as tmp:
-        table.to_csv(tmp, index=False, float_format="%.9g")
+        table.to_csv(tmp, index=False, float_format="%.9g", chunksize=CSV_CHUNK_ROWS)
+    return path
+
+
+def _write_json(path: Path, summary: dict) -> Path:
+    """``threshold.json``, written piece by piece: the text of a 20,000-record campaign's
+    summary is ~9 MB, which ``dumps(...) + "\\n"`` held twice at the peak of memory."""
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as fp:
+        dump(summary, fp, indent=2)
+        fp.write("\n")
     return path
