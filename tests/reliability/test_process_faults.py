@@ -9,6 +9,7 @@ and that the rejected record takes no part in its sweep (threshold and maximum).
 
 from __future__ import annotations
 
+import io
 import json
 import shutil
 
@@ -209,12 +210,15 @@ def test_simulate_json_uses_the_same_encoder():
 
     import fdlab.cli.simulate_cmd as simulate_cmd
     import fdlab.processing.pipeline as pipeline
-    from fdlab.jsontext import dumps
+    from fdlab.jsontext import dump, dumps
 
-    assert simulate_cmd.dumps is dumps and pipeline.dumps is dumps
+    assert simulate_cmd.dumps is dumps and pipeline.dump is dump
     assert "allow_nan" not in inspect.getsource(simulate_cmd)
-    assert dumps({"a": float("nan"), "b": [np.float32("inf"), np.int64(3)]}) == \
-        '{"a": null, "b": [null, 3]}'
+    value = {"a": float("nan"), "b": [np.float32("inf"), np.int64(3)]}
+    assert dumps(value) == '{"a": null, "b": [null, 3]}'
+    text = io.StringIO()  # the streamed form (threshold.json) writes the same text
+    dump(value, text)
+    assert text.getvalue() == '{"a": null, "b": [null, 3]}'
 
 
 @pytest.mark.parametrize("content", [
