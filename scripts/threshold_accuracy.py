@@ -87,7 +87,11 @@ def threshold_table(campaign: Path, summary: dict, truth: pd.DataFrame) -> list[
             slide = t.loc[(t["stick_fraction"] == 0) & (t["drive_v"] > stick), "drive_v"].min()
             true_thr[key] = threshold_drive(scene.rig, laws[key[0]], key[1], stick, slide)
         tr = true_thr[key]
-        est = sw.get("F0_threshold_N", float("nan"))
+        if sw.get("F0_threshold_N") is None:  # a sweep without a transition: no estimate
+            md.append(f"| {sw['series']} {sw['excitation_hz']:g} Hz {sw['direction']} | "
+                      f"{tr['F0_N']:.5f} | - | - | - | - | - | {sw['status']} |")
+            continue
+        est = sw["F0_threshold_N"]
         lo, hi = sw.get("F0_threshold_lo_N", np.nan), sw.get("F0_threshold_hi_N", np.nan)
         err = est / tr["F0_N"] - 1
         errs.append(err)

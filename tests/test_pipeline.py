@@ -26,6 +26,7 @@ from fdlab.processing.record import process_arrays
 from fdlab.runfile.results import read_results_table
 from fdlab.synth.generate import generate_campaign
 from fdlab.synth.scene_file import load_scene
+from fdlab.synth.truth import threshold_drive
 
 
 @pytest.fixture(scope="module")
@@ -93,25 +94,26 @@ def test_regime_right_away_from_the_transition(processed):
 def test_threshold_and_optimum_against_truth(processed):
     summary = processed.result.summary
     t = processed.table
+    scene = load_scene(SMALL_SCENE)
+    laws = {s.name: s.law for s in scene.series}
     for sweep in summary["sweeps"]:
         assert sweep["status"] == "transition"
         sel = t[(t["series"] == sweep["series"]) & (t["excitation_hz"] == sweep["excitation_hz"])
                 & (t["direction"] == sweep["direction"])].sort_values("F0_N_true")
-        Fs = float(sel["Fs_N"].iloc[0])
-        # (a) the true value as Eq. 21 defines it: Fs / f_r|threshold. The force cell of
-        # the synthetic rig measures m a + F_r, not a sine, so its transition sits a few
-        # per cent below this value (b); the issue asks 5 % (measured -4.4 % and -2.9 %)
-        assert abs(sweep["F0_threshold"] / (Fs / theory.THRESHOLD) - 1) < 0.05
-        # (b) where the simulated rig actually changes regime: the true stick fraction
-        # taken to zero linearly in 1/F0 from the two stick-slip records nearest to it
-        # (the nearer has a stick fraction of 0.017, so the extrapolation is short); 5 %
-        # as the issue asks (measured +0.8 % and +2.5 %: the Coulomb stick-fraction curve
-        # used to interpolate is not exactly this rig's)
-        ss = sel[sel["regime_true"] == "stick-slip"].tail(2)
-        x, s = 1 / ss["F0_N_true"].to_numpy(), ss["stick_fraction_true"].to_numpy()
-        x0 = x[1] - s[1] * (x[1] - x[0]) / (s[1] - s[0])
-        assert abs(sweep["F0_threshold"] * x0 - 1) < 0.05
-        assert sweep["F0_low"] < 1 / x0 < sweep["F0_high"] * 1.2
+        # the truth: where the simulated rig's stick fraction reaches 0, by bisection on
+        # the drive level with the simulator (fdlab.synth.truth.threshold_drive, which
+        # also measures F0 there by Eq. 20 on the noise-free force cell), between the
+        # sweep's last sticking and first sliding levels; the issue asks 0.5 % (measured
+        # at most 0.31 % on this campaign; the old estimate through the nearest record
+        # alone was 0.57 % off)
+        stick = sel.loc[sel["stick_fraction_true"] > 0, "drive_v"].max()
+        slide = sel.loc[(sel["stick_fraction_true"] == 0) & (sel["drive_v"] > stick),
+                        "drive_v"].min()
+        true = threshold_drive(scene.rig, laws[sweep["series"]], sweep["excitation_hz"],
+                               stick, slide)["F0_N"]
+        assert abs(sweep["F0_threshold"] / true - 1) < 0.005
+        assert sweep["F0_threshold_lo_N"] <= true <= sweep["F0_threshold_hi_N"]
+        assert sweep["F0_low"] <= sweep["F0_threshold"] <= sweep["F0_high"]
         opt = sweep["optimum"]
         # the paper's own criterion: within 10 % of Eqs. 8 and 9 (measured < 2 %)
         assert abs(opt["e_d_max"] / theory.ED_MAX - 1) < 0.10

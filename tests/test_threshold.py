@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
+from scipy.optimize import brentq
 
 from fdlab import theory
 from fdlab.processing.threshold import find_threshold, measured_optimum, scaled_friction
@@ -49,36 +51,72 @@ def test_optimum_of_the_analytical_curve():
     assert opt.method.startswith("interpolated")
 
 
-def _line_sweep(F0_cont):
-    """A sweep whose stick fraction is exactly s = 0.7 (1 / F0 - 1) (threshold at F0 = 1)
-    on the stick side, with continuous records at ``F0_cont``; each stick-slip record
-    has a stick-fraction error of 0.02 %."""
+def _coulomb_sweep(F0_cont):
+    """A sweep whose stick-slip records have exactly the Coulomb free mass's stick
+    fraction for a friction force of ``THRESHOLD`` N (so the threshold is at F0 = 1 N),
+    with continuous records at ``F0_cont``; each stick-slip record has a stick-fraction
+    error of 0.02 %."""
     F0_stick = np.array([0.95, 0.97, 0.99])
     F0 = np.concatenate([F0_stick, F0_cont])
-    sf = np.concatenate([0.7 * (1 / F0_stick - 1), np.zeros(len(F0_cont))])
+    sf = np.concatenate([theory.coulomb_stick_fraction(theory.THRESHOLD / F0_stick),
+                         np.zeros(len(F0_cont))])
     regime = ["stick-slip"] * 3 + ["continuous"] * len(F0_cont)
     return find_threshold(F0, regime, sf, files=[f"r{i}" for i in range(len(F0))],
                           stick_se=np.full(len(F0), 2e-4))
 
 
+#: the implied threshold goes through a 401-point table of the Coulomb curve, linear
+#: between points 1.2e-3 apart in f_r: < 1e-6 in f_r, 2e-6 relative (its docstring)
+TABLE_RTOL = 1e-5
+
+
 def test_a_continuous_record_with_a_too_short_stick_is_relabelled():
-    # at F0 = 0.997 the line's stick is 0.21 %, under the detector's 0.25 %: the record
-    # is relabelled, and the root of the exact line (1.0) lies in the moved bracket
-    sweep = _line_sweep([0.997, 1.01, 1.03])
+    # at F0 = 0.997 the Coulomb stick is 0.21 %, under the detector's 0.25 %: the record
+    # is relabelled, and the exact threshold (1.0) lies in the moved bracket
+    sweep = _coulomb_sweep([0.997, 1.01, 1.03])
     assert [r["file"] for r in sweep.relabelled] == ["r3"]
     assert (sweep.F0_low, sweep.F0_high) == (0.997, 1.01)
-    assert_allclose(sweep.F0_threshold, 1.0, rtol=1e-9)  # an exact line: its root
+    assert_allclose(sweep.F0_threshold, 1.0, rtol=TABLE_RTOL)
     assert sweep.method.startswith("interpolated") and "clamped" not in sweep.method
     assert sweep.F0_threshold_lo < 1.0 < sweep.F0_threshold_hi
 
 
 def test_a_continuous_record_where_a_stick_must_show_clamps_the_estimate():
-    # at F0 = 0.992 the line's stick is 0.56 %, which the detector sees: not relabelled,
+    # at F0 = 0.992 the Coulomb stick is 0.57 %, which the detector sees: not relabelled,
     # the estimate is clamped to that record and the method says so
-    sweep = _line_sweep([0.992, 1.01])
+    sweep = _coulomb_sweep([0.992, 1.01])
     assert sweep.relabelled == []
     assert sweep.F0_threshold == 0.992 and "clamped" in sweep.method
     assert sweep.F0_low <= sweep.F0_threshold <= sweep.F0_high
+
+
+@pytest.mark.parametrize("gamma", [0.8, 0.7])
+def test_the_drift_of_another_law_is_taken_out_on_a_coarse_sweep(gamma):
+    # Coulomb friction with a static force above the dynamic one (gamma = Fd / Fs): its
+    # stick-fraction curve is not the gamma = 1 curve the estimate reads the records
+    # through, so each record implies a different threshold, drifting with its stick.
+    # The true threshold, where the closed-form stick fraction reaches 0, is found by
+    # bisection on that closed form. Records at 5, 11 and 19 % stick (the paper scene's
+    # coarse steps): the nearest alone (the old fallback) is off by 0.23 % (gamma 0.8)
+    # and 0.48 % (0.7); the straight line in the stick fraction through the three by
+    # 0.03 % and 0.11 % (measured), and its interval holds the truth.
+    def stick(f):
+        return float(theory.coulomb_stick_fraction(f, gamma))
+
+    lo, hi = 0.3, 0.99
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if stick(mid) > 0 else (mid, hi)
+    F0_true = 1.0 / hi  # friction 1 N
+    f_recs = [brentq(lambda f, t=t: stick(f) - t, hi, 0.99) for t in (0.19, 0.11, 0.05)]
+    F0 = np.array([1.0 / f for f in f_recs] + [1.02 * F0_true, 1.05 * F0_true])
+    sf = np.array([stick(f) for f in f_recs] + [0.0, 0.0])
+    regime = ["stick-slip"] * 3 + ["continuous"] * 2
+    one = find_threshold(F0[2:], regime[2:], sf[2:], stick_se=np.full(3, 2e-4))
+    sweep = find_threshold(F0, regime, sf, stick_se=np.full(5, 2e-4))
+    err_one, err = abs(one.F0_threshold / F0_true - 1), abs(sweep.F0_threshold / F0_true - 1)
+    assert err < 2e-3 and err < err_one / 3
+    assert sweep.F0_threshold_lo <= F0_true <= sweep.F0_threshold_hi
 
 
 def test_undecided_records_take_no_side():

@@ -11,14 +11,18 @@ where the stick fraction reaches 0 and ``F_r / F0`` equals the threshold of Eq. 
   split with no misclassification; the records on the wrong side are listed as
   relabelled, with the reason). ``undecided`` records take no side. The bracket is the
   F0 (and drive voltage) of the records on either side of the split.
-* **Estimate.** Near the threshold the stick fraction grows linearly with ``1 / F0``
-  (for the Coulomb free mass with slope ``ds/df_r`` = 1.31 at the threshold, 1.43 at
-  ``f_r = 0.73``, ``fdlab.theory.coulomb_stick_fraction``). A straight line
-  ``s = alpha + beta / F0``, weighted by each record's stick-fraction error, through the
-  (up to :data:`N_FIT`) stick-slip records nearest the split with ``s <`` :data:`S_FIT`
-  gives ``F0|threshold = -beta / alpha`` where it reaches 0, with the error of that root.
-  With one such record the Coulomb curve takes the line's place (the record's friction
-  force ``F_r = s^-1(s_meas) F0``); with none, the middle of the bracket (in ``1 / F0``)
+* **Estimate.** Each stick-slip record implies a threshold through the stick fraction of
+  the Coulomb free mass (``fdlab.theory.coulomb_stick_fraction``): the friction force
+  ``F_r = s^-1(s_meas) F0`` that gives its measured stick fraction at its F0, over the
+  threshold of Eq. 6. For the Coulomb free mass every record implies the same value; for
+  another law or a spring to the frame the implied value drifts smoothly with the stick
+  fraction (measured on the paper scene: +0.4 % at 5 % stick, +1.6 % at 20 %). A
+  straight line through the implied values of the (up to :data:`N_IMPLIED`) stick-slip
+  records nearest the split, against their stick fractions and weighted by their
+  errors, taken to stick fraction 0 removes that drift to first order:
+  ``F0|threshold`` is its intercept, with the intercept's standard error. With one such
+  record its implied value stands, with a shape term (:data:`SHAPE_DRIFT` times its
+  stick fraction) in its error; with none, the middle of the bracket (in ``1 / F0``)
   with the bracket as its interval.
 * **Consistency.** The estimate must lie in the bracket. A continuous record below the
   estimate where the line puts a stick too short for the detector (under the 0.25 % from
@@ -27,8 +31,8 @@ where the stick fraction reaches 0 and ``F_r / F0`` equals the threshold of Eq. 
   seen) the estimate is clamped to the bracket. Both are reported.
 * **Interval.** ``F0_threshold_lo_N .. F0_threshold_hi_N`` is the estimate +- 2 standard
   errors (from the records' stick-fraction errors, with a floor of :data:`S_BIAS` for
-  the detector's bias, and the records' F0 accuracy :data:`F0_REL`) intersected with
-  the bracket widened by that F0 accuracy. The bracket-middle fallback's interval is the
+  the detector's bias, carried through the Coulomb curve's slope, and the records' F0
+  accuracy :data:`F0_REL`) intersected with the bracket widened by that F0 accuracy. The bracket-middle fallback's interval is the
   bracket.
   ``method`` says "interpolated" when the estimate lies between the bracket's records,
   "extrapolated" otherwise.
@@ -50,15 +54,17 @@ from numpy.typing import ArrayLike
 from fdlab.processing.stickslip import STICK_DECIDE
 from fdlab.theory import THRESHOLD, coulomb_stick_fraction
 
-#: how many stick-slip records nearest the split the line through the stick fractions uses
-N_FIT = 4
-#: stick fractions up to this lie on the straight line in 1 / F0 (the Coulomb curve's
-#: slope changes by 3 % between s = 0 and 5 %)
-S_FIT = 0.05
 #: stick fractions above this are too far from the threshold for the Coulomb curve
 MAX_STICK = 0.6
-#: how many stick-slip records the Coulomb-curve fallback uses
-N_INTERPOLATE = 3
+#: how many stick-slip records nearest the split the estimate uses: their implied
+#: thresholds on a straight line in the stick fraction (three: the drift is linear over
+#: the nearest 5-20 % of stick of a coarse sweep, and a third record gives the line's
+#: scatter a degree of freedom)
+N_IMPLIED = 3
+#: drift of the implied threshold (relative) per unit stick fraction, as one standard
+#: error of a one-record estimate: the largest measured on the synthetic campaigns (the
+#: paper scene's spring-mass series, +0.08: +0.4 % at 5 % stick)
+SHAPE_DRIFT = 0.08
 #: how many records either side of the split are listed as evidence
 N_EVIDENCE = 3
 #: floor of a record's stick-fraction error: the largest bias of the timed stick fraction
@@ -186,23 +192,38 @@ def _coulomb_slope(s: np.ndarray) -> np.ndarray:
     return np.interp(s, s_tab, slope)
 
 
-def line_root(x: np.ndarray, s: np.ndarray, se: np.ndarray) -> tuple[float, float]:
-    """Root ``x0`` of the weighted straight line ``s = alpha + beta x`` and its standard
-    error (delta method; the covariance scaled up by the reduced chi-square when the
-    points scatter more than their errors). NaN when the slope is not positive."""
-    w = 1.0 / se ** 2
+def weighted_line(x: np.ndarray, y: np.ndarray, sy: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """The weighted straight line ``y = alpha + beta x``: ``alpha``, ``beta`` and their
+    covariance, scaled up by the reduced chi-square when the points scatter more than
+    their errors ``sy``."""
+    w = 1.0 / sy ** 2
     X = np.stack([np.ones_like(x), x], axis=1)
     cov = np.linalg.inv(X.T @ (X * w[:, None]))
-    alpha, beta = cov @ (X.T @ (w * s))
-    if not beta > 0:
-        return math.nan, math.nan
+    alpha, beta = cov @ (X.T @ (w * y))
     dof = len(x) - 2
     if dof > 0:
-        chi2 = float(np.sum(w * (s - alpha - beta * x) ** 2)) / dof
+        chi2 = float(np.sum(w * (y - alpha - beta * x) ** 2)) / dof
         cov = cov * max(1.0, chi2)
-    x0 = -alpha / beta
-    g = np.array([-1.0 / beta, alpha / beta ** 2])  # d x0 / d(alpha, beta)
-    return float(x0), float(math.sqrt(max(g @ cov @ g, 0.0)))
+    return float(alpha), float(beta), cov
+
+
+def implied_threshold(F0: np.ndarray, s: np.ndarray, s_err: np.ndarray,
+                      threshold: float = THRESHOLD) -> tuple[float, float]:
+    """``F0|threshold`` and its standard error from stick-slip records nearest the split.
+
+    Each record's implied threshold ``s^-1(s) F0 / threshold`` (see
+    :func:`implied_friction`), its error ``s_err`` through the Coulomb curve's slope;
+    with two records or more, the intercept at stick fraction 0 of the weighted straight
+    line through them against ``s`` (the drift of the implied value with the stick
+    fraction removed to first order); with one, its value, with :data:`SHAPE_DRIFT`
+    times its stick fraction added to its error.
+    """
+    q = implied_friction(F0, s) / threshold
+    dq = s_err / _coulomb_slope(s) * F0 / threshold
+    if len(q) == 1 or np.ptp(s) <= 1e-9:  # one record (or no spread to draw a line): the nearest
+        return float(q[-1]), float(math.hypot(dq[-1], SHAPE_DRIFT * s[-1] * q[-1]))
+    alpha, _, cov = weighted_line(s, q, dq)
+    return alpha, float(math.sqrt(max(cov[0, 0], 0.0)))
 
 
 def find_threshold(
@@ -278,25 +299,18 @@ def find_threshold(
     implied = np.full(len(F0), np.nan)
     used = np.zeros(len(F0), dtype=bool)
     cand = np.flatnonzero((idx < j) & (regime == "stick-slip") & (sf > 0))
-    near = cand[sf[cand] < S_FIT][-N_FIT:]
+    pick = cand[sf[cand] < MAX_STICK][-N_IMPLIED:]
     F0_thr, sigma = math.nan, math.nan
     how = ""
-    if len(near) >= 2:
-        x0, sx = line_root(1.0 / F0[near], sf[near], se_eff[near])
-        if math.isfinite(x0) and x0 > 0:
-            F0_thr, sigma = 1.0 / x0, sx / x0 ** 2
-            used[near] = True
-            how = f"straight line through the stick fractions of {len(near)} record(s)"
-    if not math.isfinite(F0_thr):
-        pick = cand[sf[cand] < MAX_STICK][-N_INTERPOLATE:]
-        if len(pick):
-            implied[pick] = implied_friction(F0[pick], sf[pick])
-            F0_thr = float(np.median(implied[pick])) / threshold
-            # the error of one record's s through the curve's slope, over sqrt(records)
-            dfr = se_eff[pick] / _coulomb_slope(sf[pick])
-            sigma = float(np.median(dfr * F0[pick]) / threshold / math.sqrt(len(pick)))
-            used[pick] = True
-            how = f"Coulomb stick-fraction curve through {len(pick)} record(s)"
+    if len(pick):
+        implied[pick] = implied_friction(F0[pick], sf[pick])
+        F0_thr, sigma = implied_threshold(F0[pick], sf[pick], se_eff[pick], threshold)
+        used[pick] = True
+        how = (f"the thresholds {len(pick)} record(s) imply through the Coulomb stick-fraction "
+               "curve" + (", on a straight line in the stick fraction" if len(pick) > 1 else ""))
+        if not (math.isfinite(F0_thr) and F0_thr > 0):
+            F0_thr, sigma = math.nan, math.nan
+            used[pick] = False
     lo_i, hi_i = j - 1, j
     if not math.isfinite(F0_thr):
         F0_lo, F0_hi = float(F0[lo_i]), float(F0[hi_i])
@@ -306,18 +320,15 @@ def find_threshold(
                        "interpolated: middle of the bracket (no stick-slip record to fit); "
                        "interval: the bracket", relabelled, undecided, wrong)
     note = ""
-    # a continuous record below the estimate: relabelled when the line puts a stick
-    # there too short for the detector's 0.25 %, else (it should have been seen) a clamp
-    if used.any() and how.startswith("straight"):
-        slope_s = _line(1.0 / F0[near], sf[near], se_eff[near])
-    else:
-        slope_s = None
+    # a continuous record below the estimate: relabelled when the estimate puts a stick
+    # there too short for the detector's 0.25 % (the Coulomb curve at f_r = threshold *
+    # F0|threshold / F0), else (it should have been seen) a clamp
     while hi_i < len(F0) and F0_thr > F0[hi_i] and sliding[hi_i]:
-        pred = slope_s(1.0 / F0[hi_i]) if slope_s is not None else math.nan
+        pred = float(coulomb_stick_fraction(min(threshold * F0_thr / F0[hi_i], 0.999)))
         if math.isfinite(pred) and pred <= STICK_DECIDE + 3.0 * se_eff[hi_i]:
             relabelled.append({"file": str(names[hi_i]), "F0_N": float(F0[hi_i]),
                                "regime": "continuous", "as": "stick-slip",
-                               "reason": f"the line puts a stick of {100 * pred:.2f} % at its "
+                               "reason": f"the estimate puts a stick of {100 * pred:.2f} % at its "
                                          f"F0, too short for the {100 * STICK_DECIDE:g} % from "
                                          "which the detector calls stick-slip (its own "
                                          f"estimate: {100 * est[hi_i]:.2f} %)"})
@@ -349,14 +360,6 @@ def find_threshold(
     return _result(F0, drive, names, regime, sf, se, conf, xacc, implied, used, j, lo_i, hi_i,
                    F0_thr, min(lo, F0_thr), max(hi, F0_thr), threshold, method, relabelled,
                    undecided, wrong)
-
-
-def _line(x: np.ndarray, s: np.ndarray, se: np.ndarray):
-    """The weighted straight line ``s(x)`` through the points, as a function."""
-    w = 1.0 / se ** 2
-    X = np.stack([np.ones_like(x), x], axis=1)
-    alpha, beta = np.linalg.solve(X.T @ (X * w[:, None]), X.T @ (w * s))
-    return lambda xx: float(alpha + beta * xx)
 
 
 def _result(F0, drive, names, regime, sf, se, conf, xacc, implied, used, j, lo_i, hi_i,
