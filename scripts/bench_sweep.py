@@ -29,6 +29,12 @@ the two Dask workers (shared cache and memory bandwidth, a lower clock with both
 busy), so the Dask path's overhead against the pair is what Dask itself adds; against the
 one serial process it also carries the cost of using the second core at all.
 
+``--whole N`` times the whole commands a user waits for on an N-point map of the same
+kind: ``python -m fdlab sweep MAP.toml -o MAP.zarr --serial`` and ``--workers W``, each
+from process start to exit (imports, the store, the cluster's start and close, the
+progress bar), CPU of the command and every process it started; the line printed is
+their ratio beside the kernel figures above.
+
 The overhead of the Dask path against serial is split into: the fixed cost (3a); the
 cost by the second (3b's rate times the map's wall time); the rest, per task; and the
 points' own CPU on the workers against serial (the same points, computed under
@@ -183,6 +189,41 @@ def dask_part(args, folder: Path) -> dict:
             "workers": args.workers}
 
 
+def whole_part(args, folder: Path) -> dict:
+    """``fdlab sweep`` start to exit, ``--serial`` and ``--workers``, on a ``--whole``-point
+    map: CPU of the command and its children (RUSAGE_CHILDREN around each run)."""
+    import subprocess
+    import sys
+
+    n_fr, n_gamma = _grid(args.whole)
+    path = folder / "whole.toml"
+    path.write_text(_sweep_text(n_fr, n_gamma))
+    out = {}
+    for name, flags in (("serial", ["--serial"]), ("dask", ["--workers", str(args.workers)])):
+        store = folder / f"whole_{name}.zarr"
+        shutil.rmtree(store, ignore_errors=True)
+        kids0 = _cpu()[1]
+        wall0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "fdlab", "sweep", str(path), "-o", str(store),
+                        "--points-per-task", str(args.points_per_task), "--no-progress",
+                        *flags], check=True, stdout=subprocess.DEVNULL)
+        out[name] = {"cpu": _cpu()[1] - kids0, "wall": time.perf_counter() - wall0,
+                     "store": str(store)}
+    out["points"] = n_fr * n_gamma
+    return {"whole": out}
+
+
+def report_whole(res: dict) -> None:
+    w = res["whole"]
+    ser, dsk = w["serial"], w["dask"]
+    print(f"whole command, {w['points']} points (`fdlab sweep` start to exit, CPU of all its "
+          f"processes): --serial {ser['cpu']:.2f} s (wall {ser['wall']:.1f} s), --workers "
+          f"{res.get('workers', 2)} {dsk['cpu']:.2f} s (wall {dsk['wall']:.1f} s): "
+          f"{100 * (dsk['cpu'] / ser['cpu'] - 1):+.1f} % CPU; "
+          f"{w['points'] / ser['cpu']:.2f} and {w['points'] / dsk['cpu']:.2f} points per CPU-second")
+    compare_maps(ser["store"], dsk["store"])
+
+
 def report(res: dict) -> None:
     ser, dsk, fixed, idle = res["serial"], res["dask"], res["fixed"], res["idle"]
     n, tasks = ser["points"], ser["tasks"]
@@ -259,9 +300,12 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--points-per-task", type=int, default=POINTS_PER_TASK)
     ap.add_argument("--idle", type=float, default=30.0, help="seconds of the idle measurement")
-    ap.add_argument("--mode", choices=("both", "serial", "pair", "dask"), default="both",
-                    help="both: serial, pair and dask in turn")
+    ap.add_argument("--mode", choices=("both", "serial", "pair", "dask", "whole"), default="both",
+                    help="both: serial, pair and dask in turn; whole: only --whole")
     ap.add_argument("--half", type=int, choices=(0, 1), default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--whole", type=int, default=None, metavar="N",
+                    help="also time the whole commands (fdlab sweep --serial / --workers) on "
+                         "an N-point map")
     ap.add_argument("--save", type=Path, default=None, help="write the measurements as JSON")
     ap.add_argument("--compare", type=Path, nargs="+", metavar="JSON", default=None,
                     help="report from saved JSON files (serial, dask, optionally pair) "
@@ -271,8 +315,11 @@ def main() -> None:
 
     if args.compare:
         res = {k: v for path in args.compare for k, v in json.loads(path.read_text()).items()}
-        report(res)
-        compare_maps(res["serial"]["out"], res["dask"]["out"])
+        if "serial" in res and "dask" in res:
+            report(res)
+            compare_maps(res["serial"]["out"], res["dask"]["out"])
+        if "whole" in res:
+            report_whole(res)
         return
     if args.keep is not None:
         args.keep.mkdir(parents=True, exist_ok=True)
@@ -289,13 +336,17 @@ def main() -> None:
             res.update(pair_part(args, folder))
         if args.mode in ("both", "dask"):
             res.update(dask_part(args, folder))
+        if args.whole:
+            res.update(whole_part(args, folder))
         if args.save:
             args.save.write_text(json.dumps(res, indent=1))
         if args.mode == "both":
             report(res)
             compare_maps(res["serial"]["out"], res["dask"]["out"])
-        else:
+        elif args.mode != "whole":
             print(json.dumps(res, indent=1))
+        if args.whole:
+            report_whole(res)
     finally:
         if args.keep is None:
             shutil.rmtree(folder, ignore_errors=True)

@@ -2,7 +2,7 @@
 rest) against by continuation along the last axis (:mod:`fdlab.sweep.along`).
 
     PYTHONPATH=$PWD python scripts/bench_sweep_continuation.py [--count 21] [--repeat 2] [--jit]
-        [--maps coulomb,stribeck]
+        [--maps coulomb,stribeck] [--whole]
 
 For each map below (a spring-mass-damper, k = 1, c = 0.05, over f_r x w0 with ``--count``
 frequencies per line), every line along w0 is one block of
@@ -14,7 +14,8 @@ Printed per map: CPU seconds per point of both, their ratio, the Newton iteratio
 the largest difference of e_d between the two maps (the shooting tolerance). With
 ``--jit`` the compiled kernels are loaded first, so that the points of the set-valued
 laws are shot by them (:func:`fdlab.simulation.find_periodic_solution` uses them once
-loaded), the continued starts as well.
+loaded), the continued starts as well. ``--whole`` also times the whole command a user
+waits for, ``fdlab sweep --serial`` from start to exit, both ways.
 """
 
 from __future__ import annotations
@@ -33,13 +34,40 @@ MAPS = {
 }
 
 
+def _text(friction: str, count: int) -> str:
+    return (f'[scene]\nk = 1.0\nc = 0.05\n{friction}[sweep]\nfr = [0.3, 0.9]\n'
+            f'w0 = "1.4:2.4:{count}"\n')
+
+
 def _spec(friction: str, count: int, folder: Path):
     from fdlab.sweep.spec import load_sweep
 
     path = folder / "bench.toml"
-    path.write_text(f'[scene]\nk = 1.0\nc = 0.05\n{friction}[sweep]\nfr = [0.3, 0.9]\n'
-                    f'w0 = "1.4:2.4:{count}"\n')
+    path.write_text(_text(friction, count))
     return load_sweep(path)
+
+
+def _whole(friction: str, count: int, folder: Path) -> dict[str, float]:
+    """``fdlab sweep --serial`` start to exit, point by point and continued: CPU of the
+    command (RUSAGE_CHILDREN around each run)."""
+    import resource
+    import subprocess
+    import sys
+
+    def kids() -> float:
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
+    out = {}
+    for key, extra in (("points", ""), ("along", '[solver]\ncontinuation = "w0"\n')):
+        path = folder / f"whole_{key}.toml"
+        path.write_text(_text(friction, count) + extra)
+        c0 = kids()
+        subprocess.run([sys.executable, "-m", "fdlab", "sweep", str(path), "-o",
+                        str(folder / f"whole_{key}.zarr"), "--serial", "--restart",
+                        "--no-progress"], check=True, stdout=subprocess.DEVNULL)
+        out[key] = kids() - c0
+    return out
 
 
 def _run(spec) -> tuple[float, dict]:
@@ -61,6 +89,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--jit", action="store_true", help="load the compiled kernels first")
     ap.add_argument("--maps", default=",".join(MAPS), help="comma-separated names of MAPS")
+    ap.add_argument("--whole", action="store_true",
+                    help="also time the whole command, fdlab sweep --serial, both ways")
     args = ap.parse_args()
     from fdlab.simulation import find_periodic_solution
 
@@ -86,6 +116,11 @@ def main() -> None:
                   f"continued (ratio {best['along'] / best['points']:.2f}); Newton iterations "
                   f"{out['points']['iterations']} -> {out['along']['iterations']}; "
                   f"max |e_d difference| {diff:.1e}", flush=True)
+            if args.whole:
+                w = _whole(friction, args.count, Path(tmp))
+                print(f"{name}, whole command (`fdlab sweep --serial` start to exit, CPU): "
+                      f"{w['points']:.2f} s point by point, {w['along']:.2f} s continued "
+                      f"(ratio {w['along'] / w['points']:.2f})", flush=True)
 
 
 if __name__ == "__main__":

@@ -285,3 +285,30 @@ def test_the_cli_starts_without_dask_xarray_zarr(sweepkit):
     res = subprocess.run([sys.executable, "-c", code], env=sweepkit.env(), capture_output=True,
                          text=True, timeout=120)
     assert res.returncode == 0 and res.stdout.strip() == "[]", res.stdout + res.stderr
+
+
+# --------------------------------------------------------------------------- compiled points
+
+_KERNEL_PROBE = """
+import sys
+from fdlab.sweep.execute import plan_sweep, run_sweep
+from fdlab.sweep.spec import load_sweep
+spec = load_sweep(sys.argv[1])
+run_sweep(spec, sys.argv[2], plan_sweep(spec, sys.argv[2], points_per_task=50), mode="serial")
+print("fdlab.simulation.jit.setvalued" in sys.modules)
+"""
+
+
+@pytest.mark.parametrize(("n_fr", "loads"), [(160, True), (4, False)])
+def test_a_map_runs_its_points_on_the_compiled_kernels(tmp_path, n_fr, loads):
+    # a single periodic solution runs compiled only once the kernels are loaded in the
+    # process; the points of a sweep are single solutions, so a map ran on the pure-Python
+    # reference until run_sweep loaded them (as a curve of as many levels would: 160
+    # Stribeck points take longer in Python than loading them, 4 do not). A fresh
+    # process, so that no earlier test has loaded them.
+    spec = _write(tmp_path, '[friction]\nlaw = "stribeck"\nvs = 0.1\n\n[sweep]\n'
+                            f'fr = "0.3:0.9:{n_fr}"\n')
+    res = subprocess.run([sys.executable, "-c", _KERNEL_PROBE, str(spec), str(tmp_path / "m.zarr")],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.split()[-1] == str(loads)

@@ -249,6 +249,7 @@ def run_sweep(spec, out: str | Path, plan: Plan, *, mode: str = "serial",
     blocks = [block_of(cid, plan.chunk, spec.shape) for cid in plan.todo]
     try:
         if mode == "serial":
+            load_kernels(spec)
             if on_start is not None:
                 on_start(outcome)
             for block in blocks:
@@ -304,8 +305,38 @@ def _prepare_worker(spec, timeout: float | None = POINT_TIMEOUT) -> None:
 
 
 def warm_up(spec, timeout: float | None = POINT_TIMEOUT) -> None:
-    """Solve the sweep's first point once in this process (imports, compiled kernels)."""
+    """Load the compiled kernels the sweep's points use (:func:`load_kernels`) and solve
+    its first point once in this process (imports)."""
+    load_kernels(spec)
     run_block(spec, tuple((0, 1) for _ in spec.shape), timeout)
+
+
+def load_kernels(spec) -> None:
+    """Load the compiled kernels of each law of the sweep where its points are worth them.
+
+    A single periodic solution runs compiled only once its law's kernels are loaded in
+    the process (:func:`fdlab.simulation.find_periodic_solution`); a sweep's points are
+    single solutions, so without this a map ran on the pure-Python reference. Loaded as
+    a curve of as many levels would load them
+    (:func:`fdlab.simulation.curve.worth_loading`); a smooth law only where its compiled
+    integrator is its default (``compiled_default``). Before the local workers are forked
+    from this process, so that they inherit them.
+    """
+    from fdlab.simulation.curve import worth_loading
+
+    law_axis = next((k for k, a in enumerate(spec.axes) if a.is_law), None)
+    positions = range(len(spec.axes[law_axis])) if law_axis is not None else [0]
+    for k in positions:
+        index = tuple(k if j == law_axis else 0 for j in range(len(spec.axes)))
+        try:
+            law = spec.scene_at(index).law
+        except Exception:  # noqa: BLE001  an invalid first point is that point's error
+            continue
+        kernels = law.compiled()  # None under FDLAB_NO_JIT=1
+        if kernels is None or not (law.set_valued or law.compiled_default):
+            continue
+        if worth_loading(spec.n_points, law, kernels.loaded()):
+            kernels.load()
 
 
 def _dashboard(client) -> str | None:

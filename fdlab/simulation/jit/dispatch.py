@@ -28,6 +28,12 @@ def loaded() -> bool:
     return "fdlab.simulation.jit.setvalued" in sys.modules
 
 
+def load() -> None:
+    """Load (or compile, the first time after install) the set-valued kernels: single
+    periodic solutions then use them (:func:`loaded`)."""
+    from fdlab.simulation.jit import setvalued  # noqa: F401
+
+
 def applies(scene: Scene) -> bool:
     """True where a compiled kernel of this module applies to ``scene``."""
     law = scene.law
