@@ -48,11 +48,14 @@ signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 # missing from the list costs time on a cold cache, never a wrong result.
 
 _KERNEL_FILES = (
+    # the compiled-kernel tests first: they compile every kernel, so the background run
+    # has compiled all of them before the suite reaches the files after them (a
+    # subprocess of test_sweep.py compiled the numerical-slip kernels once more itself)
+    "test_simulation_jit.py", "test_simulation_jit_smooth.py",
     "reliability/test_campaign_faults.py", "reliability/test_simulate_faults.py",
     "test_cli_simulate.py", "test_continuation.py", "test_extreme_cases.py",
     "test_friction_tanh.py", "test_simulation_curve.py", "test_simulation_laws.py",
     "test_simulation_symmetry.py", "test_sweep.py", "test_sweep_dask.py",
-    "test_simulation_jit.py", "test_simulation_jit_smooth.py",
 )
 _WARM_ENV = "FDLAB_TESTS_WARMING_CACHE"
 _TESTS = Path(__file__).resolve().parent

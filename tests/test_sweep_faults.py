@@ -49,20 +49,33 @@ def test_a_point_that_hangs_is_recorded_as_timeout_and_the_sweep_goes_on(tmp_pat
 
 
 def test_a_deadline_reached_as_its_block_ends_never_raises_after_it():
+    # blocks from a tenth of the deadline to ten times it, so that the timer races the
+    # block's end in many of them and fires inside the longer ones whatever the machine's
+    # load (with blocks of the deadline's own length only, a clean-clone run with both
+    # cores busy saw no timer fire in 300: the watchdog thread waits for the GIL, which
+    # the busy block gives up only every switch interval); a short switch interval makes
+    # the watchdog's turn come sooner, so the race happens near the block's end
+    import sys
+
     fired = 0
-    for _ in range(300):
-        try:
-            with deadline(0.0005):  # about the block's own length: the timer races its end
-                t = time.perf_counter()
-                while time.perf_counter() - t < 0.0005:
-                    pass
-        except PointTimeout:
-            fired += 1
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(1e-4)
     try:
-        time.sleep(0.1)  # an exception not withdrawn would be delivered here
-        late = False
-    except PointTimeout:
-        late = True
+        for length in np.geomspace(5e-5, 5e-3, 300):
+            try:
+                with deadline(0.0005):
+                    t = time.perf_counter()
+                    while time.perf_counter() - t < length:
+                        pass
+            except PointTimeout:
+                fired += 1
+        try:
+            time.sleep(0.1)  # an exception not withdrawn would be delivered here
+            late = False
+        except PointTimeout:
+            late = True
+    finally:
+        sys.setswitchinterval(previous)
     assert not late
     assert fired > 0  # the race was run: some timers fired inside their blocks
 
