@@ -29,7 +29,7 @@ the two Dask workers (shared cache and memory bandwidth, a lower clock with both
 busy), so the Dask path's overhead against the pair is what Dask itself adds; against the
 one serial process it also carries the cost of using the second core at all.
 
-``--whole N`` times the whole commands a user waits for on an N-point map of the same
+``--whole N`` (default: the map's ``--points``; 0: off) times the whole commands a user waits for on an N-point map of the same
 kind: ``python -m fdlab sweep MAP.toml -o MAP.zarr --serial`` and ``--workers W``, each
 from process start to exit (imports, the store, the cluster's start and close, the
 progress bar), CPU of the command and every process it started; the line printed is
@@ -304,14 +304,16 @@ def main() -> None:
                     help="both: serial, pair and dask in turn; whole: only --whole")
     ap.add_argument("--half", type=int, choices=(0, 1), default=None, help=argparse.SUPPRESS)
     ap.add_argument("--whole", type=int, default=None, metavar="N",
-                    help="also time the whole commands (fdlab sweep --serial / --workers) on "
-                         "an N-point map")
+                    help="the whole commands (fdlab sweep --serial / --workers) on an N-point "
+                         "map (default: --points; 0: not run)")
     ap.add_argument("--save", type=Path, default=None, help="write the measurements as JSON")
     ap.add_argument("--compare", type=Path, nargs="+", metavar="JSON", default=None,
                     help="report from saved JSON files (serial, dask, optionally pair) "
                          "instead of running")
     ap.add_argument("--keep", type=Path, default=None, help="keep the stores in this folder")
     args = ap.parse_args()
+    if args.whole is None and args.half is None and args.mode in ("both", "whole"):
+        args.whole = args.points
 
     if args.compare:
         res = {k: v for path in args.compare for k, v in json.loads(path.read_text()).items()}

@@ -2,7 +2,7 @@
 rest) against by continuation along the last axis (:mod:`fdlab.sweep.along`).
 
     PYTHONPATH=$PWD python scripts/bench_sweep_continuation.py [--count 21] [--repeat 2] [--jit]
-        [--maps coulomb,stribeck] [--whole]
+        [--maps coulomb,stribeck] [--no-whole]
 
 For each map below (a spring-mass-damper, k = 1, c = 0.05, over f_r x w0 with ``--count``
 frequencies per line), every line along w0 is one block of
@@ -14,8 +14,8 @@ Printed per map: CPU seconds per point of both, their ratio, the Newton iteratio
 the largest difference of e_d between the two maps (the shooting tolerance). With
 ``--jit`` the compiled kernels are loaded first, so that the points of the set-valued
 laws are shot by them (:func:`fdlab.simulation.find_periodic_solution` uses them once
-loaded), the continued starts as well. ``--whole`` also times the whole command a user
-waits for, ``fdlab sweep --serial`` from start to exit, both ways.
+loaded), the continued starts as well. It also times the whole command a user
+waits for (``--no-whole``: not), ``fdlab sweep --serial`` from start to exit, both ways.
 """
 
 from __future__ import annotations
@@ -89,8 +89,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--jit", action="store_true", help="load the compiled kernels first")
     ap.add_argument("--maps", default=",".join(MAPS), help="comma-separated names of MAPS")
-    ap.add_argument("--whole", action="store_true",
-                    help="also time the whole command, fdlab sweep --serial, both ways")
+    ap.add_argument("--no-whole", dest="whole", action="store_false",
+                    help="skip the whole command (fdlab sweep --serial, both ways)")
     args = ap.parse_args()
     from fdlab.simulation import find_periodic_solution
 
