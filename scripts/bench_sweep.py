@@ -191,9 +191,8 @@ def dask_part(args, folder: Path) -> dict:
 
 def whole_part(args, folder: Path) -> dict:
     """``fdlab sweep`` start to exit, ``--serial`` and ``--workers``, on a ``--whole``-point
-    map: CPU of the command and its children (RUSAGE_CHILDREN around each run)."""
-    import subprocess
-    import sys
+    map: CPU of the command and its children (:func:`benchkit.run_command`)."""
+    import benchkit
 
     n_fr, n_gamma = _grid(args.whole)
     path = folder / "whole.toml"
@@ -202,13 +201,10 @@ def whole_part(args, folder: Path) -> dict:
     for name, flags in (("serial", ["--serial"]), ("dask", ["--workers", str(args.workers)])):
         store = folder / f"whole_{name}.zarr"
         shutil.rmtree(store, ignore_errors=True)
-        kids0 = _cpu()[1]
-        wall0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "fdlab", "sweep", str(path), "-o", str(store),
-                        "--points-per-task", str(args.points_per_task), "--no-progress",
-                        *flags], check=True, stdout=subprocess.DEVNULL)
-        out[name] = {"cpu": _cpu()[1] - kids0, "wall": time.perf_counter() - wall0,
-                     "store": str(store)}
+        run = benchkit.run_command(benchkit.fdlab_command(
+            "sweep", str(path), "-o", str(store), "--points-per-task",
+            str(args.points_per_task), "--no-progress", *flags))
+        out[name] = {"cpu": run.cpu_s, "wall": run.wall_s, "store": str(store)}
     out["points"] = n_fr * n_gamma
     return {"whole": out}
 

@@ -49,24 +49,16 @@ def _spec(friction: str, count: int, folder: Path):
 
 def _whole(friction: str, count: int, folder: Path) -> dict[str, float]:
     """``fdlab sweep --serial`` start to exit, point by point and continued: CPU of the
-    command (RUSAGE_CHILDREN around each run)."""
-    import resource
-    import subprocess
-    import sys
-
-    def kids() -> float:
-        r = resource.getrusage(resource.RUSAGE_CHILDREN)
-        return r.ru_utime + r.ru_stime
+    command (:func:`benchkit.run_command`)."""
+    import benchkit
 
     out = {}
     for key, extra in (("points", ""), ("along", '[solver]\ncontinuation = "w0"\n')):
         path = folder / f"whole_{key}.toml"
         path.write_text(_text(friction, count) + extra)
-        c0 = kids()
-        subprocess.run([sys.executable, "-m", "fdlab", "sweep", str(path), "-o",
-                        str(folder / f"whole_{key}.zarr"), "--serial", "--restart",
-                        "--no-progress"], check=True, stdout=subprocess.DEVNULL)
-        out[key] = kids() - c0
+        out[key] = benchkit.run_command(benchkit.fdlab_command(
+            "sweep", str(path), "-o", str(folder / f"whole_{key}.zarr"), "--serial",
+            "--restart", "--no-progress")).cpu_s
     return out
 
 

@@ -86,7 +86,12 @@ def excitation_force(EX, a0, t):
 @nb.njit(cache=True, nogil=True)
 def _stribeck(P, speed):
     """g(|v|) and dg/d|v| of Eq. 16 (as ``_StribeckCurve.stribeck_curve_at`` /
-    ``stribeck_slope``)."""
+    ``stribeck_slope``).
+
+    The same curve is compiled in :mod:`fdlab.simulation.jit.setvalued`, on purpose: numba's
+    cache checks only the source file of the function it caches, so a kernel calling
+    into another module's njit function would keep a stale compiled copy of it after
+    that module changes."""
     Fs, gamma, vs, delta, s_cut = P[I_LAW], P[I_LAW + 1], P[I_LAW + 2], P[I_LAW + 3], P[I_LAW + 7]
     s = speed / vs
     if s >= s_cut:
