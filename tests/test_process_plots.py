@@ -114,3 +114,32 @@ def test_report_groups_every_plot(results):
     groups = classify_plots(Path(f"{s}.png") for s in stems)
     assert [g["group"] for g in groups].count("other") == 0
     assert {g["group"] for g in groups} == {"sweep", "series", "frequency", "calibration"}
+
+
+def test_png_writer_round_trips_through_an_independent_decoder(tmp_path):
+    from PIL import Image
+
+    from fdlab.plots.png import write_png
+
+    rng = np.random.default_rng(3)
+    rgba = rng.integers(0, 256, (37, 53, 4), dtype=np.uint8)  # odd sizes: no row padding
+    rgba[..., 3] = 255
+    with Image.open(write_png(tmp_path / "noise.png", rgba)) as im:
+        assert im.mode == "RGB" and im.size == (53, 37)
+        assert np.array_equal(np.asarray(im), rgba[..., :3])
+    with pytest.raises(ValueError, match="uint8"):
+        write_png(tmp_path / "bad.png", rgba.astype(np.float32))
+    assert not (tmp_path / "bad.png").exists()
+
+
+def test_plot_shares_keep_kinds_whole_and_hold_every_plot_once(results):
+    table = _table(results)
+    jobs = pp.plan_plots(pd.concat([table, table.assign(series="T")], ignore_index=True))
+    shares = pp.share_plots(jobs, 2)
+    assert len(shares) == 2
+    assert sorted(j.stem for s in shares for j in s) == sorted(j.stem for j in jobs)
+    kinds = [{j.kind for j in s} for s in shares]
+    assert not kinds[0] & kinds[1]  # a layout is drawn by one worker only
+    for s in shares:  # each share in the order of the plan
+        assert [jobs.index(j) for j in s] == sorted(jobs.index(j) for j in s)
+    assert pp.share_plots(jobs[:1], 2) == [jobs[:1]]  # no empty share

@@ -4,7 +4,7 @@ A :class:`Blitter` holds a figure whose axes, ticks, labels, legends and theory 
 do not change from one plot to the next (fixed axes positions and limits). The first
 :meth:`Blitter.save` renders the figure without its dynamic artists and keeps the
 pixels; every save then restores them and draws only the dynamic artists (data, titles)
-on top, and writes the pixel buffer as PNG. Drawing text (tick labels above all) was
+on top, and writes the pixel buffer as PNG (:mod:`fdlab.plots.png`). Drawing text (tick labels above all) was
 most of the cost of a figure; here it is paid once per layout, not once per plot.
 
 The result is the image that a full draw would give, except for the stacking order: the
@@ -17,9 +17,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-from fdlab.atomic import atomic_path
+from fdlab.plots.png import write_png
 
 
 class Blitter:
@@ -33,9 +34,6 @@ class Blitter:
     def save(self, path: str | Path, dynamic: Sequence) -> Path:
         """Write the figure with ``dynamic`` (artists of the figure) drawn over the static
         background as PNG to ``path``, atomically."""
-        import numpy as np
-        from PIL import Image
-
         path = Path(path)
         if self.fig.canvas is not self.canvas:  # a PDF save swapped the canvas
             self.canvas = FigureCanvasAgg(self.fig)
@@ -53,7 +51,4 @@ class Blitter:
         for a in dynamic:
             if a.get_visible():
                 a.draw(renderer)
-        pixels = np.asarray(self.canvas.buffer_rgba())
-        with atomic_path(path) as tmp:
-            Image.fromarray(pixels, "RGBA").save(tmp, format="png")
-        return path
+        return write_png(path, np.asarray(self.canvas.buffer_rgba()))

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from fdlab.atomic import atomic_path
+from fdlab.plots.png import write_png
 
 
 def new_figure(figsize: tuple[float, float], dpi: float) -> Figure:
@@ -25,7 +27,11 @@ def save_figure(fig: Figure, path: str | Path, fmt: str | None = None) -> Path:
     """Write ``fig`` to ``path`` atomically through the Agg canvas, in the format ``fmt``
     (default: from the suffix of ``path``, else PNG)."""
     path = Path(path)
-    FigureCanvasAgg(fig)
+    canvas = FigureCanvasAgg(fig)
+    fmt = (fmt or path.suffix.lstrip(".") or "png").lower()
+    if fmt == "png":  # the pixels of the canvas, through fdlab's PNG writer
+        canvas.draw()
+        return write_png(path, np.asarray(canvas.buffer_rgba()))
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=fmt or path.suffix.lstrip(".") or "png")
+        fig.savefig(tmp, format=fmt)
     return path

@@ -33,6 +33,7 @@ processes when there are enough figures to share.
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -177,6 +178,25 @@ def _ed_legend_handles() -> tuple[list, list]:
 _ERRORBAR_NOTE = "error bars: +-1 s.d. over the periods"
 
 
+def _points_with_bars(ax, x: np.ndarray, y: np.ndarray, xerr: np.ndarray, yerr: np.ndarray,
+                      marker: str, colour: str, face: str) -> list:
+    """Markers at (``x``, ``y``) with +-``xerr`` / +-``yerr`` bars, no caps: what
+    ``Axes.errorbar`` draws, as two artists (the bars one collection) instead of its
+    container of per-direction collections, which cost most of building a plot."""
+    from matplotlib.collections import LineCollection
+
+    xy = np.column_stack([x, y])
+    dx = np.column_stack([xerr, np.zeros_like(xerr)])
+    dy = np.column_stack([np.zeros_like(yerr), yerr])
+    segments = np.concatenate([np.stack([xy - dx, xy + dx], axis=1)[xerr > 0],
+                               np.stack([xy - dy, xy + dy], axis=1)[yerr > 0]])
+    lines = LineCollection(segments, colors=colour, linewidths=0.8, zorder=2)
+    ax.add_collection(lines, autolim=False)
+    (points,) = ax.plot(x, y, marker, color=colour, ms=6, mfc=face, mew=1.2, ls="",
+                        zorder=2.1)
+    return [lines, points]
+
+
 def _ed_data(ax, sub: pd.DataFrame) -> list:
     """The records of ``sub`` on an e_d against f_r axes, with error bars; the artists."""
     out = []
@@ -190,10 +210,9 @@ def _ed_data(ax, sub: pd.DataFrame) -> list:
         for r, colour in _REGIME_COLOUR.items():
             sel = (direction == d) & (regime == r)
             if sel.any():
-                out.append(ax.errorbar(f_r[sel], e_d[sel], yerr=yerr_all[sel], xerr=xerr_all[sel],
-                                       fmt=marker, color=colour, ms=6,
-                                       mfc=colour if r == "stick-slip" else "none", mew=1.2,
-                                       elinewidth=0.8, capsize=0))
+                out.extend(_points_with_bars(ax, f_r[sel], e_d[sel], xerr_all[sel],
+                                             yerr_all[sel], marker, colour,
+                                             colour if r == "stick-slip" else "none"))
     unscaled = sub[~np.isfinite(sub["f_r"].astype(float))]
     if len(unscaled):
         dirs = ", ".join(sorted(set(unscaled["direction"])))
@@ -675,6 +694,34 @@ def _draw_in_worker(jobs: list[PlotJob]) -> list[list[Path]]:
     return [_worker.draw(job) for job in jobs]
 
 
+#: CPU seconds of a plot of each kind and of the first one (its layout's static part),
+#: measured on the paper campaign: what :func:`share_plots` balances
+_PLOT_COST = {"ed": (0.05, 0.4), "time": (0.17, 0.6), "loops": (0.06, 0.25),
+              "loops_simulated": (0.3, 0.6), "series": (0.4, 0.25),
+              "frequency": (0.15, 0.25), "calibration": (1.4, 0.0)}
+
+
+def share_plots(jobs: Sequence[PlotJob], workers: int) -> list[list[PlotJob]]:
+    """``jobs`` in ``workers`` shares of whole kinds, of about equal cost (the largest
+    kind first to the least loaded share), each in the order of ``jobs``."""
+    by_kind: dict[str, list[PlotJob]] = {}
+    for job in jobs:
+        by_kind.setdefault(job.kind, []).append(job)
+
+    def cost(kind: str) -> float:
+        each, first = _PLOT_COST.get(kind, (0.2, 0.4))
+        return first + each * len(by_kind[kind])
+
+    load = [0.0] * workers
+    kinds: list[set[str]] = [set() for _ in range(workers)]
+    for kind in sorted(by_kind, key=cost, reverse=True):
+        w = load.index(min(load))
+        load[w] += cost(kind)
+        kinds[w].add(kind)
+    shares = [[job for job in jobs if job.kind in ks] for ks in kinds]
+    return [s for s in shares if s]
+
+
 def plot_workers(n_plots: int) -> int:
     """Worker processes for ``n_plots`` plots: ``FDLAB_PLOT_WORKERS`` if set, else one per
     core the process may use, at most 2, and 1 below :data:`POOL_MIN_PLOTS` plots."""
@@ -714,21 +761,29 @@ def make_all_plots(out_dir: Path, table: pd.DataFrame, results_h5: Path, pdf: bo
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        # chunks of a few plots of one kind each: a worker reuses its figures within a
-        # chunk and across the chunks it takes; small chunks keep both workers busy
-        by_kind: dict[str, list[PlotJob]] = {}
-        for job in jobs:
-            by_kind.setdefault(job.kind, []).append(job)
-        chunks = [js[i:i + 3] for js in by_kind.values() for i in range(0, len(js), 3)]
+        # one single-process pool per share of the plots (whole kinds, so that no
+        # layout's static part is rendered twice), fed in chunks of a few plots so
+        # that progress is reported as they come
         ctx = multiprocessing.get_context("fork")
-        done = 0
-        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                                 initargs=(table, Path(results_h5), folder, pdf, scene)) as pool:
-            futures = {pool.submit(_draw_in_worker, c): c for c in chunks}
+        # the collector of a forked worker would write to every object it inherited, and
+        # so copy the parent's whole heap page by page: freeze those objects first
+        gc.freeze()
+        pools = [ProcessPoolExecutor(1, mp_context=ctx, initializer=_init_worker,
+                                     initargs=(table, Path(results_h5), folder, pdf, scene))
+                 for _ in range(workers)]
+        try:
+            futures = {pools[w].submit(_draw_in_worker, share[i:i + 3]): share[i:i + 3]
+                       for w, share in enumerate(share_plots(jobs, workers))
+                       for i in range(0, len(share), 3)}
+            done = 0
             for fut in as_completed(futures):
                 for job, files in zip(futures[fut], fut.result(), strict=True):
                     results[job] = files
                     done += 1
                     if progress is not None:
                         progress(done, total)
+        finally:
+            for pool in pools:
+                pool.shutdown(cancel_futures=True)
+            gc.unfreeze()
     return [p for job in jobs for p in results[job]]
