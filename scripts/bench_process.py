@@ -15,7 +15,9 @@ throughout (the machine may be shared), best of ``--repeat``:
 2. whole command: ``python -m fdlab process RUN -o OUT`` as a user runs it, plots
    included, start to exit, against the read as a whole script; and the same command
    with ``--no-plots`` (target: plots <= 3x ``--no-plots``);
-3. with a comma list of sizes (``--records 100,1000,5000,20000``): the peak RSS of the
+3. the plots on a campaign: ``fdlab process`` of the paper's synthetic campaign (or
+   ``--campaign SCENE``) with its plots against ``--no-plots`` (target <= 3x);
+4. with a comma list of sizes (``--records 100,1000,5000,20000``): the peak RSS of the
    whole command ``fdlab process --no-plots`` at each size, and its slope in KB per
    record (least squares; target <= 5 KB per record).
 
@@ -44,6 +46,7 @@ from fdlab.campaign import ManifestRow
 from fdlab.record import Channel, Record
 from fdlab.runfile import CampaignMeta, RecordEntry, write_run
 
+ROOT = Path(__file__).resolve().parents[1]
 ROLE_LABELS = {"force": ("Force", "N"), "acceleration": ("Accel", "m/s^2"),
                "velocity": ("LDV vel", "m/s"), "displacement": ("LDV disp", "m")}
 
@@ -255,6 +258,35 @@ def timing(run: Path, tmp: Path, n: int, repeat: int) -> dict:
     return {"n": n, "kernel": (pc, rc, k), "whole": (wp, wb, w), "no_plots": (wn, q)}
 
 
+def campaign_run(folder: Path, scene: Path) -> Path:
+    """The run file of the synthetic campaign of ``scene`` in ``folder`` (``fdlab synth``
+    then ``fdlab ingest``, as a user makes it; written once, then reused)."""
+    run = folder / f"{scene.stem}.h5"
+    if not run.exists():
+        t = time.time()
+        for argv in (("synth", str(scene), "-o", str(folder / scene.stem)),
+                     ("ingest", str(folder / scene.stem), "-o", str(run))):
+            benchkit.run_command(benchkit.fdlab_command(*argv))
+        print(f"made the {scene.stem} campaign's run file in {time.time() - t:.0f} s", flush=True)
+    return run
+
+
+def campaign_plots(run: Path, tmp: Path, repeat: int) -> tuple[float, float]:
+    """``fdlab process RUN`` with its plots against ``--no-plots``, whole commands, CPU
+    seconds (the plot workers included), best of ``repeat``, interleaved."""
+    with_plots = benchkit.fdlab_command("process", str(run), "-o", str(tmp / "plots"), "-q")
+    no_plots = [*with_plots, "--no-plots"]
+    for argv in (with_plots, no_plots):  # warm-up: bytecode and font caches
+        benchkit.run_command(argv)
+    wp = wn = np.inf
+    for _ in range(repeat):
+        wp = min(wp, benchkit.run_command(with_plots).cpu_s)
+        wn = min(wn, benchkit.run_command(no_plots).cpu_s)
+    print(f"{run.stem} campaign: fdlab process {wp:.2f} s CPU with its plots against "
+          f"{wn:.2f} s with --no-plots, best of {repeat}: {wp / wn:.2f}x (target <= 3x)")
+    return wp, wn
+
+
 def memory(folder: Path, tmp: Path, ns: list[int], n_samples: int) -> tuple[list, float]:
     """Peak RSS of the whole command ``fdlab process --no-plots`` at each size."""
     peaks = []
@@ -279,6 +311,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--keep", type=Path, help="folder for the run files, kept for reuse")
     ap.add_argument("--no-timing", action="store_true", help="memory only")
+    ap.add_argument("--campaign", type=Path, default=ROOT / "synthetic" / "paper.toml",
+                    help="scene of the campaign whose plots are timed against --no-plots "
+                         "(default: the paper's; made with fdlab synth and ingest)")
+    ap.add_argument("--no-campaign", action="store_true", help="skip the campaign's plots")
     ap.add_argument("--save", action="store_true", help="write docs/benchmarks/process*.json")
     ap.add_argument("--baseline-only", type=Path, metavar="RUN", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -295,6 +331,9 @@ def main() -> None:
         t = None
         if not args.no_timing:
             t = timing(run_file(folder, ns[0], args.samples), tmp, ns[0], args.repeat)
+        plots = None
+        if not args.no_timing and not args.no_campaign:
+            plots = campaign_plots(campaign_run(folder, args.campaign), tmp, args.repeat)
         peaks, slope = memory(folder, tmp, ns, args.samples) if len(ns) > 1 else ([], None)
     if not args.save:
         return
@@ -310,6 +349,14 @@ def main() -> None:
             "ratio": f"kernel {k:.2f}x; whole command {w:.2f}x ({q:.2f}x without plots); "
                      f"plots {wp / wn:.2f}x",
             "target": "kernel <= 3x; plots <= 3x `--no-plots`"}])
+    if plots is not None:
+        wp, wn = plots
+        benchkit.save_rows("process_plots", cmd, [{
+            "benchmark": f"process with plots, the {args.campaign.stem} campaign",
+            "baseline": f"`fdlab process --no-plots`: {wn:.2f} s",
+            "fdlab": f"`fdlab process` with its plots: {wp:.2f} s",
+            "ratio": f"{wp / wn:.2f}x",
+            "target": "<= 3x `--no-plots`"}])
     if slope is not None:
         benchkit.save_rows("process_memory", cmd, [{
             "benchmark": "process, peak memory against campaign size",

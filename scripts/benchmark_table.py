@@ -24,7 +24,7 @@ RESULTS = ROOT / "docs" / "benchmarks"
 BEGIN, END = "<!-- benchmarks:begin -->", "<!-- benchmarks:end -->"
 COLUMNS = ("benchmark", "baseline", "fdlab", "ratio", "target")
 #: the order of the benchmarks in the table (others follow by name)
-ORDER = ("simulate", "ingest", "process", "process_memory", "synth", "sweep")
+ORDER = ("simulate", "ingest", "process", "process_plots", "process_memory", "synth", "sweep")
 
 
 def table(results: Path = RESULTS) -> str:

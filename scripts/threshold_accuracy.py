@@ -102,8 +102,11 @@ def threshold_table(campaign: Path, summary: dict, truth: pd.DataFrame) -> list[
                   f"{sw['method'].split(':')[0]} |")
     errs = np.abs(np.array(errs, dtype=float))
     md.append("")
-    md.append(f"Threshold error over {len(errs)} sweeps: max {100 * np.nanmax(errs):.3f} %, "
-              f"median {100 * np.nanmedian(errs):.3f} %.")
+    if np.isfinite(errs).any():
+        md.append(f"Threshold error over {len(errs)} sweeps: max {100 * np.nanmax(errs):.3f} %, "
+                  f"median {100 * np.nanmedian(errs):.3f} %.")
+    else:
+        md.append("No sweep has both a threshold estimate and a true threshold.")
     return md
 
 

@@ -69,7 +69,8 @@ def test_noise_and_quantisation_estimates():
 
 @pytest.mark.parametrize(
     ("f_r", "regime"),
-    [(1.2, "stick"), (0.9, "stick-slip"), (0.7, "stick-slip"), (0.6, "stick-slip"),
+    [(1.2, "stick"), (0.95, "stick-slip"), (0.9, "stick-slip"), (0.8, "stick-slip"),
+     (0.7, "stick-slip"), (0.6, "stick-slip"),
      (0.48, "continuous"), (0.3, "continuous"), (0.1, "continuous")],
 )
 def test_regime_and_stick_fraction_of_coulomb_records(f_r, regime):
@@ -79,10 +80,11 @@ def test_regime_and_stick_fraction_of_coulomb_records(f_r, regime):
     if regime == "stick":
         return
     truth = theory.coulomb_stick_fraction(f_r)
-    # the timed rest per passage: measured within 0.05 % of the period up to 10 % stick
-    # and 1.1 % at 57 % (f_r = 0.9, where the slow arrival makes the cubic fit of the
-    # arrival bend): 1.5 % leaves room for the noise
-    assert abs(r.stick_fraction - truth) < 0.015
+    # the timed rest per passage, the departure from the change-point fit of the rest
+    # and the ramp: measured within 0.05 % of the period from 8 % to 70 % stick (f_r
+    # 0.6-0.95, two noise seeds; it was 1.1 % low at 57 % with the extrapolated cubic
+    # alone); the 0.3 % (absolute) is the bound
+    assert abs(r.stick_fraction - truth) < 0.003
     # E_d against the closed form, Eq. 10 inverted: the Coulomb motion has kinks where the
     # rest starts and ends, so the exact-boundary rule has O(h^2) local errors there, and
     # the noise averages down over 25 periods: 0.5 % covers both (measured < 0.1 %)

@@ -15,7 +15,8 @@ acceleration zero where the velocity is zero"):
   its noise, at least half a sample after ``t1``). For Coulomb friction with ``Fs = Fd``
   and for a Stribeck curve the acceleration ramps up from zero at the departure (a
   *ramp*), so ``t2`` is the zero of the fitted acceleration, where the fitted velocity
-  touches zero; with ``Fs > Fd`` the acceleration jumps at the departure (a *jump*) and
+  touches zero (after a rest of more than :data:`RAMP_MIN_REST` samples, refined by a
+  change-point fit of the rest and the ramp together, :func:`ramp_departures`); with ``Fs > Fd`` the acceleration jumps at the departure (a *jump*) and
   ``t2`` is the fitted velocity's last zero, kept between the last sample at rest and
   the first moving one (the random trigger phase spreads the departures evenly over
   that sample, so the clipping leaves the mean unbiased). Ramp or jump is the friction
@@ -37,13 +38,16 @@ times the passages per sample; its standard error follows from the scatter of ``
 
 Measured on synthetic records of the rig (2560 Hz, 13-18 Hz, 16-bit, the synthetic
 scenes' noise: 0.5 % of the peak acceleration, 0.2 % of the peak velocity; README,
-"Stick detection"): the stick fraction within 0.11 % of the truth from 0.25 to 13 %
-stick on ``synthetic/threshold_fine.toml`` (Coulomb Fs = Fd, Stribeck), within 0.24 %
-up to 30 % on ``synthetic/paper.toml`` (also Fs = Fd / 0.9), a standard error of
-0.02-0.05 % per 25-period block, every truly continuous record below the 0.25 % at
-which :func:`fdlab.processing.stickslip.decide` calls a record stick-slip. Longer
-sticks read low: up to 0.66 % at 30-42 % stick (paper scene), 0.42 % at 22 % with 98
-samples per period (``synthetic/small.toml``, 1280 Hz).
+"Stick detection"), every record with a true stick of 0.5 % or more: the stick
+fraction within 0.135 % of the truth on ``synthetic/threshold_fine.toml`` (Coulomb
+Fs = Fd, Stribeck; 302 records, 0.5-20 % stick), 0.133 % on ``synthetic/paper.toml``
+(also Fs = Fd / 0.9; 172 records up to 42 %), 0.138 % on ``synthetic/small.toml``
+(1280 Hz, 98 samples per period), 0.093 % on ``synthetic/stribeck.toml``; a standard
+error of 0.02-0.05 % per 25-period block; every truly continuous record below the
+0.25 % at which :func:`fdlab.processing.stickslip.decide` calls a record stick-slip.
+Before the change-point fit of the ramp, sticks of 30-42 % read up to 0.66 % low.
+Not solved: LuGre friction (``synthetic/lugre.toml``, 1280 Hz), whose records of 4.5 %
+stick are timed with a scatter that leaves them ``undecided``.
 """
 
 from __future__ import annotations
@@ -76,6 +80,10 @@ JUMP_MEDIAN = 1.0
 #: the most one passage's evidence may weigh (a passage whose fit failed could weigh
 #: thousands)
 EVIDENCE_CLIP = 25.0
+#: a ramp departure more than this many samples after its arrival is refined by the
+#: change-point fit of :func:`ramp_departures`, searched within SEARCH_RAMP samples
+RAMP_MIN_REST = 2.0
+SEARCH_RAMP = 6
 #: fraction trimmed from each end of the passages' rest durations before the mean
 TRIM = 0.1
 
@@ -258,6 +266,83 @@ def departure_zeros(c: np.ndarray, s: np.ndarray, lo: np.ndarray, hi: np.ndarray
     return r, has_r, np.where(has_st, st, np.nan), has_st
 
 
+def _ramp_fit_sse(v: np.ndarray, a_s: np.ndarray, idx: np.ndarray, k: np.ndarray,
+                  use: np.ndarray, tau: np.ndarray, sv: np.ndarray,
+                  sa: np.ndarray) -> np.ndarray:
+    """Weighted residual sum of squares of the ramp departure at ``tau`` (E, G): rest
+    (``v = a = 0``) up to ``tau``, then ``v = b0 u^2 + b1 u^3`` with ``u = t - tau``
+    (and ``a = dv/dt``), ``b0``, ``b1`` fitted; over the samples ``idx`` (E, M, flat
+    indices) at times ``k`` (E, M, from the passage) where ``use``."""
+    wv, wa = (1.0 / sv ** 2)[:, None], (1.0 / sa ** 2)[:, None]
+    y_v = np.where(use, v[idx], 0.0)
+    y_a = np.where(use, a_s[idx], 0.0)
+    # a sample at rest (u = 0) or not used adds only to the sum of squares of the data
+    u = np.where(use[:, None, :], np.maximum(k[:, None, :] - tau[:, :, None], 0.0), 0.0)
+    u2 = u * u
+    u3 = u2 * u
+    s2, s3, s4 = u2.sum(-1), (u2 * u).sum(-1), (u2 * u2).sum(-1)
+    s5, s6 = (u2 * u3).sum(-1), (u3 * u3).sum(-1)
+    g00 = wv * s4 + 4 * wa * s2
+    g01 = wv * s5 + 6 * wa * s3
+    g11 = wv * s6 + 9 * wa * s4
+    r0 = wv * np.einsum("egm,em->eg", u2, y_v) + 2 * wa * np.einsum("egm,em->eg", u, y_a)
+    r1 = wv * np.einsum("egm,em->eg", u3, y_v) + 3 * wa * np.einsum("egm,em->eg", u2, y_a)
+    yy = wv * (y_v * y_v).sum(-1, keepdims=True) + wa * (y_a * y_a).sum(-1, keepdims=True)
+    det = g00 * g11 - g01 * g01
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b0 = (g11 * r0 - g01 * r1) / det
+        b1 = (g00 * r1 - g01 * r0) / det
+    return np.where(det > 0, yy - b0 * r0 - b1 * r1, np.inf)
+
+
+def ramp_departures(v: np.ndarray, a_s: np.ndarray, p: np.ndarray, t1: np.ndarray,
+                    t2: np.ndarray, last: np.ndarray, sv: np.ndarray, sa: np.ndarray,
+                    W: int, chunk: int = 512) -> np.ndarray:
+    """Departures of ramps after a rest, refined by a change-point fit.
+
+    The zero of a cubic fitted beyond the noise band (:func:`time_passages`) has to be
+    extrapolated back from where the motion became visible; the slower the ramp, the
+    farther, and the scatter of that extrapolation (skewed: a quadratic's root) made
+    rests of 30-42 % of the period read up to 0.7 % low. Here the departure ``tau`` is
+    the one that best fits, jointly, the samples at rest before it (``v = a = 0``) and
+    the motion after it (``v`` from ``0`` with ``a = 0`` at ``tau``: the ramp of
+    :mod:`fdlab.processing.passages`), over the samples from the arrival ``t1`` (plus
+    one) to ``last`` (from the passage index ``p``, the end of the departure window),
+    at most ``3 W`` of them; ``tau`` searched within ``SEARCH_RAMP`` samples of the
+    first estimate ``t2`` in whole samples, then in quarter samples within one sample of
+    the best, then at the vertex of the parabola through the best point and its
+    neighbours.
+    """
+    out = t2.copy()
+    M = 3 * W
+    coarse = np.arange(-SEARCH_RAMP, SEARCH_RAMP + 1, dtype=float)
+    fine = np.arange(-4, 5) / 4.0
+    for lo in range(0, len(p), chunk):
+        sl = slice(lo, lo + chunk)
+        k = last[sl, None] - np.arange(M - 1, -1, -1)[None, :]  # times from p
+        use = k > t1[sl, None] + 1.0
+        idx = np.clip(p[sl, None] + k, 0, len(v) - 1)
+        kf = k.astype(float)
+        lo_t, hi_t = t1[sl, None], last[sl, None] - 2.0
+
+        def best(centre, steps):
+            tau = np.clip(centre[:, None] + steps[None, :], lo_t, hi_t)
+            sse = _ramp_fit_sse(v, a_s, idx, kf, use, tau, sv[sl], sa[sl])
+            return tau, sse, np.argmin(sse, axis=1)
+
+        tau, _, b = best(t2[sl], coarse)  # whole samples, then quarters around the best
+        e = np.arange(len(b))
+        tau, sse, b = best(tau[e, b], fine)
+        inner = (b > 0) & (b < len(fine) - 1)
+        y0, y1 = sse[e, np.clip(b - 1, 0, None)], sse[e, b]
+        y2 = sse[e, np.clip(b + 1, None, len(fine) - 1)]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            shift = 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2)
+        shift = np.where(inner & np.isfinite(shift), np.clip(shift, -1.0, 1.0), 0.0)
+        out[sl] = np.where(np.isfinite(y1), tau[e, b] + 0.25 * shift, t2[sl])
+    return out
+
+
 def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np.ndarray,
                   p: np.ndarray, q: np.ndarray, sign_before: np.ndarray, n: int,
                   samples_per_period: float, sample_rate: float) -> PassageTiming:
@@ -396,6 +481,11 @@ def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np
     censored = (~has_st & ~jump & (lo < t1) & (rr <= t1 + 0.5)
                 & (s_new * _pa(c2, lo[:, None])[:, 0] > 0))
     t2 = np.where(censored, lo, t2)
+    # a ramp after a clear rest: the change-point fit of the rest and the ramp
+    ramp = ~jump & ~censored & valid & (t2 - t1 > RAMP_MIN_REST)
+    if ramp.any():
+        t2[ramp] = ramp_departures(v, a_s, p[ramp], t1[ramp], t2[ramp],
+                                   (j - p)[ramp] + W - 1, sv[ramp], sa[ramp], W)
     rest = t2 - t1
     valid &= np.isfinite(rest)
     return PassageTiming(row[valid], rest[valid], (p + t1 - start)[valid])

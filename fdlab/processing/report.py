@@ -72,6 +72,20 @@ SUMMARY_KEYS = ("n_records", "n_ok", "n_rejected", "sweeps")
 FRICTION_GAP_WARN = 0.02
 
 
+def no_transition_note(sw: dict) -> str:
+    """What a sweep without a transition means for its f_r, naming the undecided records
+    that took no side (a status "all continuous" counts only the decided ones)."""
+    text = (f"{sw['status']}: no transition is visible in this sweep (cf. the paper's "
+            "Fig. 10d), so its f_r is left unscaled (NaN in records.csv, f_r_scaling = "
+            "unscaled); f_r_direct gives the directly read friction force over F0 as a "
+            "cross-check.")
+    undecided = sw.get("undecided") or []
+    if undecided:
+        text += (f" {len(undecided)} undecided record{'s' if len(undecided) > 1 else ''} "
+                 f"took no side ({', '.join(undecided)}): the transition may lie among them.")
+    return text
+
+
 def friction_gap(sw: dict) -> float | None:
     """``friction_N / friction_N_direct_median - 1`` of a sweep, or None if either is missing."""
     a, b = sw.get("friction_N"), sw.get("friction_N_direct_median")
@@ -188,10 +202,7 @@ def render_markdown(summary: dict) -> str:
     for sw in summary["sweeps"]:
         out += ["", f"## {_title(sw)}", ""]
         if sw["status"] != "transition":
-            out.append(f"{sw['status']}: no transition is visible in this sweep (cf. the paper's "
-                       "Fig. 10d), so its f_r is left unscaled (NaN in records.csv, "
-                       "`f_r_scaling = unscaled`); `f_r_direct` gives the directly read friction "
-                       "force over F0 as a cross-check.")
+            out.append(no_transition_note(sw))
             continue
         out.append(f"Method: {sw['method']}. Records on the wrong side of the split: "
                    f"{sw['misclassified']}.")

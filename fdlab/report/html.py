@@ -150,12 +150,10 @@ def evidence_table(sw: dict) -> tuple[list[str], list[list[str]]]:
 
 
 def _sweep_notes(sw: dict) -> list[str]:
-    from fdlab.processing.report import FRICTION_GAP_WARN, friction_gap
+    from fdlab.processing.report import FRICTION_GAP_WARN, friction_gap, no_transition_note
 
     if sw["status"] != "transition":
-        return [f"{sw['status']}: no transition is visible in this sweep (cf. the paper's "
-                "Fig. 10d), so its f_r is left unscaled (f_r_scaling = unscaled in "
-                "records.csv); f_r_direct gives the directly read friction force over F0."]
+        return [no_transition_note(sw)]
     notes = [f"Method: {sw.get('method', '')}. Records on the wrong side of the split: "
              f"{sw.get('misclassified', 0)}."]
     gap = friction_gap(sw)
