@@ -19,10 +19,18 @@ def loops_figure(snippets: dict[str, dict[str, np.ndarray]], records: list[dict]
     steady cycles in colour over all cycles in grey."""
     names = [r["file"] for r in records if r["file"] in snippets]
     rows = max(1, -(-len(names) // columns))
-    fig = new_figure((3.2 * columns, 2.6 * rows), 100)
+    w, h = 3.2 * columns, 2.6 * rows + 0.4
+    fig = new_figure((w, h), 100)
+    # fixed margins in inches, no layout engine (tight_layout measured every tick label
+    # of every panel: seconds for a campaign of a hundred records)
+    axes = fig.subplots(rows, columns, squeeze=False).ravel()
+    fig.subplots_adjust(left=0.6 / w, right=1 - 0.15 / w, top=1 - 0.75 / h,
+                        bottom=0.5 / h, wspace=0.32, hspace=0.45)
+    for ax in axes[len(names):]:
+        ax.set_visible(False)
     by_file = {r["file"]: r for r in records}
     for k, name in enumerate(names):
-        ax = fig.add_subplot(rows, columns, k + 1)
+        ax = axes[k]
         s, r = snippets[name], by_file[name]
         x_mm, force = s["displacement"] * 1e3, s["force"]
         ax.plot(x_mm, force, lw=0.5, color="0.7")  # every cycle, ramps included
@@ -38,8 +46,7 @@ def loops_figure(snippets: dict[str, dict[str, np.ndarray]], records: list[dict]
         if k >= len(names) - columns:
             ax.set_xlabel("displacement [mm]", fontsize=8)
     fig.suptitle("force-displacement loops: steady cycles in colour (red: rejected or "
-                 "flagged), the cycles left out in grey", fontsize=9)
-    fig.tight_layout()
+                 "flagged), the cycles left out in grey", fontsize=9, y=1 - 0.2 / h)
     return fig
 
 
