@@ -12,7 +12,7 @@ acceleration zero where the velocity is zero"):
   deceleration, large near the threshold, so ``t1`` is a simple root and well defined.
 * **Departure** ``t2``: the same fit over the first ``WINDOW_PER_PERIOD`` of a period samples where the
   motion has clearly resumed in the new direction (``|a|`` or ``|v|`` beyond 4 sigma of
-  its noise, at least half a sample after ``t1``). For Coulomb friction with ``Fs = Fd``
+  its noise for :data:`HELD` samples in a row, at least half a sample after ``t1``). For Coulomb friction with ``Fs = Fd``
   and for a Stribeck curve the acceleration ramps up from zero at the departure (a
   *ramp*), so ``t2`` is the zero of the fitted acceleration, where the fitted velocity
   touches zero (after a rest of more than :data:`RAMP_MIN_REST` samples, refined by a
@@ -46,8 +46,11 @@ Fs = Fd, Stribeck; 302 records, 0.5-20 % stick), 0.133 % on ``synthetic/paper.to
 error of 0.02-0.05 % per 25-period block; every truly continuous record below the
 0.25 % at which :func:`fdlab.processing.stickslip.decide` calls a record stick-slip.
 Before the change-point fit of the ramp, sticks of 30-42 % read up to 0.66 % low.
-Not solved: LuGre friction (``synthetic/lugre.toml``, 1280 Hz), whose records of 4.5 %
-stick are timed with a scatter that leaves them ``undecided``.
+LuGre friction (``synthetic/lugre.toml``, 1280 Hz) has no rest to time: near each
+reversal the sledge creeps, and the simulator's stick fraction of its sticking records
+(4.5 %, with ``|v| <= 1 %`` of v0 and ``|a| <= 1 %`` of F0/m) is 0.3-20 % with other
+bands; the data show a rest of 9.0 +- 0.1 % within the noise (README, "Stick
+detection").
 """
 
 from __future__ import annotations
@@ -83,6 +86,11 @@ EVIDENCE_CLIP = 25.0
 #: a ramp departure more than this many samples after its arrival is refined by the
 #: change-point fit of :func:`ramp_departures`, searched within SEARCH_RAMP samples
 RAMP_MIN_REST = 2.0
+#: the motion has resumed where |a| or |v| stays beyond its band for this many samples
+#: in a row: a LuGre contact rings for a sample or two as the sledge arrives (its
+#: bristles), beyond the band and towards the new direction, and that ring was taken
+#: for the departure (every sticking LuGre record then read a rest of 0)
+HELD = 3
 SEARCH_RAMP = 6
 #: fraction trimmed from each end of the passages' rest durations before the mean
 TRIM = 0.1
@@ -343,6 +351,15 @@ def ramp_departures(v: np.ndarray, a_s: np.ndarray, p: np.ndarray, t1: np.ndarra
     return out
 
 
+def _held(mask: np.ndarray) -> np.ndarray:
+    """``mask`` (rows x samples) where it holds for :data:`HELD` samples in a row from
+    there (the last samples of a row: to its end)."""
+    out = mask.copy()
+    for k in range(1, HELD):
+        out[:, :-k] &= mask[:, k:]
+    return out
+
+
 def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np.ndarray,
                   p: np.ndarray, q: np.ndarray, sign_before: np.ndarray, n: int,
                   samples_per_period: float, sample_rate: float) -> PassageTiming:
@@ -385,8 +402,8 @@ def time_passages(v: np.ndarray, a: np.ndarray, sigma_v: np.ndarray, sigma_a: np
     a_tol = (K_SIGMA * sigma_a / sample_rate)[:, None]
     v_tol = (K_SIGMA * sigma_v)[:, None]
     a2, v2 = a_s.reshape(-1, n), v.reshape(-1, n)
-    moving_pos = np.flatnonzero((a2 > a_tol) | (v2 > v_tol))
-    moving_neg = np.flatnonzero((a2 < -a_tol) | (v2 < -v_tol))
+    moving_pos = np.flatnonzero(_held((a2 > a_tol) | (v2 > v_tol)))
+    moving_neg = np.flatnonzero(_held((a2 < -a_tol) | (v2 < -v_tol)))
     keep = np.flatnonzero(ok)
     p, q, end, row, start, stop = p[keep], q[keep], end[keep], row[keep], start[keep], stop[keep]
     s_old, s_new, sv, sa = s_old[keep], s_new[keep], sv[keep], sa[keep]
