@@ -169,3 +169,39 @@ def test_continuous_just_above_the_threshold(f_r):
     _, r = analyse(f_r, seed=12)
     assert r.regime == "continuous" and r.stick_fraction == 0.0
     assert r.stick_estimate < 0.0025  # below the decision level, with 10 s.e. margin
+
+
+def _ringing_record(f_r: float, seed: int):
+    """A closed-form Coulomb record whose first sample at rest after each arrival rings,
+    as a LuGre contact's bristles do: the velocity 6 sigma into the new direction, the
+    acceleration 14 sigma against it (the sizes seen on synthetic/lugre.toml)."""
+    noise = 0.003
+    grid, (force, a, v) = coulomb_record(f_r, noise=noise, seed=seed)
+    tau = W * grid.times() + 0.9
+    v_clean = theory.coulomb_velocity(tau, f_r)
+    first_rest = np.flatnonzero((v_clean[:-1] != 0) & (v_clean[1:] == 0)) + 1
+    new = -np.sign(v_clean[first_rest - 1])
+    sv, sa = noise * np.max(np.abs(v)), noise * np.max(np.abs(a))
+    v, a = v.copy(), a.copy()
+    v[first_rest] += 6 * sv * new
+    a[first_rest] -= 14 * sa * new
+    return grid, force, a, v
+
+
+@pytest.mark.parametrize("held", [3, 1])
+def test_a_ring_as_the_sledge_arrives_is_not_its_departure(held, monkeypatch):
+    from fdlab.processing import passages
+
+    monkeypatch.setattr(passages, "HELD", held)
+    f_r = 0.7
+    grid, force, a, v = _ringing_record(f_r, seed=4)
+    (block,) = plan_blocks(grid, F_HZ, 25, align_time=upward_zero_crossing(force, grid, F_HZ))
+    q = block_quantities(force, a, v, M, grid, block, peak_halfwidth=5)
+    s = block.sample_slice(grid)
+    r = classify_regime(a[s] - q.accel_mean, v[s] - q.velocity_mean, FS / F_HZ, sample_rate=FS)
+    truth = float(theory.coulomb_stick_fraction(f_r))  # 22 % of the period
+    if held == 3:  # the motion must hold beyond its band for 3 samples: the ring is not
+        assert r.regime == "stick-slip"
+        assert abs(r.stick_fraction - truth) < 0.003  # the issue's 0.3 %; measured 0.03 %
+    else:  # one sample beyond the band was enough: the ring was taken for the departure
+        assert r.stick_fraction < truth - 0.05  # measured 12.4 % for 22.2 %
