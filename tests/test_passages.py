@@ -99,3 +99,14 @@ def test_block_stick_counts_every_passage_not_only_the_timed_ones():
     # more passages timed than expected (a motion with more stops per period): those
     t2 = passages.PassageTiming(np.zeros(60, dtype=int), np.full(60, 10.0), np.zeros(60))
     assert_allclose(passages.block_stick(t2, 1, n, np.array([50.0]))[0][0], 60 * 10 / n)
+
+
+def test_a_fit_whose_normal_matrix_overflows_is_not_timed_instead_of_failing():
+    from fdlab.processing.passages import _inverses
+
+    rng = np.random.default_rng(2)
+    good = rng.standard_normal((3, 4, 4)) + 4 * np.eye(4)
+    a = np.concatenate([good, np.zeros((1, 4, 4)), np.full((1, 4, 4), np.inf)])
+    inv = _inverses(a)
+    assert_allclose(inv[:3] @ good, np.broadcast_to(np.eye(4), (3, 4, 4)), atol=1e-12)
+    assert np.isnan(inv[3:]).all()  # singular (a velocity scale of 1e300: weights 0), inf

@@ -135,6 +135,31 @@ def _design(tau: np.ndarray, sv: np.ndarray, sa: np.ndarray) -> tuple[np.ndarray
     return xv, xa
 
 
+def _inverses(a: np.ndarray) -> np.ndarray:
+    """The inverses of the matrices ``a`` (..., 4, 4); NaN for one that is not finite or
+    not invertible (a channel whose values overflow when squared, a scale of 1e300),
+    so that its passages are not timed instead of the whole run failing."""
+    out = np.full(a.shape, np.nan)
+    good = np.isfinite(a).all(axis=(-2, -1))
+    if good.any():
+        with np.errstate(all="ignore"):
+            good_idx = np.flatnonzero(good.ravel())
+            flat = a.reshape(-1, *a.shape[-2:])[good_idx]
+            try:
+                inv = np.linalg.inv(flat)
+            except np.linalg.LinAlgError:  # one of them singular: one at a time
+                inv = np.stack([_inverse_or_nan(m) for m in flat])
+        out.reshape(-1, *a.shape[-2:])[good_idx] = inv
+    return out
+
+
+def _inverse_or_nan(m: np.ndarray) -> np.ndarray:
+    try:
+        return np.linalg.inv(m)
+    except np.linalg.LinAlgError:
+        return np.full(m.shape, np.nan)
+
+
 def _fit(v: np.ndarray, a: np.ndarray, idx: np.ndarray, origin: np.ndarray,
          sv: np.ndarray, sa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Joint weighted least squares of the cubic velocity model at samples ``idx``
@@ -146,7 +171,7 @@ def _fit(v: np.ndarray, a: np.ndarray, idx: np.ndarray, origin: np.ndarray,
     y = np.concatenate([v[idx] / sv[:, None], a[idx] / sa[:, None]], axis=1)
     xtx = np.einsum("eki,ekj->eij", X, X)
     xty = np.einsum("eki,ek->ei", X, y)
-    cov = np.linalg.inv(xtx)
+    cov = _inverses(xtx)
     return np.einsum("eij,ej->ei", cov, xty), cov
 
 
@@ -179,7 +204,7 @@ def _fit_windows(v: np.ndarray, a: np.ndarray, first: np.ndarray, W: int,
     back = np.cumsum(new_row) - 1
     wv, wa = 1.0 / sv ** 2, 1.0 / sa ** 2
     normal = wv[pick, None, None] * gv + wa[pick, None, None] * ga
-    cov = np.linalg.inv(normal)[back]
+    cov = _inverses(normal)[back]
     win = first[:, None] + np.arange(W)[None, :]
     z = (v[win] * wv[:, None]) @ xv + (a[win] * wa[:, None]) @ xa
     d0, d1, d2, d3 = np.einsum("eij,ej->ie", cov, z)

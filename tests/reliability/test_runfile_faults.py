@@ -255,3 +255,25 @@ def test_a_record_with_nonfinite_samples_is_refused_in_the_common_path(tmp_path)
         Record(Path("r.vos"), "vos", 1280.0, 0, (good, bad), "0" * 64)
     with pytest.raises(FdlabInputError, match=r"r\.vos: sample_rate_hz must lie"):
         Record(Path("r.vos"), "vos", 1e-300, 0, (good,), "0" * 64)
+
+
+def test_a_channel_that_overflows_when_squared_rejects_its_record_not_the_run(
+        reliability_run, reliability_cli, tmp_path):
+    """A velocity of 1e298 m/s (a scale of 1e300, found by scripts/fuzz_inputs.py) is
+    finite, but its noise weights underflow: the stick timing's normal matrices were
+    singular and process stopped with a LinAlgError traceback. Now that record's
+    passages are not timed, and its non-finite E_d scatter rejects it."""
+    import pandas as pd
+
+    path = tmp_path / "run.h5"
+    shutil.copy(reliability_run, path)
+    with h5py.File(path, "r+") as f:
+        rec = _first(f)
+        name = rec.name.rsplit("/", 1)[-1]
+        rec["velocity"][...] = rec["velocity"][()] * 1e300
+    code, lines, exc = reliability_cli(["process", path, "-o", tmp_path / "out", "--no-plots",
+                                        "-q"])
+    assert exc is None and code == 0, lines
+    table = pd.read_csv(tmp_path / "out" / "records.csv").set_index("file")
+    assert table.loc[name, "status"].startswith("rejected: nonfinite")
+    assert (table.drop(index=name)["status"] == "ok").all()
