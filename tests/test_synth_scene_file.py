@@ -91,6 +91,11 @@ def test_displacement_channel_can_be_left_out():
     ({"series": [{"name": "A", "Fs": 0.0, "frequencies_hz": [13]}]}, "Fs"),
     ({"series": SERIES + SERIES}, "used twice"),
     ({"series": SERIES, "campaign": {"txt_every": -1}}, "txt_every"),
+    # beyond the analyzer's range every sample sits at the rail (fuzz: hum = 1e300)
+    ({"series": SERIES, "channels": {"velocity": {"hum": 1e300}}},
+     r"channels\.velocity: hum = 1e\+300 is 1e\+300 V .* vrng = 2 V"),
+    ({"series": SERIES, "channels": {"force": {"noise": 100.0}}}, r"force: noise = 100.0 is"),
+    ({"series": SERIES, "channels": {"acceleration": {"offset": -1e3}}}, "acceleration: offset"),
 ])
 def test_bad_scenes_give_one_line_errors_naming_the_field(doc, message):
     with pytest.raises(FdlabInputError, match=message) as info:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from fdlab.checks import require_choice
+from fdlab.checks import require_choice, require_physical
 from fdlab.cli.common import progress_bar, user_errors
 from fdlab.errors import FdlabInputError
 from fdlab.friction import LAWS
@@ -81,6 +81,9 @@ def scene_builder(opts: dict, fr: float | None):
     from fdlab.scene import build_law, build_scene, read_scene_tables
 
     where = opts.get("scene_file") or "command line"
+    for key, name in (("m", "mass_kg"), ("F0", "force_amplitude_n"), ("w0", "excitation_rad_s")):
+        if opts.get(key) is not None:  # refused naming the flag, before any work
+            require_physical(name, opts[key], "command line", f"--{key}")
     scene, exc, fric = read_scene_tables(opts["scene_file"]) if opts.get("scene_file") else ({}, {}, {})
     for key in ("m", "k", "c"):
         if opts.get(key) is not None:

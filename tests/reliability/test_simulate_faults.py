@@ -201,6 +201,8 @@ def test_absurd_scene_values_are_refused(flag, value):
     out = res.output.strip()
     assert res.exit_code == 1 and len(out.splitlines()) == 1 and "Traceback" not in out, out
     assert name in out.split("must")[0], out
+    if flag in ("--w0", "--F0", "--m"):  # checked before the scene is built: the flag named
+        assert out.startswith(f"Error: command line: {flag} "), out
 
 
 def test_scene_corners_of_the_ranges_give_the_closed_form():
