@@ -4,8 +4,9 @@ A :class:`Blitter` holds a figure whose axes, ticks, labels, legends and theory 
 do not change from one plot to the next (fixed axes positions and limits). The first
 :meth:`Blitter.save` renders the figure without its dynamic artists and keeps the
 pixels; every save then restores them and draws only the dynamic artists (data, titles)
-on top, and writes the pixel buffer as PNG (:mod:`fdlab.plots.png`). Drawing text (tick labels above all) was
-most of the cost of a figure; here it is paid once per layout, not once per plot.
+on top, and writes the pixel buffer as PNG (:mod:`fdlab.plots.png`). Drawing text
+(tick labels above all) was most of the cost of a figure; here it is paid once per
+layout, not once per plot.
 
 The result is the image that a full draw would give, except for the stacking order: the
 dynamic artists are drawn above all static ones (above the legend too), which is why the

@@ -12,14 +12,15 @@ acceleration zero where the velocity is zero"):
   deceleration, large near the threshold, so ``t1`` is a simple root and well defined.
 * **Departure** ``t2``: the same fit over the first ``WINDOW_PER_PERIOD`` of a period samples where the
   motion has clearly resumed in the new direction (``|a|`` or ``|v|`` beyond 4 sigma of
-  its noise for :data:`HELD` samples in a row, at least half a sample after ``t1``). For Coulomb friction with ``Fs = Fd``
-  and for a Stribeck curve the acceleration ramps up from zero at the departure (a
-  *ramp*), so ``t2`` is the zero of the fitted acceleration, where the fitted velocity
-  touches zero (after a rest of more than :data:`RAMP_MIN_REST` samples, refined by a
-  change-point fit of the rest and the ramp together, :func:`ramp_departures`); with ``Fs > Fd`` the acceleration jumps at the departure (a *jump*) and
-  ``t2`` is the fitted velocity's last zero, kept between the last sample at rest and
-  the first moving one (the random trigger phase spreads the departures evenly over
-  that sample, so the clipping leaves the mean unbiased). Ramp or jump is the friction
+  its noise for :data:`HELD` samples in a row, at least half a sample after ``t1``).
+  For Coulomb friction with ``Fs = Fd`` and for a Stribeck curve the acceleration ramps
+  up from zero at the departure (a *ramp*), so ``t2`` is the zero of the fitted
+  acceleration, where the fitted velocity touches zero (after a rest of more than
+  :data:`RAMP_MIN_REST` samples, refined by a change-point fit of the rest and the ramp
+  together, :func:`ramp_departures`); with ``Fs > Fd`` the acceleration jumps at the
+  departure (a *jump*) and ``t2`` is the fitted velocity's last zero, kept between the
+  last sample at rest and the first moving one (the random trigger phase spreads the
+  departures evenly over that sample, so the clipping leaves the mean unbiased). Ramp or jump is the friction
   law's, the same at every passage of a block, and is decided once per block: the
   median over its passages of a likelihood ratio (the samples between the two
   candidate zeros at rest or on the fitted motion, plus the miss of the fitted velocity
@@ -86,12 +87,12 @@ EVIDENCE_CLIP = 25.0
 #: a ramp departure more than this many samples after its arrival is refined by the
 #: change-point fit of :func:`ramp_departures`, searched within SEARCH_RAMP samples
 RAMP_MIN_REST = 2.0
+SEARCH_RAMP = 6
 #: the motion has resumed where |a| or |v| stays beyond its band for this many samples
 #: in a row: a LuGre contact rings for a sample or two as the sledge arrives (its
 #: bristles), beyond the band and towards the new direction, and that ring was taken
 #: for the departure (every sticking LuGre record then read a rest of 0)
 HELD = 3
-SEARCH_RAMP = 6
 #: fraction trimmed from each end of the passages' rest durations before the mean
 TRIM = 0.1
 
