@@ -38,7 +38,9 @@ def table(results: Path = RESULTS) -> str:
         for row in doc["rows"]:
             lines.append("| " + " | ".join(str(row.get(c, "")).replace("|", "/")
                                            for c in COLUMNS) + " |")
-        notes.append(f"- `{doc['command']}` ({doc['date']}, {doc['machine']})")
+        note = f"- `{doc['command']}` ({doc['date']}, {doc['machine']})"
+        if note not in notes:  # two tables of one run (process, process_plots): one line
+            notes.append(note)
     return "\n".join([*lines, "", "Printed by:", *notes])
 
 

@@ -146,3 +146,21 @@ def test_phase_at_the_optimum_is_interpolated():
     opt = measured_optimum(f, theory.coulomb_ed(f), theory.ED_MAX, theory.F_OPT, phase)
     assert opt.method.startswith("interpolated")
     assert_allclose(opt.phase_at_opt_rad, theory.coulomb_phase_shift(opt.f_r_opt), atol=5e-3)
+
+
+def test_a_sweep_without_a_transition_names_its_undecided_records():
+    """"all continuous" counts the decided records: the report names the undecided ones
+    beside it (a LuGre sweep whose one sticking record was undecided read as if it had
+    none)."""
+    from dataclasses import asdict
+
+    from fdlab.processing.report import no_transition_note
+
+    sweep = find_threshold([1.0, 1.1, 1.2], ["undecided", "continuous", "continuous"],
+                           [0.004, 0.0, 0.0], files=["a.vos", "b.vos", "c.vos"])
+    assert sweep.status == "no transition: all continuous" and sweep.undecided == ["a.vos"]
+    note = no_transition_note(asdict(sweep))
+    assert note.startswith("no transition: all continuous: ")
+    assert "1 undecided record took no side (a.vos)" in note
+    assert "undecided" not in no_transition_note(asdict(find_threshold(
+        [1.0, 1.1], ["continuous"] * 2, [0.0, 0.0], files=["b.vos", "c.vos"])))

@@ -39,6 +39,8 @@ def png_bytes(rgba: np.ndarray) -> bytes:
         raise ValueError(f"expected height x width x 3 or 4 uint8 pixels, got "
                          f"{pixels.dtype} {pixels.shape}")
     height, width = pixels.shape[:2]
+    if height == 0 or width == 0:
+        raise ValueError(f"a PNG needs at least one pixel, got {width} x {height}")
     rows = np.zeros((height, 1 + 3 * width), np.uint8)  # byte 0 of each row: filter 0
     rows[:, 1:].reshape(height, width, 3)[...] = pixels[:, :, :3]
     header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8-bit RGB

@@ -685,13 +685,76 @@ POOL_MIN_PLOTS = 12
 _worker: _Drawer | None = None
 
 
-def _init_worker(table, results_h5, folder, pdf, scene) -> None:
-    global _worker
+_drawn = None  # the worker's queue: one item per plot drawn, for the parent's progress
+
+
+def _init_worker(drawn, table, results_h5, folder, pdf, scene) -> None:
+    global _worker, _drawn
     _worker = _Drawer(table, results_h5, folder, pdf, scene)
+    _drawn = drawn
 
 
 def _draw_in_worker(jobs: list[PlotJob]) -> list[list[Path]]:
-    return [_worker.draw(job) for job in jobs]
+    out = []
+    for job in jobs:
+        out.append(_worker.draw(job))
+        _drawn.put(1)
+    return out
+
+
+def _draw_shares(shares: list[list[PlotJob]], total: int,
+                 progress: Callable[[int, int], None] | None, drawer_args: tuple
+                 ) -> list[list[list[Path]]]:
+    """The files of each share's plots, each share drawn by its own worker process.
+
+    One pool of ``len(shares)`` processes, one task per share: with the fork start
+    method the pool forks all its workers at once, before its own threads start (two
+    pools would fork the second's worker beside the first's threads, which can
+    deadlock the child). The workers report each plot on a queue, so that progress
+    comes plot by plot; a worker's error is raised here.
+    """
+    import multiprocessing
+    import queue
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    ctx = multiprocessing.get_context("fork")
+    drawn = ctx.Queue()
+    done = 0
+
+    def report(block: bool) -> None:
+        nonlocal done
+        while done < total:
+            try:
+                drawn.get(timeout=0.1) if block else drawn.get_nowait()
+            except queue.Empty:
+                return
+            done += 1
+            block = False
+            if progress is not None:
+                progress(done, total)
+
+    try:
+        # the collector of a forked worker would write to every object it inherited,
+        # and so copy the parent's whole heap page by page: freeze those objects first
+        gc.freeze()
+        with ProcessPoolExecutor(len(shares), mp_context=ctx, initializer=_init_worker,
+                                 initargs=(drawn, *drawer_args)) as pool:
+            futures = [pool.submit(_draw_in_worker, share) for share in shares]
+            pending = set(futures)
+            while pending:
+                finished, pending = wait(pending, timeout=0.0, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    fut.result()  # a worker's error, raised now
+                report(block=bool(pending))
+            out = [fut.result() for fut in futures]
+    finally:
+        gc.unfreeze()
+    while done < total:  # the last items may still be in a worker's queue buffer
+        done += 1
+        if progress is not None:
+            progress(done, total)
+    drawn.close()
+    return out
 
 
 #: CPU seconds of a plot of each kind and of the first one (its layout's static part),
@@ -712,6 +775,7 @@ def share_plots(jobs: Sequence[PlotJob], workers: int) -> list[list[PlotJob]]:
         each, first = _PLOT_COST.get(kind, (0.2, 0.4))
         return first + each * len(by_kind[kind])
 
+    workers = max(1, int(workers))
     load = [0.0] * workers
     kinds: list[set[str]] = [set() for _ in range(workers)]
     for kind in sorted(by_kind, key=cost, reverse=True):
@@ -758,32 +822,8 @@ def make_all_plots(out_dir: Path, table: pd.DataFrame, results_h5: Path, pdf: bo
             if progress is not None:
                 progress(k + 1, total)
     else:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        # one single-process pool per share of the plots (whole kinds, so that no
-        # layout's static part is rendered twice), fed in chunks of a few plots so
-        # that progress is reported as they come
-        ctx = multiprocessing.get_context("fork")
-        # the collector of a forked worker would write to every object it inherited, and
-        # so copy the parent's whole heap page by page: freeze those objects first
-        gc.freeze()
-        pools = [ProcessPoolExecutor(1, mp_context=ctx, initializer=_init_worker,
-                                     initargs=(table, Path(results_h5), folder, pdf, scene))
-                 for _ in range(workers)]
-        try:
-            futures = {pools[w].submit(_draw_in_worker, share[i:i + 3]): share[i:i + 3]
-                       for w, share in enumerate(share_plots(jobs, workers))
-                       for i in range(0, len(share), 3)}
-            done = 0
-            for fut in as_completed(futures):
-                for job, files in zip(futures[fut], fut.result(), strict=True):
-                    results[job] = files
-                    done += 1
-                    if progress is not None:
-                        progress(done, total)
-        finally:
-            for pool in pools:
-                pool.shutdown(cancel_futures=True)
-            gc.unfreeze()
+        shares = share_plots(jobs, workers)
+        for share, drawn in zip(shares, _draw_shares(shares, total, progress, (
+                table, Path(results_h5), folder, pdf, scene)), strict=True):
+            results.update(zip(share, drawn, strict=True))
     return [p for job in jobs for p in results[job]]

@@ -140,25 +140,16 @@ def _inverses(a: np.ndarray) -> np.ndarray:
     """The inverses of the matrices ``a`` (..., 4, 4); NaN for one that is not finite or
     not invertible (a channel whose values overflow when squared, a scale of 1e300),
     so that its passages are not timed instead of the whole run failing."""
-    out = np.full(a.shape, np.nan)
-    good = np.isfinite(a).all(axis=(-2, -1))
-    if good.any():
-        with np.errstate(all="ignore"):
-            good_idx = np.flatnonzero(good.ravel())
-            flat = a.reshape(-1, *a.shape[-2:])[good_idx]
-            try:
-                inv = np.linalg.inv(flat)
-            except np.linalg.LinAlgError:  # one of them singular: one at a time
-                inv = np.stack([_inverse_or_nan(m) for m in flat])
-        out.reshape(-1, *a.shape[-2:])[good_idx] = inv
+    with np.errstate(all="ignore"):
+        try:
+            return np.linalg.inv(a)  # the common case: all of them fine
+        except (np.linalg.LinAlgError, ValueError):
+            pass
+        bad = ~np.isfinite(a).all(axis=(-2, -1))
+        bad |= ~(np.abs(np.linalg.det(np.where(bad[..., None, None], 1.0, a))) > 0)
+        out = np.linalg.inv(np.where(bad[..., None, None], np.eye(a.shape[-1]), a))
+    out[bad] = np.nan
     return out
-
-
-def _inverse_or_nan(m: np.ndarray) -> np.ndarray:
-    try:
-        return np.linalg.inv(m)
-    except np.linalg.LinAlgError:
-        return np.full(m.shape, np.nan)
 
 
 def _fit(v: np.ndarray, a: np.ndarray, idx: np.ndarray, origin: np.ndarray,
@@ -367,13 +358,18 @@ def ramp_departures(v: np.ndarray, a_s: np.ndarray, p: np.ndarray, t1: np.ndarra
         tau, _, b = best(t2[sl], coarse)  # whole samples, then quarters around the best
         e = np.arange(len(b))
         tau, sse, b = best(tau[e, b], fine)
-        inner = (b > 0) & (b < len(fine) - 1)
-        y0, y1 = sse[e, np.clip(b - 1, 0, None)], sse[e, b]
-        y2 = sse[e, np.clip(b + 1, None, len(fine) - 1)]
+        bm, bp = np.clip(b - 1, 0, None), np.clip(b + 1, None, len(fine) - 1)
+        # the parabola only through three points a quarter sample apart (not where the
+        # bounds clipped the grid), and its vertex kept within the bounds
+        inner = ((b > 0) & (b < len(fine) - 1)
+                 & np.isclose(tau[e, b] - tau[e, bm], 0.25)
+                 & np.isclose(tau[e, bp] - tau[e, b], 0.25))
+        y0, y1, y2 = sse[e, bm], sse[e, b], sse[e, bp]
         with np.errstate(divide="ignore", invalid="ignore"):
             shift = 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2)
         shift = np.where(inner & np.isfinite(shift), np.clip(shift, -1.0, 1.0), 0.0)
-        out[sl] = np.where(np.isfinite(y1), tau[e, b] + 0.25 * shift, t2[sl])
+        best_tau = np.clip(tau[e, b] + 0.25 * shift, lo_t[:, 0], hi_t[:, 0])
+        out[sl] = np.where(np.isfinite(y1), best_tau, t2[sl])
     return out
 
 

@@ -161,15 +161,16 @@ class Sensor:
         for name in ("offset", "drift"):
             if not math.isfinite(getattr(self, name)):
                 raise FdlabInputError(f"{where}: {name} must be a finite number")
-        # at the analyzer input, against its range: a hum, noise or offset beyond it
-        # saturates every sample (an all-clipped campaign, written with status 0)
+        # at the analyzer input, against its range: an offset there puts every sample
+        # at the rail, a hum or noise of that size clips a large part of each record
+        # (an all-clipped campaign was written with status 0)
         for name, volts in (("hum", self.hum), ("noise", self.noise / self.si_per_volt),
                             ("offset", abs(self.offset) / self.si_per_volt)):
             if volts >= self.vrng:
                 raise FdlabInputError(
                     f"{where}: {name} = {getattr(self, name)!r} is {volts:.3g} V at the "
-                    f"analyzer input, at or beyond its range vrng = {self.vrng:g} V: every "
-                    "sample would sit at the rail; give a value below the range")
+                    f"analyzer input, at or beyond its range vrng = {self.vrng:g} V, so the "
+                    "records would clip; give a value below the range")
 
     @property
     def si_per_volt(self) -> float:
