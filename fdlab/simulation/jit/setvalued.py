@@ -77,9 +77,15 @@ RTOL_ROOT = 4.0 * 2.220446049250313e-16
 
 
 # --------------------------------------------------------------------------- excitation
+# The small helpers the event search calls in its inner loop (the excitation's force and
+# its integrals, the closed-form slip state) are inlined into their callers
+# (``inline="always"``): numba compiles every @njit function apart, and a call with array
+# arguments cost 3-4 times the helper's own arithmetic (the Coulomb loop took 25-36 us
+# per level, 11-17 us inlined; the same operations, so the same numbers). g_at and dg_at
+# stay calls: inlining them too gained 15 % more and doubled the first compile.
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def force_at(P, EX, t):
     out = P[I_A0]
     for j in range(EX.shape[1]):
@@ -90,7 +96,7 @@ def force_at(P, EX, t):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def dforce_at(P, EX, t):
     out = 0.0
     for j in range(EX.shape[1]):
@@ -100,7 +106,7 @@ def dforce_at(P, EX, t):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def integral_at(P, EX, t0, t):
     tau = t - t0
     out = P[I_A0] * tau
@@ -113,7 +119,7 @@ def integral_at(P, EX, t0, t):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def double_integral_at(P, EX, t0, t):
     tau = t - t0
     out = 0.5 * P[I_A0] * tau * tau
@@ -134,7 +140,7 @@ def double_integral_at(P, EX, t0, t):
 # trajectory record TR: [t0, x0, v0, force, dx0, dv0, f]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _particular(P, EX, f, t):
     x = 0.0
     v = 0.0
@@ -152,7 +158,7 @@ def _particular(P, EX, f, t):
     return x, v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _expm(P, tau):
     kk, mu, q2 = P[I_KK], P[I_MU], P[I_Q2]
     if q2 > 0:
@@ -184,7 +190,7 @@ def traj_init(P, EX, TR, t0, x0, v0, force):
         TR[4], TR[5], TR[6] = x0 - xp, v0 - vp, f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def traj_state(P, EX, TR, t):
     t0, x0, v0, force = TR[0], TR[1], TR[2], TR[3]
     if P[I_FREE] != 0.0:
@@ -198,14 +204,14 @@ def traj_state(P, EX, TR, t):
     return xp + e11 * TR[4] + e12 * TR[5], vp + e21 * TR[4] + e22 * TR[5]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def traj_velocity(P, EX, TR, t):
     if P[I_FREE] != 0.0:
         return TR[2] + (integral_at(P, EX, TR[0], t) - TR[3] * (t - TR[0])) / P[I_M]
     return traj_state(P, EX, TR, t)[1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def traj_acceleration(P, EX, TR, t):
     m = P[I_M]
     if P[I_FREE] != 0.0:
