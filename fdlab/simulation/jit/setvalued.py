@@ -80,9 +80,11 @@ RTOL_ROOT = 4.0 * 2.220446049250313e-16
 # The small helpers the event search calls in its inner loop (the excitation's force and
 # its integrals, the closed-form slip state) are inlined into their callers
 # (``inline="always"``): numba compiles every @njit function apart, and a call with array
-# arguments cost 3-4 times the helper's own arithmetic (the Coulomb loop took 25-36 us
-# per level, 11-17 us inlined; the same operations, so the same numbers). g_at and dg_at
-# stay calls: inlining them too gained 15 % more and doubled the first compile.
+# arguments cost 3-4 times the helper's own arithmetic (the Coulomb loop took 24-36 us
+# per level, 11-17 us inlined; the same operations, so the same numbers). The first
+# compile of this file takes about 29 % longer (190 against 147 s CPU, side by side).
+# g_at and dg_at stay calls: inlining them too gained 15 % more and lengthened the
+# first compile again (230-264 against 168 s in single runs).
 
 
 @njit(cache=True, inline="always")
