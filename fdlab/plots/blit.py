@@ -18,10 +18,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-from fdlab.plots.png import write_png
+from fdlab.plots.png import write_canvas
 
 
 class Blitter:
@@ -52,4 +51,4 @@ class Blitter:
         for a in dynamic:
             if a.get_visible():
                 a.draw(renderer)
-        return write_png(path, np.asarray(self.canvas.buffer_rgba()))
+        return write_canvas(path, self.canvas)

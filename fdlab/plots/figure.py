@@ -10,12 +10,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from fdlab.atomic import atomic_path
-from fdlab.plots.png import write_png
+from fdlab.plots.png import write_canvas
 
 
 def new_figure(figsize: tuple[float, float], dpi: float) -> Figure:
@@ -31,7 +30,7 @@ def save_figure(fig: Figure, path: str | Path, fmt: str | None = None) -> Path:
     fmt = (fmt or path.suffix.lstrip(".") or "png").lower()
     if fmt == "png":  # the pixels of the canvas, through fdlab's PNG writer
         canvas.draw()
-        return write_png(path, np.asarray(canvas.buffer_rgba()))
+        return write_canvas(path, canvas)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=fmt)
     return path

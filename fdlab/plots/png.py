@@ -57,3 +57,9 @@ def write_png(path: str | Path, rgba: np.ndarray) -> Path:
     with atomic_path(path) as tmp:
         Path(tmp).write_bytes(data)
     return path
+
+
+def write_canvas(path: str | Path, canvas) -> Path:
+    """Write what an Agg ``canvas`` (``FigureCanvasAgg``) has drawn as a PNG file at
+    ``path``, atomically."""
+    return write_png(path, np.asarray(canvas.buffer_rgba()))

@@ -721,17 +721,20 @@ def _draw_shares(shares: list[list[PlotJob]], total: int,
     drawn = ctx.Queue()
     done = 0
 
-    def report(block: bool) -> None:
+    def tick() -> None:
         nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total)
+
+    def report(block: bool) -> None:
         while done < total:
             try:
                 drawn.get(timeout=0.1) if block else drawn.get_nowait()
             except queue.Empty:
                 return
-            done += 1
+            tick()
             block = False
-            if progress is not None:
-                progress(done, total)
 
     try:
         # the collector of a forked worker would write to every object it inherited,
@@ -750,9 +753,7 @@ def _draw_shares(shares: list[list[PlotJob]], total: int,
     finally:
         gc.unfreeze()
     while done < total:  # the last items may still be in a worker's queue buffer
-        done += 1
-        if progress is not None:
-            progress(done, total)
+        tick()
     drawn.close()
     return out
 

@@ -305,7 +305,7 @@ def _ramp_fit_sse(v: np.ndarray, a_s: np.ndarray, idx: np.ndarray, k: np.ndarray
     u = np.where(use[:, None, :], np.maximum(k[:, None, :] - tau[:, :, None], 0.0), 0.0)
     u2 = u * u
     u3 = u2 * u
-    s2, s3, s4 = u2.sum(-1), (u2 * u).sum(-1), (u2 * u2).sum(-1)
+    s2, s3, s4 = u2.sum(-1), u3.sum(-1), (u2 * u2).sum(-1)
     s5, s6 = (u2 * u3).sum(-1), (u3 * u3).sum(-1)
     g00 = wv * s4 + 4 * wa * s2
     g01 = wv * s5 + 6 * wa * s3
