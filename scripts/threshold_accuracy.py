@@ -12,6 +12,12 @@ stick fraction, the stick-fraction error per band, and per sweep the threshold a
 the truth (error, whether the interval holds it, whether the estimate lies in the
 bracket).
 
+Only records whose truth is an exact rest (``stick_definition`` = ``rest``: Coulomb and
+Stribeck) are scored. A smooth law (LuGre, arctan, ...) never rests, and its true stick
+fraction is the simulator's convention (``|v| <= 1 % v0``, ``|a| <= 1 % F0/m``): its
+records and sweeps are listed apart, measured beside that convention, and left out of
+the error summaries.
+
     python scripts/threshold_accuracy.py CAMPAIGN RESULTS [--out DIR]
 
 e.g. ``fdlab synth synthetic/threshold_fine.toml -o fine && fdlab ingest fine -o fine.h5
@@ -31,7 +37,7 @@ import pandas as pd
 
 from fdlab.atomic import write_text_atomic
 from fdlab.synth.scene_file import parse_scene
-from fdlab.synth.truth import threshold_drive
+from fdlab.synth.truth import REST, threshold_drive
 from fdlab.tomlfile import parse_toml
 
 #: bands of the true stick fraction (lower edges; 0 alone is continuous sliding)
@@ -47,14 +53,46 @@ def band_of(s: float) -> str:
     return BAND_NAMES[min(max(k, 1), len(BAND_NAMES) - 1)]
 
 
+def is_rest(truth: pd.DataFrame) -> pd.Series:
+    """Rows whose true stick fraction is an exact rest (a campaign written before the
+    ``stick_definition`` column: every row, as then only set-valued truths were scored)."""
+    if "stick_definition" not in truth:
+        return pd.Series(True, index=truth.index)
+    return truth["stick_definition"] == REST
+
+
+def creeping_table(truth: pd.DataFrame, rec: pd.DataFrame) -> list[str]:
+    """The records of smooth laws: measured regime and stick fraction beside the
+    simulator's convention (not scored)."""
+    t = truth[~is_rest(truth)]
+    if not len(t):
+        return []
+    df = rec.merge(t[["file", "law", "stick_fraction", "regime", "stick_definition"]], on="file",
+                   suffixes=("", "_true"))
+    md = ["", f"Smooth laws, not scored ({len(df)} records; their truth is "
+          f"{t['stick_definition'].iloc[0].removeprefix('convention (no rest): ')}):", "",
+          "| record | law | regime | convention's regime | stick fraction | convention's |",
+          "|---|---|---|---|---|---|"]
+    for _, r in df[(df["stick_fraction"] > 0) | (df["stick_fraction_true"] > 0)
+                   | (df["regime"] != df["regime_true"])].iterrows():
+        md.append(f"| {r['file']} | {r['law']} | {r['regime']} | {r['regime_true']} | "
+                  f"{100 * r['stick_fraction']:.2f} % | {100 * r['stick_fraction_true']:.2f} % |")
+    same = int((df["regime"] == df["regime_true"]).sum())
+    md.append("")
+    md.append(f"Regime as the convention's in {same} of {len(df)} records.")
+    return md
+
+
 def record_tables(truth: pd.DataFrame, rec: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
-    df = rec.merge(truth[["file", "stick_fraction", "regime"]], on="file",
+    df = rec.merge(truth.loc[is_rest(truth), ["file", "stick_fraction", "regime"]], on="file",
                    suffixes=("", "_true"))
     df = df[df["status"] == "ok"].copy()
     df["band"] = [band_of(s) for s in df["stick_fraction_true"]]
     df["err"] = df["stick_fraction"] - df["stick_fraction_true"]
     md = ["| true stick fraction | records | stick-slip | continuous | undecided | stick | "
           "max abs stick error | mean stick error |", "|---|---|---|---|---|---|---|---|"]
+    if not len(df):
+        md = ["No record whose truth is an exact rest."]
     for name in BAND_NAMES:
         g = df[df["band"] == name]
         if not len(g):
@@ -67,7 +105,7 @@ def record_tables(truth: pd.DataFrame, rec: pd.DataFrame) -> tuple[pd.DataFrame,
                     | ((df["regime"] == "stick-slip") & ~(df["stick_fraction"] > 0))]
     md.append("")
     md.append(f"Records whose regime and stick fraction contradict each other: {len(contradict)}.")
-    return df, md
+    return df, md + creeping_table(truth, rec)
 
 
 def threshold_table(campaign: Path, summary: dict, truth: pd.DataFrame) -> list[str]:
@@ -79,10 +117,12 @@ def threshold_table(campaign: Path, summary: dict, truth: pd.DataFrame) -> list[
     md = ["| sweep | true F0\\|thr (N) | F0\\|thr (N) | error | interval (N) | holds truth "
           "| in bracket | method |", "|---|---|---|---|---|---|---|---|"]
     errs = []
+    rest = is_rest(truth)
     for sw in summary["sweeps"]:
         key = (sw["series"], float(sw["excitation_hz"]))
+        t = truth[(truth["series"] == key[0]) & (truth["excitation_hz"] == key[1])]
+        scored = bool(rest[t.index].all())
         if key not in true_thr:
-            t = truth[(truth["series"] == key[0]) & (truth["excitation_hz"] == key[1])]
             stick = t.loc[t["stick_fraction"] > 0, "drive_v"].max()
             slide = t.loc[(t["stick_fraction"] == 0) & (t["drive_v"] > stick), "drive_v"].min()
             true_thr[key] = threshold_drive(scene.rig, laws[key[0]], key[1], stick, slide)
@@ -94,8 +134,10 @@ def threshold_table(campaign: Path, summary: dict, truth: pd.DataFrame) -> list[
         est = sw["F0_threshold_N"]
         lo, hi = sw.get("F0_threshold_lo_N", np.nan), sw.get("F0_threshold_hi_N", np.nan)
         err = est / tr["F0_N"] - 1
-        errs.append(err)
-        md.append(f"| {sw['series']} {sw['excitation_hz']:g} Hz {sw['direction']} | "
+        if scored:
+            errs.append(err)
+        md.append(f"| {sw['series']} {sw['excitation_hz']:g} Hz {sw['direction']}"
+                  f"{'' if scored else ' (smooth law: convention, not scored)'} | "
                   f"{tr['F0_N']:.5f} | {est:.5f} | {100 * err:+.3f} % | {lo:.5f} - {hi:.5f} | "
                   f"{'yes' if lo <= tr['F0_N'] <= hi else 'NO'} | "
                   f"{'yes' if sw['F0_low'] <= est <= sw['F0_high'] else 'NO'} | "
@@ -103,10 +145,10 @@ def threshold_table(campaign: Path, summary: dict, truth: pd.DataFrame) -> list[
     errs = np.abs(np.array(errs, dtype=float))
     md.append("")
     if np.isfinite(errs).any():
-        md.append(f"Threshold error over {len(errs)} sweeps: max {100 * np.nanmax(errs):.3f} %, "
+        md.append(f"Threshold error over {len(errs)} scored sweeps: max {100 * np.nanmax(errs):.3f} %, "
                   f"median {100 * np.nanmedian(errs):.3f} %.")
     else:
-        md.append("No sweep has both a threshold estimate and a true threshold.")
+        md.append("No scored sweep has both a threshold estimate and a true threshold.")
     return md
 
 

@@ -165,3 +165,27 @@ def test_interrupted_generation_leaves_nothing(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         generate_campaign(parse_scene(TINY), tmp_path / "c", progress=stop)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_truth_says_what_its_stick_fraction_counts(small):
+    """A set-valued law rests exactly; a smooth law's stick fraction is the simulator's
+    convention, and truth.csv says which (the accuracy script scores only rests)."""
+    import importlib.util
+
+    from fdlab.friction import Coulomb, Stribeck
+    from fdlab.friction.laws import Arctan, LuGre
+    from fdlab.synth.truth import REST, stick_definition
+
+    _, _, truth = small
+    assert set(truth["stick_definition"]) == {REST}
+    assert stick_definition(Coulomb(Fs=0.5)) == stick_definition(Stribeck(Fs=0.5)) == REST
+    for law in (Arctan(Fd=0.5), LuGre(Fs=0.5)):
+        text = stick_definition(law)
+        assert text != REST and "1 % v0" in text and "1 % F0/m" in text
+    path = Path(__file__).resolve().parents[1] / "scripts" / "threshold_accuracy.py"
+    spec = importlib.util.spec_from_file_location("threshold_accuracy", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mixed = pd.DataFrame({"stick_definition": [REST, stick_definition(LuGre(Fs=0.5)), REST]})
+    assert mod.is_rest(mixed).tolist() == [True, False, True]
+    assert mod.is_rest(pd.DataFrame({"file": ["a"]})).tolist() == [True]  # older campaigns

@@ -52,7 +52,7 @@ SHOOTING_TOL = 1e-10
 
 TRUTH_COLUMNS = MANIFEST_COLUMNS + (
     "format", "law", "Fs_N", "Fd_N", "coil_force_N", "F0_N", "E_d_J", "E_eq19_J",
-    "E_shaker_J", "W_in_J", "e_d", "f_r", "regime", "stick_fraction", "trigger_time_s",
+    "E_shaker_J", "W_in_J", "e_d", "f_r", "regime", "stick_fraction", "stick_definition", "trigger_time_s",
     "overload", "clipped_channels", "converged", "residual",
 )
 

@@ -12,7 +12,15 @@ serves the integrals and to bracket the extremes):
 * ``e_d = m_s w^2 E_d / F0^2`` (Eq. 10) with the sledge mass of ``rig.toml`` and
   ``f_r = Fs / F0`` (Eq. 2) with the static friction force;
 * ``E_eq19 = E_d + c_b int v^2 dt``: what Eq. 19 gives on the noise-free record, since
-  ``F_cell - m_s a = F_r + c_b v + k x`` and ``k x v`` integrates to zero over a period.
+  ``F_cell - m_s a = F_r + c_b v + k x`` and ``k x v`` integrates to zero over a period;
+* ``stick_definition``: what ``stick_fraction`` and ``regime`` count. A set-valued law
+  (Coulomb, Stribeck) rests exactly, v = 0 over an interval: ``rest``, a fact of the
+  motion. A smooth law (viscous, arctan, switch, LuGre, tanh) never rests; it creeps,
+  and its stick fraction is the simulator's convention, the time with
+  ``|v| <= 1 % v0`` and ``|a| <= 1 % F0/m`` (:data:`fdlab.friction.base.STICK_V`,
+  ``STICK_A``): a different band gives a different number for the same motion, and a
+  rig reads the rest its own noise resolves. Only ``rest`` values are a truth to score a
+  measured stick fraction or threshold against.
 """
 
 from __future__ import annotations
@@ -66,6 +74,21 @@ def eq20_amplitude(signal, period: float, n: int = DENSE) -> float:
     return 0.5 * (out[0] + out[1])
 
 
+#: ``stick_definition`` of a law with an exact rest
+REST = "rest"
+
+
+def stick_definition(law: FrictionLaw) -> str:
+    """What the truth's stick fraction counts for ``law`` (see the module docstring):
+    :data:`REST`, or the convention of a smooth law, in words."""
+    if law.set_valued:
+        return REST
+    from fdlab.friction.base import STICK_A, STICK_V
+
+    return (f"convention (no rest): |v| <= {100 * STICK_V:g} % v0 and "
+            f"|a| <= {100 * STICK_A:g} % F0/m")
+
+
 def record_truth(sol, rig: Rig, law: FrictionLaw, f: float, drive_v: float) -> dict[str, Any]:
     """The ground-truth columns of one record (see the module docstring).
 
@@ -92,6 +115,7 @@ def record_truth(sol, rig: Rig, law: FrictionLaw, f: float, drive_v: float) -> d
         "f_r": normalised_friction(Fs, F0),
         "regime": sol.regime,
         "stick_fraction": float(sol.stick_fraction),
+        "stick_definition": stick_definition(law),
         "converged": bool(sol.converged),
         "residual": float(sol.residual),
     }
