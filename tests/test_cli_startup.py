@@ -82,3 +82,34 @@ def test_top_level_help_lists_every_command():
     listed = res.stdout.split("Commands:")[1].split()
     for name in COMMANDS:
         assert name in listed
+
+
+def _blas_threads_after(code: str, **env: str) -> str | None:
+    """OPENBLAS_NUM_THREADS in a new interpreter after ``code``, with the BLAS thread
+    variables unset except ``env``."""
+    from fdlab.cli import BLAS_THREAD_VARIABLES
+
+    clean = {k: v for k, v in os.environ.items() if k not in BLAS_THREAD_VARIABLES}
+    probe = (f"import os, json\n{code}\n"
+             "print(json.dumps(os.environ.get('OPENBLAS_NUM_THREADS')))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         env={**clean, **env}, timeout=120, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+RUN_SIMULATE_HELP = ("from fdlab.cli import main\n"
+                     "try:\n    main(['simulate', '--help'], prog_name='fdlab')\n"
+                     "except SystemExit as e:\n    assert e.code == 0, e.code")
+
+
+def test_a_command_starts_blas_single_threaded_unless_the_user_chose():
+    # a command's module (and numpy) is imported with one OpenBLAS thread ...
+    assert _blas_threads_after(RUN_SIMULATE_HELP) == "1"
+    # ... unless the user set a count by any of OpenBLAS's variables ...
+    assert _blas_threads_after(RUN_SIMULATE_HELP, OPENBLAS_NUM_THREADS="2") == "2"
+    assert _blas_threads_after(RUN_SIMULATE_HELP, OMP_NUM_THREADS="2") is None
+    # ... or numpy is loaded already (a notebook): then nothing is changed
+    assert _blas_threads_after("import numpy\n" + RUN_SIMULATE_HELP) is None
+    # fdlab --help imports no command, and sets nothing
+    assert _blas_threads_after("from fdlab.cli import main\ntry:\n    main(['--help'])\n"
+                               "except SystemExit:\n    pass") is None

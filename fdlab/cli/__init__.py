@@ -10,6 +10,8 @@ h5py, matplotlib or numba at start).
 from __future__ import annotations
 
 import importlib
+import os
+import sys
 
 import click
 
@@ -51,6 +53,25 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
 }
 
 
+#: Variables by which a user chooses OpenBLAS's thread count (it reads them in this order).
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def single_threaded_blas() -> None:
+    """Start numpy's (and scipy's) OpenBLAS with one thread, unless the user chose a count.
+
+    fdlab's commands do their linear algebra on small arrays, one record or one level at a
+    time, and spread big work over processes (the plot pool, ``sweep --workers``), never
+    over BLAS threads. OpenBLAS starts one thread per core when it loads, and that costs
+    CPU at every start for nothing: ``fdlab simulate --fr 0.45`` 0.52 -> 0.39 s CPU,
+    ``import numpy`` alone 0.40 -> 0.25 s, on the 2-core machine of issue 13 (the
+    processing and ingest of ``synthetic/small.toml`` are no slower). Only before numpy is
+    imported: in a process that already has it (a notebook, a test) nothing changes.
+    """
+    if "numpy" not in sys.modules and not any(os.environ.get(v) for v in BLAS_THREAD_VARIABLES):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+
 class LazyGroup(click.Group):
     """A click group whose commands are imported from :data:`COMMANDS` when used."""
 
@@ -59,6 +80,7 @@ class LazyGroup(click.Group):
 
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         if cmd_name not in self.commands and cmd_name in COMMANDS:
+            single_threaded_blas()
             module, attr, _ = COMMANDS[cmd_name]
             self.add_command(getattr(importlib.import_module(module), attr), cmd_name)
         return self.commands.get(cmd_name)
