@@ -500,7 +500,8 @@ def _smooth_costs(law: str, fr: float) -> dict[str, float]:
     """CPU seconds of the parts of one compiled periodic solution: the shooting (period
     maps and the finite-difference monodromy, so the Floquet multipliers), the final
     period with energies and dense output, the stick fraction (8192 samples of the dense
-    output) and the phase lag (16384 samples); each the quickest of 5."""
+    output) and the phase lag (the velocity's crossings, 8 samples per solver step and
+    refined on the dense output); each the quickest of 5."""
     from fdlab.excitation import Excitation
     from fdlab.friction import make_law
     from fdlab.scene import Scene

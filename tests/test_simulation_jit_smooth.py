@@ -145,9 +145,9 @@ def test_compiled_defaults_meet_the_reference(law, kind, fr, no_jit):
     (the issue's "same e_d error"; floor 1e-11 for the tight run's own error; measured
     compiled errors at most 3.5e-12, the reference's 1e-11 .. 2.1e-9); the two agree to
     1e-8 in e_d, input work and the other energies, and input work = dissipated energy
-    on both (the energy balance). Phase lag and stick fraction come from 16384 /
-    8192 samples of each one's dense output (a sample may flip at the stick threshold:
-    2/8192)."""
+    on both (the energy balance). Phase lag and stick fraction come from the velocity
+    crossings / 8192 samples of each one's dense output (a sample may flip at the stick
+    threshold: 2/8192)."""
     _loaded()
     scene = _scene(DEFAULT_LAWS[law], kind, fr)
     fast = find_periodic_solution(scene)

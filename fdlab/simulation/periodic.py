@@ -128,12 +128,14 @@ class PeriodicSolution:
     def phase_lag(self) -> float:
         """Phase shift from the force's to the velocity's upward zero crossing [rad]
         (the definition of :func:`fdlab.harmonics.crossing_lag`; pi/4 at the Coulomb
-        optimum); NaN in stick. Exact from the events for set-valued laws, from 8192
-        samples per period of the dense output for smooth laws."""
+        optimum); NaN in stick. Exact from the events for set-valued laws; for smooth
+        laws the velocity's upward crossings of the dense output, each refined on it
+        (:meth:`~fdlab.simulation.trajectory.DenseSegment.velocity_crossings`). Both
+        against the excitation's exact upward zero crossings."""
         if self.regime == "stick":
             return float("nan")
         tv = self.trajectory.velocity_upward_crossings()
-        if tv is None:
+        if tv is None:  # no segment kind that knows its crossings: sample the period
             t = np.arange(2 * 8192 + 1) * self.period / 8192
             s = self.sample(t)
             return crossing_lag(t, s["force"], s["v"], self.period)

@@ -30,6 +30,13 @@ if TYPE_CHECKING:
     from fdlab.scene import Scene
 
 
+#: Samples per solver step where a smooth law's velocity crossings are bracketed
+#: (:meth:`DenseSegment.velocity_crossings`): with the 800-900 steps per period of arctan
+#: eps = 1e3 at rtol 1e-10, about 7000 per period, near the 8192 per period the phase
+#: lag was read from before.
+CROSSING_SAMPLES_PER_STEP = 8
+
+
 class Segment:
     """The motion on ``[t_start, t_end]`` (after scipy's ``DenseOutput``).
 
@@ -194,6 +201,62 @@ class DenseSegment(Segment):
     def variational_exponent(self, scene):
         return None  # the smooth laws' monodromy is taken by finite differences
 
+    def velocity_crossings(self, per_step: int = CROSSING_SAMPLES_PER_STEP
+                           ) -> tuple[list[float], list[float]]:
+        """Instants in ``[t_start, t_end]`` where the velocity passes from ``<= 0`` to
+        ``> 0`` (upward) and from ``>= 0`` to ``< 0`` (downward).
+
+        Each of the solver's steps is sampled at ``per_step`` points (the dense output is
+        a polynomial per step, so this resolves two crossings a fraction of a step
+        apart), and each sign change is refined on the dense output (:meth:`_refine`),
+        not interpolated linearly between samples (an error of second order in their
+        spacing: 3e-6 rad of phase lag at 8192 samples per period on arctan)."""
+        ts = np.asarray(getattr(self.solution, "ts", (self.t_start, self.t_end)), dtype=float)
+        ts = np.unique(np.clip(ts, self.t_start, self.t_end))
+        if ts.size < 2:
+            ts = np.array([self.t_start, self.t_end])
+        frac = np.arange(per_step) / per_step
+        grid = np.append((ts[:-1, None] + np.diff(ts)[:, None] * frac).ravel(), ts[-1])
+        v = self.solution(grid)[1]
+        up = np.flatnonzero((v[:-1] <= 0) & (v[1:] > 0))
+        down = np.flatnonzero((v[:-1] >= 0) & (v[1:] < 0))
+        i = np.concatenate([up, down])  # refined together: one dense call per iteration
+        roots = self._refine(grid[i], grid[i + 1], v[i], v[i + 1])
+        return roots[: up.size], roots[up.size:]
+
+    def _refine(self, a, b, fa, fb) -> list[float]:
+        """Roots of the velocity in the brackets ``[a, b]`` (``fa <= 0 < fb`` or
+        ``fa >= 0 > fb``), all brackets at once: regula falsi with the Illinois
+        modification, until no root moves by more than 1e-13 of the segment. The
+        brackets are a fraction of a solver step, where the velocity is nearly straight,
+        so each iteration gains several digits (3-4 iterations)."""
+        a, b, fa, fb = (np.array(x, dtype=float) for x in (a, b, fa, fb))
+        if a.size == 0:
+            return []
+        tol = 1e-13 * max(self.t_end - self.t_start, abs(self.t_end))
+
+        def secant(a, b, fa, fb):
+            c = np.where(fb != fa, a - fa * (b - a) / np.where(fb != fa, fb - fa, 1.0), a)
+            return np.clip(np.where(np.isfinite(c), c, 0.5 * (a + b)), a, b)
+
+        c = secant(a, b, fa, fb)
+        side = np.zeros(a.shape, dtype=np.int8)
+        for _ in range(40):
+            fc = self.solution(c)[1]
+            same = np.sign(fc) == np.sign(fa)  # the root lies in [c, b]
+            a, fa = np.where(same, c, a), np.where(same, fc, fa)
+            b, fb = np.where(same, b, c), np.where(same, fb, fc)
+            # Illinois: halve the value at the end that stayed twice in a row
+            fb = np.where(same & (side == 1), 0.5 * fb, fb)
+            fa = np.where(~same & (side == -1), 0.5 * fa, fa)
+            side = np.where(same, 1, -1).astype(np.int8)
+            new = np.where(fc == 0, c, secant(a, b, fa, fb))
+            done = np.max(np.abs(new - c)) <= tol
+            c = new
+            if done:
+                break
+        return c.tolist()
+
     def stuck_time(self, scene):
         """The paper's criterion (section 4.2) on 8192 samples: ``|v|`` below the law's
         stick velocity while ``|a| <= STICK_A F0 / m``."""
@@ -255,9 +318,21 @@ class Trajectory:
         return frac if self.copies == 1 else self.copies * frac
 
     def velocity_upward_crossings(self) -> list[float] | None:
-        """Instants in ``[0, T)`` where the velocity turns positive, exact from the events:
-        the starts of the upward slips that follow (cyclically) a stick or a downward
-        slip; None where the segments are no exact events (dense output)."""
+        """Instants in ``[0, T)`` where the velocity turns positive: exact from the events
+        (the starts of the upward slips that follow, cyclically, a stick or a downward
+        slip), or, for a smooth law's dense output, its velocity's upward zero crossings
+        (:meth:`DenseSegment.velocity_crossings`; with the mirror, the second half's are
+        the first half's downward ones). None for any other mix of segments."""
+        if self.segments and all(isinstance(s, DenseSegment) for s in self.segments):
+            up: list[float] = []
+            down: list[float] = []
+            for s in self.segments:
+                u, d = s.velocity_crossings()
+                up += u
+                down += d
+            if self.mirror is not None:
+                up += [t + 0.5 * self.period for t in down]
+            return sorted({t % self.period for t in up})
         if not all(s.exact_events for s in self.segments):
             return None
         phases = [(s.t_start, s.kind, s.direction) for s in self.segments]

@@ -1,7 +1,7 @@
 """The dense output of the compiled Radau IIA (:func:`.stiff.radau`): :class:`RadauDense`.
 
-The stick fraction and the phase lag of a smooth law read 8192 and 16385 samples of the
-dense output per solution; in numpy (segment lookup, fancy indexing, broadcasting) that
+The stick fraction and the phase lag of a smooth law read 8192 and about 7000 samples
+of the dense output per solution; in numpy (segment lookup, fancy indexing, broadcasting) that
 cost more than the integration itself, so the samples are taken here, compiled. Kept
 apart from :mod:`.stiff` (no numba function of one module calls the other's), so that
 neither module's cache depends on the other's source.

@@ -13,7 +13,7 @@ size underflow, work budget, overflow) is run again by the reference, which then
 gives its own answer or error.
 
 The Python overhead per friction level (the Newton loop, the solution object, the 8192
-samples of the stick fraction and 16384 of the phase lag) is measured by
+samples of the stick fraction and the velocity crossings of the phase lag) is measured by
 ``scripts/bench_simulate.py --smooth``.
 """
 
