@@ -397,10 +397,38 @@ def _fr_flag(n: int) -> str:
     return f"{1.0 / (n + 1)!r}:{n / (n + 1)!r}:{n}"
 
 
+#: The commit whose code issue 13 measured ("today's whole command"): the last one before
+#: the issue's work began.
+ISSUE_COMMIT = "288af8b"
+
+
+def _issue_tree(tmp: str) -> "Path | None":
+    """The package ``fdlab`` at :data:`ISSUE_COMMIT`, extracted from this clone's history
+    into ``tmp`` (None, with a note, where there is no git history to take it from)."""
+    import subprocess
+    import tarfile
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    dest = Path(tmp) / f"fdlab-{ISSUE_COMMIT}"
+    try:
+        tar = subprocess.run(["git", "-C", str(root), "archive", ISSUE_COMMIT, "fdlab"],
+                             capture_output=True, check=True, timeout=60).stdout
+    except (OSError, subprocess.SubprocessError) as exc:
+        print(f"note: no baseline at {ISSUE_COMMIT} (git archive failed: {exc})", file=sys.stderr)
+        return None
+    import io
+
+    dest.mkdir()
+    with tarfile.open(fileobj=io.BytesIO(tar)) as tf:
+        tf.extractall(dest, **({"filter": "data"} if hasattr(tarfile, "data_filter") else {}))
+    return dest
+
+
 def whole_commands(repeat: int, n_curve: int, n_baseline: int) -> list[dict]:
     """The commands a user runs, process start to exit, CPU of the child (benchkit):
     ``fdlab curve`` (warm numba cache) against FDLAB_NO_JIT=1 (the reference) with and
-    without the plot; ``fdlab curve`` on the Fig. 2 levels against both baselines as
+    without the plot, and against the same command at :data:`ISSUE_COMMIT`; ``fdlab curve`` on the Fig. 2 levels against both baselines as
     scripts; ``fdlab simulate`` and ``fdlab --help`` against an empty interpreter."""
     import os
     import tempfile
@@ -424,6 +452,20 @@ def whole_commands(repeat: int, n_curve: int, n_baseline: int) -> list[dict]:
                          "baseline": f"the same with FDLAB_NO_JIT=1 (pure Python) {t_ref:.2f} s",
                          "fdlab": f"{t_jit:.2f} s", "ratio": f"{t_ref / t_jit:.2f}x faster",
                          "target": ">= 3x (" + ("met" if t_ref / t_jit >= 3 else "not met") + ")"})
+            issue_tree = _issue_tree(tmp) if plot else None
+            if issue_tree is not None:
+                # the issue's own baseline: "today's whole command", the code it measured
+                # run from the tree, so that ``python -m fdlab`` finds the old package
+                # first (the current directory comes before PYTHONPATH on sys.path)
+                t_old = benchkit.best_of(repeat, lambda: benchkit.run_command(
+                    argv, env={"PYTHONPATH": str(issue_tree)}, cwd=str(issue_tree)).cpu_s)
+                benchkit.print_pair("whole command:", t_jit, t_old,
+                                    f"fdlab curve --fr 0.01:0.99:{n_curve} against the same command "
+                                    f"at {ISSUE_COMMIT[:7]}: {t_old / t_jit:.2f}x faster")
+                rows.append({"benchmark": f"`fdlab curve --fr 0.01:0.99:{n_curve}` (Coulomb), whole command, warm numba cache, against the issue's day",
+                             "baseline": f"the same command at {ISSUE_COMMIT[:7]}, the code issue 13 measured: {t_old:.2f} s",
+                             "fdlab": f"{t_jit:.2f} s", "ratio": f"{t_old / t_jit:.2f}x faster",
+                             "target": ">= 3x (" + ("met" if t_old / t_jit >= 3 else "not met") + ")"})
         argv = benchkit.fdlab_command("curve", "--fr", _fr_flag(n_baseline), "--no-progress",
                                       "-o", os.path.join(tmp, "f2.csv"))
         t_jit = best(argv)

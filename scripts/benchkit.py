@@ -40,7 +40,8 @@ class ChildRun:
     returncode: int
 
 
-def run_command(argv: list[str], *, env: dict | None = None, check: bool = True) -> ChildRun:
+def run_command(argv: list[str], *, env: dict | None = None, check: bool = True,
+                cwd: str | None = None) -> ChildRun:
     """Run ``argv`` to its end, output discarded; its own CPU time and peak memory.
 
     ``os.wait4`` gives the resource usage of exactly this child (not of earlier ones, as
@@ -52,7 +53,7 @@ def run_command(argv: list[str], *, env: dict | None = None, check: bool = True)
     base = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     t = time.perf_counter()
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            env={**base, **(env or {})})
+                            env={**base, **(env or {})}, cwd=cwd)
     err = proc.stderr.read() if proc.stderr else b""
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t
