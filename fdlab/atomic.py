@@ -54,6 +54,36 @@ MARKER = ".fdlab-output.json"
 #: a folder holding either of these is a campaign folder: fdlab writes nothing inside it
 CAMPAIGN_FILES = ("rig.toml", "manifest.csv")
 
+#: Signals that asked this process to stop (recorded by the command line's handlers,
+#: :func:`request_stop`). The exception a signal handler raises can be swallowed where it
+#: lands: raised inside a weakref callback or a ``__del__`` (h5py's object registry, during
+#: ``fdlab ingest``), Python prints "Exception ignored" and carries on. So no output is
+#: committed once a stop was asked for (:func:`raise_if_stopped` before every rename).
+_stop_requests: list[int] = []
+
+
+def request_stop(signum: int) -> None:
+    """Record that signal ``signum`` asked this process to stop."""
+    _stop_requests.append(int(signum))
+
+
+def clear_stop_requests() -> None:
+    """Forget the recorded signals (a command that ended, in a process that goes on)."""
+    _stop_requests.clear()
+
+
+def raise_if_stopped() -> None:
+    """Raise the stop a signal asked for, if one did: KeyboardInterrupt for SIGINT,
+    SystemExit(128 + signum) otherwise (as the handlers do)."""
+    if _stop_requests:
+        import signal
+
+        signum = _stop_requests[-1]
+        if signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        raise SystemExit(128 + signum)
+
+
 _TMP_RE = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)-[0-9a-f]{8}\.(?P<kind>tmp|tmpdir|old)$")
 
 
@@ -402,6 +432,7 @@ def atomic_path(path: str | os.PathLike, *, commit=None) -> Iterator[Path]:
             yield tmp_path
             check_write_failures(path)
             if commit is None or commit():
+                raise_if_stopped()
                 os.replace(tmp_path, path)
     finally:
         with contextlib.suppress(FileNotFoundError):
@@ -428,6 +459,7 @@ def file_set(paths: Sequence[str | os.PathLike]) -> Iterator[list[Path]]:
     with contextlib.ExitStack() as stack:
         tmps = [stack.enter_context(atomic_path(t, commit=lambda: False)) for t in targets]
         yield tmps
+        raise_if_stopped()
         for t, tmp in zip(targets, tmps, strict=True):
             with _as_output_errors(t):
                 os.replace(tmp, t)
@@ -553,6 +585,7 @@ def output_folder(target: str | os.PathLike, writer: str, *, inputs: Iterable = 
                 fd = os.open(tmp / MARKER, os.O_WRONLY | os.O_CREAT | os.O_EXCL, file_mode())
                 with os.fdopen(fd, "w", encoding="utf-8") as fh:
                     json.dump(doc, fh, indent=1)
+                raise_if_stopped()
                 _swap_in(tmp, target)
         finally:
             _fresh.discard(tmp)

@@ -23,7 +23,11 @@ def user_errors(func):
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         try:
-            return func(*args, **kwargs)
+            out = func(*args, **kwargs)
+            atomic = sys.modules.get("fdlab.atomic")  # loaded by the handler if a signal came
+            if atomic is not None:
+                atomic.raise_if_stopped()  # a Ctrl-C that Python swallowed still stops it
+            return out
         except FdlabError as exc:
             from fdlab import atomic
 
@@ -52,12 +56,21 @@ class _Terminated(SystemExit):
     """Raised by SIGTERM, so that every ``finally`` (temporary files) runs as on Ctrl-C."""
 
 
-def _on_sigterm(signum, frame):  # noqa: ARG001
+def _on_signal(signum, frame):  # noqa: ARG001
+    """SIGTERM and SIGINT: recorded (where Python swallows the exception, in a weakref
+    callback or a ``__del__``, no output is committed all the same:
+    :func:`fdlab.atomic.raise_if_stopped`), then raised as on Ctrl-C."""
+    from fdlab.atomic import request_stop
+
+    request_stop(signum)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
     raise _Terminated(128 + signum)
 
 
 def install_cli_handlers(ctx: click.Context) -> None:
-    """SIGTERM unwinds like Ctrl-C (temporaries removed); fdlab's notes go to stderr.
+    """SIGTERM unwinds like Ctrl-C (temporaries removed), and neither commits an output
+    once it came (:func:`_on_signal`); fdlab's notes go to stderr.
 
     Both are undone when the command ends, so a Python session that runs the CLI (tests,
     notebooks) keeps its own handlers.
@@ -69,17 +82,21 @@ def install_cli_handlers(ctx: click.Context) -> None:
     old_level = logger.level
     if logger.level == logging.NOTSET or logger.level > logging.WARNING:
         logger.setLevel(logging.WARNING)
-    previous = None
+    previous = {}
     try:
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            previous[sig] = signal.signal(sig, _on_signal)
     except ValueError:  # not in the main thread
-        previous = None
+        pass
 
     def restore() -> None:
         logger.removeHandler(handler)
         logger.setLevel(old_level)
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+        atomic = sys.modules.get("fdlab.atomic")
+        if atomic is not None:
+            atomic.clear_stop_requests()
 
     ctx.call_on_close(restore)
 

@@ -299,7 +299,7 @@ def test_a_signal_mid_ingest_removes_the_temporary_and_keeps_the_file(slow, sig)
     _wait_for(".run.h5.*.tmp", slow, proc)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode != 0 and "Traceback" not in err
+    assert proc.returncode != 0 and "Traceback" not in err, err
     assert not list(slow.glob(".run.h5.*"))  # temporary and lock removed
     assert _digest(slow / "run.h5") == before
 
@@ -440,3 +440,39 @@ def test_injected_enospc_in_the_writer_keeps_the_previous_set(tmp_path, tiny, mo
     monkeypatch.setattr(atomic, "_swap_in", real)
     assert _digest(out) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+@pytest.fixture
+def stop_asked():
+    """A stop requested by a signal whose exception Python swallowed (raised inside a
+    weakref callback or a ``__del__``: measured on h5py's object registry mid-ingest)."""
+    from fdlab import atomic
+
+    atomic.request_stop(signal.SIGINT)
+    yield
+    atomic.clear_stop_requests()
+
+
+def test_a_swallowed_interrupt_commits_no_output(tmp_path, stop_asked):
+    from fdlab.atomic import atomic_path, file_set, output_folder
+
+    old = tmp_path / "old.txt"
+    old.write_text("previous")
+    with pytest.raises(KeyboardInterrupt), atomic_path(old) as tmp:
+        tmp.write_text("new")
+    a, b = tmp_path / "a.csv", tmp_path / "b.png"
+    with pytest.raises(KeyboardInterrupt), file_set([a, b]) as (ta, tb):
+        ta.write_text("a")
+        tb.write_text("b")
+    folder = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt), output_folder(folder, "test") as tmp:
+        (tmp / "x.txt").write_text("x")
+    # nothing committed, nothing left behind, the previous file as it was
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["old.txt"]
+    assert old.read_text() == "previous"
+
+
+def test_a_swallowed_interrupt_stops_a_command_with_no_output(stop_asked):
+    # ``simulate`` writes nothing: the command still ends as interrupted, not with 0
+    res = _cli("simulate", "--fr", "0.45")
+    assert res.exit_code != 0 and isinstance(res.exception, (KeyboardInterrupt, SystemExit))

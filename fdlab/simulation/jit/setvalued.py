@@ -426,94 +426,6 @@ def first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs):
 
 
 
-TWO_PI = 2.0 * math.pi
-
-
-@njit(cache=True)
-def _first_index(theta, bases, nb):
-    """The index ``m`` of the first angle ``2 pi (m // nb) + bases[m % nb]`` above
-    ``theta`` (``bases[:nb]`` sorted in ``[0, 2 pi)``)."""
-    j = math.floor(theta / TWO_PI)
-    r = theta - TWO_PI * j
-    for i in range(nb):
-        if bases[i] > r:
-            return j * nb + i
-    return (j + 1) * nb
-
-
-@njit(cache=True)
-def sine_first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs):
-    """:func:`first_nonpositive` of a stick end (code 0) or closed-form slip end (code 1)
-    of the free mass under one harmonic ``F = A0 + R cos(w t - psi)``, without the grid.
-
-    There ``g`` is monotone between known instants: a slip's ``g = s v`` turns where
-    ``F = TR[3]`` (the acceleration is zero), a stick's ``g = Fs - |F|`` where ``F' = 0``
-    or ``F = TR[1]``; at most four per period, in closed form. The first of these
-    pieces whose end has ``g <= 0`` holds the first root, located by the same bracketed
-    Newton as the grid search's. The same event as :func:`first_nonpositive` (to 1e-12
-    of the period on 3155 random stick and slip starts), with a few evaluations of ``g``
-    per phase instead of one per grid step, and no dip search (a dip inside a monotone
-    piece cannot exist). Where ``g`` starts at 0 and falls at once (a degenerate start)
-    the grid search decides."""
-    om, a, b = EX[0, 0], EX[1, 0], EX[2, 0]
-    A0 = P[I_A0]
-    R = math.hypot(a, b)
-    psi = math.atan2(b, a)
-    bases = np.empty(4)
-    nb = 0
-    if code == 1:  # g' = s (F - TR[3]) / m: zero where R cos(w t - psi) = TR[3] - A0
-        L = TR[3] - A0
-        if R > 0 and abs(L) < R:
-            al = math.acos(L / R)
-            bases[0], bases[1] = al, TWO_PI - al
-            nb = 2
-    else:  # g = Fs - |F - TR[1]|
-        bases[0], bases[1] = 0.0, math.pi
-        nb = 2
-        L = TR[1] - A0
-        if R > 0 and abs(L) < R:
-            be = math.acos(L / R)
-            bases[2], bases[3] = be, TWO_PI - be
-            nb = 4
-        bases[:nb] = np.sort(bases[:nb])
-    gap = 1e-12 * P[I_T]  # a turn closer than this to the piece's start is no piece
-    p = t0
-    gp = g_at(code, P, EX, TR, s, p)
-    if not gp >= 0:
-        return first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs)
-    first = True
-    m = _first_index(om * (t0 + gap) - psi, bases, nb) if nb else 0
-    while p < t1:
-        if nb == 0:
-            q = t1
-        else:
-            q = (TWO_PI * (m // nb) + bases[m % nb] + psi) / om
-            m += 1
-            if q <= p + gap:
-                continue
-            q = min(q, t1)
-        gq = g_at(code, P, EX, TR, s, q)
-        if gq <= 0:
-            if first and gp == 0.0:
-                return first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs)
-            if gq == 0.0:
-                return True, q
-            start = p + (q - p) * gp / (gp - gq)
-            return True, newton_bracketed(code, P, EX, TR, s, p, q, xtol, start, True)
-        p, gp = q, gq
-        first = False
-    return False, t1
-
-
-@njit(cache=True)
-def event_search(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs):
-    """The first instant in ``(t0, t1]`` with ``g <= 0``: in closed form for the free
-    mass under one harmonic (:func:`sine_first_nonpositive`), else on the grid."""
-    if P[I_FREE] != 0.0 and EX.shape[1] == 1:
-        return sine_first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs)
-    return first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs)
-
-
 # --------------------------------------------------------------------------- numerical slip
 # :class:`fdlab.simulation.phases.NumericSlip`: the scaled state
 # [x/X, v/V, E_friction/E, W_input/E, E_damper/E, exponent], DOP853 step by step until
@@ -923,7 +835,7 @@ def integrate(P, EX, PH, NPH, slot, t0, x0, v0, t1):
                 sens = 0.0
                 sens_ok = True
                 TR[0], TR[1] = Fs, k * xs
-                found, t_break = event_search(0, P, EX, TR, 0.0, t, t1, h, xtol, ts, gs)
+                found, t_break = first_nonpositive(0, P, EX, TR, 0.0, t, t1, h, xtol, ts, gs)
                 if not found:
                     _record(PH, slot, nph, 0.0, t, t1, 0.0, xs, 0.0)
                     nph += 1
@@ -960,7 +872,7 @@ def integrate(P, EX, PH, NPH, slot, t0, x0, v0, t1):
             expo = YN[5]
         else:
             traj_init(P, EX, TR, t, x, v, direction * Fd)
-            found, t_end = event_search(1, P, EX, TR, direction, t, t1, h, xtol, ts, gs)
+            found, t_end = first_nonpositive(1, P, EX, TR, direction, t, t1, h, xtol, ts, gs)
             if not found:
                 t_end = t1
             x1, v1 = traj_state(P, EX, TR, t_end)
