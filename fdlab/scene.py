@@ -45,7 +45,6 @@ from fdlab.checks import (
 from fdlab.errors import FdlabInputError
 from fdlab.excitation import MAX_HARMONICS, Excitation
 from fdlab.friction import LAWS, FrictionLaw, make_law
-from fdlab.tomlfile import read_toml
 
 #: The paper's scene defaults (section 3).
 PAPER_DEFAULTS = {"m": 1.0, "F0": 1.0, "w0": 1.0}
@@ -258,6 +257,8 @@ def read_scene_tables(path: str | Path) -> tuple[dict, dict, dict]:
     An unknown table (a misspelled ``[excitaton]``, a ``rig.toml``), a top-level key or
     a table that is not a table is an error naming it, never a silent run on defaults.
     """
+    from fdlab.tomlfile import read_toml  # (tomllib: only where a scene file is read)
+
     data = read_toml(path, "scene file")
     require_keys(data, f"{path} (a scene file: tables [scene], [excitation], [friction])",
                  SCENE_TABLES)

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import statistics
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -145,7 +144,10 @@ class PeriodicSolution:
         if not tv or tf.size == 0:
             return float("nan")
         T = self.period
-        return 2 * math.pi * statistics.median(lag_to_next(tv, tf, T)) / T
+        lags = sorted(lag_to_next(tv, tf, T))  # the median, in plain floats (statistics
+        q = len(lags)                          # costs 7 ms of import for this line)
+        med = lags[q // 2] if q % 2 else 0.5 * (lags[q // 2 - 1] + lags[q // 2])
+        return 2 * math.pi * med / T
 
     # --------------------------------------------------------------- sampling
     def sample(self, t: ArrayLike) -> dict[str, np.ndarray]:
