@@ -425,6 +425,18 @@ def _issue_tree(tmp: str) -> "Path | None":
     return dest
 
 
+def _three_x_row(benchmark: str, baseline: str, t_fdlab: float, t_base: float) -> dict:
+    """Print one whole-command pair and return its table row (target: >= 3x faster)."""
+    import benchkit
+
+    ratio = t_base / t_fdlab
+    benchkit.print_pair("whole command:", t_fdlab, t_base,
+                        f"{benchmark.replace('`', '')} against {baseline} {ratio:.2f}x faster")
+    return {"benchmark": benchmark, "baseline": f"{baseline} {t_base:.2f} s",
+            "fdlab": f"{t_fdlab:.2f} s", "ratio": f"{ratio:.2f}x faster",
+            "target": ">= 3x (" + ("met" if ratio >= 3 else "not met") + ")"}
+
+
 def whole_commands(repeat: int, n_curve: int, n_baseline: int) -> list[dict]:
     """The commands a user runs, process start to exit, CPU of the child (benchkit):
     ``fdlab curve`` (warm numba cache) against FDLAB_NO_JIT=1 (the reference) with and
@@ -445,13 +457,9 @@ def whole_commands(repeat: int, n_curve: int, n_baseline: int) -> list[dict]:
             t_jit = best(argv)
             t_ref = best(argv, {"FDLAB_NO_JIT": "1"})
             what = "" if plot else " --no-plot"
-            benchkit.print_pair("whole command:", t_jit, t_ref,
-                                f"fdlab curve --fr 0.01:0.99:{n_curve}{what}, warm cache, against "
-                                f"FDLAB_NO_JIT=1: {t_ref / t_jit:.2f}x faster")
-            rows.append({"benchmark": f"`fdlab curve --fr 0.01:0.99:{n_curve}{what}` (Coulomb), whole command, warm numba cache",
-                         "baseline": f"the same with FDLAB_NO_JIT=1 (pure Python) {t_ref:.2f} s",
-                         "fdlab": f"{t_jit:.2f} s", "ratio": f"{t_ref / t_jit:.2f}x faster",
-                         "target": ">= 3x (" + ("met" if t_ref / t_jit >= 3 else "not met") + ")"})
+            rows.append(_three_x_row(
+                f"`fdlab curve --fr 0.01:0.99:{n_curve}{what}` (Coulomb), whole command, warm numba cache",
+                "the same with FDLAB_NO_JIT=1 (pure Python)", t_jit, t_ref))
             issue_tree = _issue_tree(tmp) if plot else None
             if issue_tree is not None:
                 # the issue's own baseline: "today's whole command", the code it measured
@@ -459,13 +467,10 @@ def whole_commands(repeat: int, n_curve: int, n_baseline: int) -> list[dict]:
                 # first (the current directory comes before PYTHONPATH on sys.path)
                 t_old = benchkit.best_of(repeat, lambda: benchkit.run_command(
                     argv, env={"PYTHONPATH": str(issue_tree)}, cwd=str(issue_tree)).cpu_s)
-                benchkit.print_pair("whole command:", t_jit, t_old,
-                                    f"fdlab curve --fr 0.01:0.99:{n_curve} against the same command "
-                                    f"at {ISSUE_COMMIT[:7]}: {t_old / t_jit:.2f}x faster")
-                rows.append({"benchmark": f"`fdlab curve --fr 0.01:0.99:{n_curve}` (Coulomb), whole command, warm numba cache, against the issue's day",
-                             "baseline": f"the same command at {ISSUE_COMMIT[:7]}, the code issue 13 measured: {t_old:.2f} s",
-                             "fdlab": f"{t_jit:.2f} s", "ratio": f"{t_old / t_jit:.2f}x faster",
-                             "target": ">= 3x (" + ("met" if t_old / t_jit >= 3 else "not met") + ")"})
+                rows.append(_three_x_row(
+                    f"`fdlab curve --fr 0.01:0.99:{n_curve}` (Coulomb), whole command, warm numba "
+                    "cache, against the issue's day",
+                    f"the same command at {ISSUE_COMMIT[:7]}, the code issue 13 measured:", t_jit, t_old))
         argv = benchkit.fdlab_command("curve", "--fr", _fr_flag(n_baseline), "--no-progress",
                                       "-o", os.path.join(tmp, "f2.csv"))
         t_jit = best(argv)
