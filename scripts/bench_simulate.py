@@ -402,9 +402,10 @@ def _fr_flag(n: int) -> str:
 ISSUE_COMMIT = "288af8b"
 
 
-def _issue_tree(tmp: str) -> "Path | None":
+def _issue_tree(tmp: str):
     """The package ``fdlab`` at :data:`ISSUE_COMMIT`, extracted from this clone's history
-    into ``tmp`` (None, with a note, where there is no git history to take it from)."""
+    into ``tmp``, as a ``Path`` (None, with a note, where there is no git history to take
+    it from)."""
     import subprocess
     import tarfile
     from pathlib import Path
@@ -465,8 +466,8 @@ def whole_commands(repeat: int, n_curve: int, n_baseline: int) -> list[dict]:
                 # the issue's own baseline: "today's whole command", the code it measured
                 # run from the tree, so that ``python -m fdlab`` finds the old package
                 # first (the current directory comes before PYTHONPATH on sys.path)
-                t_old = benchkit.best_of(repeat, lambda: benchkit.run_command(
-                    argv, env={"PYTHONPATH": str(issue_tree)}, cwd=str(issue_tree)).cpu_s)
+                t_old = benchkit.best_of(repeat, lambda argv=argv, tree=str(issue_tree): benchkit.run_command(
+                    argv, env={"PYTHONPATH": tree}, cwd=tree).cpu_s)
                 rows.append(_three_x_row(
                     f"`fdlab curve --fr 0.01:0.99:{n_curve}` (Coulomb), whole command, warm numba "
                     "cache, against the issue's day",
