@@ -38,6 +38,7 @@ import os
 import re
 import secrets
 import shutil
+import signal
 import socket
 import sys
 import time
@@ -76,8 +77,6 @@ def raise_if_stopped() -> None:
     """Raise the stop a signal asked for, if one did: KeyboardInterrupt for SIGINT,
     SystemExit(128 + signum) otherwise (as the handlers do)."""
     if _stop_requests:
-        import signal
-
         signum = _stop_requests[-1]
         if signum == signal.SIGINT:
             raise KeyboardInterrupt

@@ -6,10 +6,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 
+def upward_indices(y: np.ndarray) -> np.ndarray:
+    """The indices ``i`` where ``y`` passes from ``y[i] <= 0`` to ``y[i + 1] > 0``."""
+    return np.flatnonzero((y[:-1] <= 0) & (y[1:] > 0))
+
+
 def upward_crossings(y: np.ndarray, t: np.ndarray, level: float = 0.0) -> np.ndarray:
     """Instants where ``y`` passes from ``<= level`` to ``> level`` (linear interpolation)."""
     y = np.asarray(y, dtype=float) - level
-    i = np.flatnonzero((y[:-1] <= 0) & (y[1:] > 0))
+    i = upward_indices(y)
     frac = -y[i] / (y[i + 1] - y[i])
     return t[i] + frac * (t[i + 1] - t[i])
 

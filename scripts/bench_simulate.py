@@ -406,6 +406,7 @@ def _issue_tree(tmp: str):
     """The package ``fdlab`` at :data:`ISSUE_COMMIT`, extracted from this clone's history
     into ``tmp``, as a ``Path`` (None, with a note, where there is no git history to take
     it from)."""
+    import io
     import subprocess
     import tarfile
     from pathlib import Path
@@ -418,8 +419,6 @@ def _issue_tree(tmp: str):
     except (OSError, subprocess.SubprocessError) as exc:
         print(f"note: no baseline at {ISSUE_COMMIT} (git archive failed: {exc})", file=sys.stderr)
         return None
-    import io
-
     dest.mkdir()
     with tarfile.open(fileobj=io.BytesIO(tar)) as tf:
         tf.extractall(dest, **({"filter": "data"} if hasattr(tarfile, "data_filter") else {}))

@@ -69,8 +69,8 @@ def creeping_table(truth: pd.DataFrame, rec: pd.DataFrame) -> list[str]:
         return []
     df = rec.merge(t[["file", "law", "stick_fraction", "regime", "stick_definition"]], on="file",
                    suffixes=("", "_true"))
-    md = ["", f"Smooth laws, not scored ({len(df)} records; their truth is "
-          f"{t['stick_definition'].iloc[0].removeprefix('convention (no rest): ')}):", "",
+    md = ["", f"Smooth laws, not scored ({len(df)} records; their truth is a "
+          f"{t['stick_definition'].iloc[0]}):", "",
           "| record | law | regime | convention's regime | stick fraction | convention's |",
           "|---|---|---|---|---|---|"]
     for _, r in df[(df["stick_fraction"] > 0) | (df["stick_fraction_true"] > 0)

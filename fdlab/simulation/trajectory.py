@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from fdlab.harmonics import upward_indices
 from fdlab.simulation.quadrature import integrate_on
 
 if TYPE_CHECKING:
@@ -218,8 +219,7 @@ class DenseSegment(Segment):
         frac = np.arange(per_step) / per_step
         grid = np.append((ts[:-1, None] + np.diff(ts)[:, None] * frac).ravel(), ts[-1])
         v = self.solution(grid)[1]
-        up = np.flatnonzero((v[:-1] <= 0) & (v[1:] > 0))
-        down = np.flatnonzero((v[:-1] >= 0) & (v[1:] < 0))
+        up, down = upward_indices(v), upward_indices(-v)
         i = np.concatenate([up, down])  # refined together: one dense call per iteration
         roots = self._refine(grid[i], grid[i + 1], v[i], v[i + 1])
         return roots[: up.size], roots[up.size:]

@@ -32,6 +32,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from fdlab.friction import FrictionLaw
+from fdlab.friction.base import STICK_A, STICK_V
 from fdlab.normalise import normalised_energy, normalised_friction
 from fdlab.synth.shaker import Rig
 
@@ -83,8 +84,6 @@ def stick_definition(law: FrictionLaw) -> str:
     :data:`REST`, or the convention of a smooth law, in words."""
     if law.set_valued:
         return REST
-    from fdlab.friction.base import STICK_A, STICK_V
-
     return (f"convention (no rest): |v| <= {100 * STICK_V:g} % v0 and "
             f"|a| <= {100 * STICK_A:g} % F0/m")
 
