@@ -108,6 +108,12 @@ class Scene:
         new.__dict__["law"] = law
         return new
 
+    def at_level(self, f_r: float) -> Scene:
+        """This scene at the normalised friction force ``f_r`` (Eq. 2): its law's level
+        force (:meth:`FrictionLaw.at_level`) set to ``f_r F0``. One level of an e_d curve
+        (:func:`fdlab.simulation.curve.energy_curve` takes the scene itself)."""
+        return self.with_law(self.law.at_level(float(f_r) * self.F0))
+
     # ----------------------------------------------------------------- derived
     @property
     def free_mass(self) -> bool:

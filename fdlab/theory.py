@@ -165,8 +165,12 @@ def _stick_slip_stops(f: np.ndarray, fd: np.ndarray) -> np.ndarray:
 
     The velocity rises while ``sin tau > fd`` and falls on ``(pi - arcsin fd, 2 pi + arcsin fd)``,
     so there it has a single zero; this bracket stays away from the (double, for
-    ``fd = f``) zero at ``tau1`` itself. Bisection on all levels at once, to brentq's
-    floor ``xtol + 4 eps |tau2|`` (vectorised: one Python loop per curve, not per level).
+    ``fd = f``) zero at ``tau1`` itself. On the bracket, inside ``[pi / 2, 3 pi / 2]``,
+    the velocity is concave (``v'' = cos tau``) and falls from its maximum at ``lo``:
+    Newton's method from ``hi``, where ``v < 0``, approaches the zero from the right and
+    never leaves the bracket (a step that would is bisected, as a guard). All levels at
+    once, to brentq's floor ``xtol + 4 eps |tau2|`` (vectorised: one Python loop per
+    curve, not per level): 11 steps on the paper's levels where bisection took 52.
     """
     tau1 = np.arcsin(f)
     lo, hi = np.pi - np.arcsin(fd), np.pi + tau1
@@ -176,14 +180,21 @@ def _stick_slip_stops(f: np.ndarray, fd: np.ndarray) -> np.ndarray:
     # 2 fd v = 0). v(hi) >= 0 exactly at f*: the slip lasts the whole half period.
     out = np.where(v_lo <= 0.0, lo, np.where(v_hi >= 0.0, hi, np.nan))
     todo = np.isnan(out)
-    a, b, t1, d = lo[todo], hi[todo], tau1[todo], fd[todo]  # v(a) > 0 > v(b)
+    idx = np.flatnonzero(todo)  # the levels still iterating
+    a, b, t1, d = lo[idx], hi[idx], tau1[idx], fd[idx]  # v(a) > 0 > v(b)
+    t = b.copy()
     for _ in range(200):
-        mid = 0.5 * (a + b)
-        if np.all(b - a <= 2.0 * (_XTOL + _RTOL * np.abs(mid))):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            new = t - _slip_velocity(t, t1, d) / (np.sin(t) - d)  # v' = sin tau - fd
+        new = np.where((new > a) & (new <= b), new, 0.5 * (a + t))
+        done = np.abs(new - t) <= _XTOL + _RTOL * np.abs(new)
+        out[idx[done]] = new[done]
+        if done.all():
             break
-        pos = _slip_velocity(mid, t1, d) > 0.0
-        a, b = np.where(pos, mid, a), np.where(pos, b, mid)
-    out[todo] = 0.5 * (a + b)
+        keep = ~done
+        idx, a, b, t1, d, t = idx[keep], a[keep], b[keep], t1[keep], d[keep], new[keep]
+    else:
+        out[idx] = t
     return out
 
 

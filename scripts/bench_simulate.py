@@ -291,11 +291,13 @@ def run_fdlab(case: Case, api: str = "curve") -> tuple[np.ndarray, float, bool]:
     return out, _clock() - t0, converged
 
 
-def run_curve(case: Case, compiled: bool) -> tuple[np.ndarray, float, bool]:
+def run_curve(case: Case, compiled: bool, api: str = "callable") -> tuple[np.ndarray, float, bool]:
     """:func:`fdlab.simulation.curve.energy_curve` on the case's levels, compiled or with
-    ``FDLAB_NO_JIT=1`` (the pure-Python reference), in this process. The levels are one
-    scene with its law swapped (:meth:`fdlab.scene.Scene.with_law`), what a caller who
-    makes many levels writes."""
+    ``FDLAB_NO_JIT=1`` (the pure-Python reference), in this process. ``api="callable"``:
+    the levels are one scene with its law swapped (:meth:`fdlab.scene.Scene.with_law`),
+    what a caller who makes many levels writes, and the only form the issue's day had;
+    ``api="scene"``: the scene itself, whose levels ``energy_curve`` sets
+    (:meth:`fdlab.scene.Scene.at_level`: no scene per level on the compiled path)."""
 
     from fdlab.excitation import Excitation
     from fdlab.friction import Coulomb, Stribeck
@@ -311,9 +313,10 @@ def run_curve(case: Case, compiled: bool) -> tuple[np.ndarray, float, bool]:
     if compiled:  # loaded: energy_curve then runs compiled however short the curve
         from fdlab.simulation.jit import setvalued  # noqa: F401
 
+    levels = scene_at(0.5) if api == "scene" else scene_at
     with jit_switch(compiled):
         t0 = _clock()
-        table = energy_curve(scene_at, case.fr)
+        table = energy_curve(levels, case.fr)
         dt = _clock() - t0
     return table["e_d"].to_numpy(dtype=float), dt, bool(table["converged"].all())
 
@@ -357,23 +360,30 @@ def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> lis
     for case in cases:
         ref_vals, name = reference(case)
         run_curve(case, True)  # load (or compile) the kernels outside the timing
-        t_ref = t_jit = math.inf
+        t_ref = t_jit = t_call = math.inf
         for _ in range(max(1, repeat)):
             e_ref, t, ok_ref = run_curve(case, False)
             t_ref = min(t_ref, t)
-            e_jit, t, ok_jit = run_curve(case, True)
+            e_jit, t, ok_jit = run_curve(case, True, "scene")
             t_jit = min(t_jit, t)
+            e_call, t, ok_call = run_curve(case, True)
+            t_call = min(t_call, t)
         err_ref, err_jit = np.max(np.abs(e_ref - ref_vals)), np.max(np.abs(e_jit - ref_vals))
         n = case.fr.size
         print(f"[{case.name}, {n} levels] e_d error against the {name}: compiled {err_jit:.1e}, "
-              f"reference {err_ref:.1e}, |compiled - reference| {np.max(np.abs(e_jit - e_ref)):.1e}; "
-              f"converged: {ok_ref and ok_jit}")
+              f"reference {err_ref:.1e}, |compiled - reference| {np.max(np.abs(e_jit - e_ref)):.1e}, "
+              f"|scene - callable| {np.max(np.abs(e_jit - e_call)):.1e}; converged: {ok_ref and ok_jit and ok_call}")
         benchkit.print_pair("kernel:", t_jit, t_ref,
-                            f"energy_curve compiled against FDLAB_NO_JIT=1: {t_ref / t_jit:.1f}x faster")
+                            f"energy_curve(scene) compiled against FDLAB_NO_JIT=1 with a scene_at "
+                            f"callable: {t_ref / t_jit:.1f}x faster")
+        benchkit.print_pair("kernel:", t_call, t_ref,
+                            f"energy_curve(scene_at) compiled against the same uncompiled: "
+                            f"{t_ref / t_call:.1f}x faster")
         target = 100.0 if case.law == "coulomb" else 10.0
         row = {"benchmark": f"{case.name}, {n} levels, in process (`energy_curve`), e_d error <= {case.bound:g}",
-               "baseline": f"the pure-Python reference (FDLAB_NO_JIT=1) {t_ref:.3f} s",
-               "fdlab": f"compiled {t_jit:.4f} s, error {err_jit:.1e}",
+               "baseline": f"the pure-Python reference (FDLAB_NO_JIT=1, a scene_at callable) {t_ref:.3f} s",
+               "fdlab": f"compiled {t_jit:.4f} s given the scene ({t_call:.4f} s given the callable, "
+                        f"{t_ref / t_call:.1f}x), error {err_jit:.1e}",
                "ratio": f"{t_ref / t_jit:.1f}x faster",
                "target": f">= {target:g}x ({'met' if t_ref / t_jit >= target else 'not met'})"}
         if baseline_levels:

@@ -122,3 +122,26 @@ def test_event_phase_lag_matches_the_sampled_definition(fr):
     t = np.arange(2 * 8192 + 1) * sol.period / 8192
     s = sol.sample(t)
     assert sol.phase_lag == pytest.approx(crossing_lag(t, s["force"], s["v"], sol.period), abs=2 * np.pi / 8192)
+
+
+@pytest.mark.parametrize("exc", [Excitation.sine(1.0, 1.0),
+                                 Excitation.fourier(2.0, a0=0.05, cos=[0.1, 0.05], sin=[1.0, 0.0, 0.08])],
+                         ids=["sine", "fourier"])
+def test_free_mass_input_work_in_closed_form_equals_quadrature(exc):
+    """The closed-form input work of a free-mass slip (FreeMassSlip.energies) against
+    the Gauss-Legendre quadrature of int F v dt that the other closed-form slips use, on
+    slips of every length from 1e-6 T to three periods, in both directions, from rest
+    and from a moving start. Rounding of O(1) terms: 1e-13 of the scale F0 v0 T."""
+    from fdlab.simulation.phases import ClosedFormSlip, FreeMassSlip
+
+    scene = Scene(m=1.5, law=Coulomb(Fs=0.4, Fd=0.3), excitation=exc)
+    T = scene.period
+    rng = np.random.default_rng(7)
+    for dur in [1e-6 * T, 0.01 * T, 0.3 * T, 0.5 * T, 1.0 * T, 3.0 * T]:
+        t0, v0, s = rng.uniform(0, T), rng.choice([0.0, rng.normal()]), rng.choice([-1.0, 1.0])
+        phase = FreeMassSlip(exc, scene.m, t0, 0.2, v0, s * 0.3).ended(t0 + dur, T / 16)
+        e, w, c = phase.energies(scene)
+        e_q, w_q, c_q = ClosedFormSlip.energies(phase, scene)
+        scale = scene.F0 * scene.v0 * T
+        assert (e, c) == (e_q, c_q)
+        assert w == pytest.approx(w_q, abs=1e-13 * scale * max(1.0, dur / T)), dur

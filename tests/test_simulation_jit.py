@@ -296,3 +296,41 @@ def test_a_curve_loads_numba_only_where_that_pays():
     assert not worth_loading(50, coulomb, False) and worth_loading(2000, coulomb, False)
     assert not worth_loading(20, stribeck, False) and worth_loading(400, stribeck, False)
     assert worth_loading(1, coulomb, True) and worth_loading(1, stribeck, True)
+
+
+@pytest.mark.parametrize("kind", ["free", "free-odd", "spring-damper"])
+@pytest.mark.parametrize("gamma", [1.0, 0.7])
+def test_a_curve_of_a_scene_equals_the_curve_of_its_levels(kind, gamma, no_jit):
+    """``energy_curve(scene, levels)`` (the compiled loop without a scene per level)
+    against ``energy_curve(scene.at_level, levels)`` compiled (the same numbers: the
+    levels' forces are the same products) and the reference on the callable; the level
+    keeps the law's Fd/Fs."""
+    scene = Scene(law=Coulomb(Fs=0.5, Fd=gamma * 0.5), **SCENES[kind])
+    levels = np.linspace(0.05, 0.95, 9)
+    fast = energy_curve(scene, levels)
+    call = energy_curve(scene.at_level, levels)
+    ref = no_jit(energy_curve, scene.at_level, levels)
+    for col in fast.columns:
+        if fast[col].dtype == float:  # e_d_theory: the one gamma of the scene, or each level's
+            np.testing.assert_allclose(fast[col], call[col], rtol=0, atol=1e-15, err_msg=col)
+        else:
+            assert fast[col].tolist() == call[col].tolist(), col
+    for col in ("regime", "converged", "iterations"):
+        assert fast[col].tolist() == ref[col].tolist(), col
+    for col in ("f_r", "e_d", "E_d", "W_in"):
+        np.testing.assert_allclose(fast[col], ref[col], rtol=0, atol=TOL, err_msg=col)
+    np.testing.assert_allclose(fast["f_r"], levels, rtol=1e-15)
+    assert scene.at_level(0.3).law.gamma == pytest.approx(gamma, rel=1e-15)
+    assert scene.at_level(0.3).law.Fs == 0.3 * scene.F0
+
+
+def test_a_curve_of_a_scene_checks_its_levels_as_the_reference_does():
+    """An impossible level is the law's own error, named as the reference names it."""
+    from fdlab.errors import FdlabInputError
+
+    scene = Scene(law=Coulomb(Fs=0.5), m=1.0, excitation=SINE)
+    with pytest.raises(FdlabInputError) as fast:
+        energy_curve(scene, np.linspace(-0.5, 0.5, 2000))
+    with pytest.raises(FdlabInputError) as ref:
+        energy_curve(scene.at_level, [-0.5])
+    assert str(fast.value) == str(ref.value)

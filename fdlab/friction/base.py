@@ -176,6 +176,11 @@ class FrictionLaw:
         out.update({f.name: getattr(self, f.name) for f in fields(self)})
         return out
 
+    def at_level(self, force: float) -> FrictionLaw:
+        """The same law with its level parameter (:attr:`level`, the force that
+        ``f_r = level / F0`` sets) at ``force`` [N]: one level of an e_d curve."""
+        return dataclasses.replace(self, **{self.level: float(force)})
+
     def scaled(self, factor: float) -> FrictionLaw:
         """The same law with every force parameter (declared ``force=True``) multiplied
         by ``factor``."""

@@ -14,6 +14,7 @@ The registry :data:`LAWS` lives in :mod:`fdlab.friction` (one line per law).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import ClassVar
@@ -139,6 +140,18 @@ class Coulomb(SetValuedLaw):
                                                   "parameter gamma")
             params["Fd"] = gamma * params["Fs"]
         return cls(**params)
+
+    def at_level(self, force: float) -> Coulomb:
+        """Fs at ``force``, with the same gamma = Fd / Fs."""
+        force = float(force)
+        return dataclasses.replace(self, Fs=force, Fd=self.gamma * force)
+
+    def level_forces(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Fs, Fd) of :meth:`at_level` at each of ``forces``, in one numpy operation
+        (the same products as :meth:`at_level`'s): the levels of a compiled curve
+        without a law object per level."""
+        forces = np.asarray(forces, dtype=float)
+        return forces, self.gamma * forces
 
     @property
     def monotone(self) -> bool:

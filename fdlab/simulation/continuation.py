@@ -137,15 +137,7 @@ def scene_family(scene: Scene, name: str) -> Callable[[float], Scene]:
         return with_force
     law = scene.law
     if name == "fr":
-        key = "Fs" if "Fs" in law_parameters(scene) else "Fd"
-
-        def with_fr(p: float) -> Scene:
-            force = float(p) * scene.F0
-            changes = {key: force}
-            if law.name == "coulomb":
-                changes["Fd"] = law.gamma * force
-            return scene.with_law(dataclasses.replace(law, **changes))
-        return with_fr
+        return scene.at_level
     if name == "gamma" and law.name == "coulomb":
         return lambda p: scene.with_law(dataclasses.replace(law, Fd=float(p) * law.Fs))
     return lambda p: scene.with_law(dataclasses.replace(law, **{name: float(p)}))

@@ -69,7 +69,7 @@ def extrapolated_state(levels: list[float], states: list[np.ndarray], fr: float)
 
 
 def energy_curve(
-    scene_at: Callable[[float], Scene],
+    scene_at: Scene | Callable[[float], Scene],
     fr_values: Iterable[float],
     progress: Callable[[int], None] | None = None,
     continuation: bool = True,
@@ -79,8 +79,12 @@ def energy_curve(
 
     Parameters
     ----------
-    scene_at : callable
+    scene_at : Scene or callable
+        A scene, whose level force is set to each ``f_r F0`` (:meth:`Scene.at_level`: Fs,
+        or Fd for laws without a static force; Coulomb keeps its Fd/Fs), or
         ``scene_at(f_r) -> Scene``, the scene at a normalised (static) friction force.
+        The levels of a scene run without a scene per level on the compiled
+        constant-slip path.
     fr_values : iterable of float
         The friction levels.
     progress : callable, optional
@@ -111,7 +115,7 @@ def energy_curve(
 
 
 def curve_columns(
-    scene_at: Callable[[float], Scene],
+    scene_at: Scene | Callable[[float], Scene],
     fr_values: Iterable[float],
     progress: Callable[[int], None] | None = None,
     continuation: bool = True,
@@ -120,7 +124,16 @@ def curve_columns(
     """The columns of :func:`energy_curve` as numpy arrays (float; ``regime`` and
     ``method`` of dtype object, ``converged`` bool, ``iterations`` int), without pandas:
     what ``fdlab curve`` writes. Parameters as :func:`energy_curve`."""
+    from fdlab.scene import Scene
+
     fr_list = [float(fr) for fr in fr_values]
+    if isinstance(scene_at, Scene):
+        cols = _family_columns(scene_at, fr_list, continuation, solver_options)
+        if cols is not None:
+            if progress is not None and fr_list:
+                progress(len(fr_list))
+            return cols
+        scene_at = scene_at.at_level
     scenes = [scene_at(fr) for fr in fr_list]
     cols = _compiled_columns(scenes, fr_list, continuation, solver_options)
     if cols is not None:
@@ -128,7 +141,12 @@ def curve_columns(
             progress(len(fr_list))
     else:
         cols = _reference_columns(scenes, fr_list, progress, continuation, solver_options)
-    # the theory column: one vectorised call per gamma
+    return _with_theory(cols, scenes)
+
+
+def _with_theory(cols: dict, scenes: list[Scene]) -> dict[str, np.ndarray]:
+    """The columns in :data:`CURVE_COLUMNS` order, with the closed-form Coulomb curve
+    ``e_d_theory`` (Eq. 10 with Eqs. 5-9, NaN where it does not apply)."""
     sine: dict[int, bool] = {}  # is_sine per excitation object (the levels share one)
     theory_at = []
     for sc in scenes:
@@ -202,29 +220,71 @@ def worth_loading(n_levels: int, law, loaded: bool) -> bool:
 _COMPILED_OPTIONS = {"tol", "rtol", "max_iter", "use_symmetry"}
 
 
-def _compiled_columns(scenes, fr_list, continuation, options) -> dict | None:
-    """The table's columns from the compiled constant-slip loop
-    (:func:`fdlab.simulation.jit.dispatch.curve_rows`), or None where it does not apply."""
-    if not scenes or set(options) - _COMPILED_OPTIONS:
+def _compiled_kernels(law, n_levels: int, options: dict):
+    """The compiled kernels a curve of ``n_levels`` levels of ``law`` runs on, or None
+    (the reference): none applies, ``FDLAB_NO_JIT=1``, options it does not take, or too
+    few levels to pay for loading numba. A smooth law's kernels are loaded here when they
+    pay (its levels then run one by one, each on the compiled integrator: about 19 levels
+    take longer in Python than loading it), and None is returned."""
+    if not n_levels or set(options) - _COMPILED_OPTIONS:
         return None
-    kernels = scenes[0].law.compiled()  # None under FDLAB_NO_JIT=1
-    if kernels is None or not worth_loading(len(scenes), scenes[0].law, kernels.loaded()):
+    kernels = law.compiled()  # None under FDLAB_NO_JIT=1
+    if kernels is None or not worth_loading(n_levels, law, kernels.loaded()):
         return None
-    if not scenes[0].law.set_valued:
-        # a smooth law's levels run one by one, each on the compiled integrator once loaded
-        # (about 19 levels take longer in Python than loading it)
-        if scenes[0].law.compiled_default:
+    if not law.set_valued:
+        if law.compiled_default:
             kernels.load()
         return None
-    if not all(s.law.set_valued and not (
-            s.law.static_force == 0 and s.position_neutral and s.damping == 0) for s in scenes):
-        return None  # (a zero friction force on a free mass is the reference's error)
+    return kernels
+
+
+def _shooting_settings(law, options: dict) -> tuple:
+    """(tol, max_iter, use_symmetry, rtol) of the compiled loop, as
+    :func:`find_periodic_solution` sets them."""
     from fdlab.checks import require_physical
 
-    law = scenes[0].law
     rtol = require_physical("rtol", options.get("rtol", law.default_rtol()), "solver options")
     tol = options.get("tol", 1e-12)
     # the shooting tolerance of find_periodic_solution: numerical slip phases set its floor
     tol_eff = tol if law.constant_slip else max(tol, 1e3 * rtol)
-    return kernels.curve_rows(scenes, np.asarray(fr_list), continuation, tol_eff,
-                              options.get("max_iter", 40), options.get("use_symmetry", True), rtol)
+    return tol_eff, options.get("max_iter", 40), options.get("use_symmetry", True), rtol
+
+
+def _compiled_columns(scenes, fr_list, continuation, options) -> dict | None:
+    """The table's columns from the compiled constant-slip loop
+    (:func:`fdlab.simulation.jit.dispatch.curve_rows`), or None where it does not apply."""
+    kernels = _compiled_kernels(scenes[0].law, len(scenes), options) if scenes else None
+    if kernels is None:
+        return None
+    if not all(s.law.set_valued and not (
+            s.law.static_force == 0 and s.position_neutral and s.damping == 0) for s in scenes):
+        return None  # (a zero friction force on a free mass is the reference's error)
+    return kernels.curve_rows(scenes, np.asarray(fr_list), continuation,
+                              *_shooting_settings(scenes[0].law, options))
+
+
+def _family_columns(scene: Scene, fr_list: list[float], continuation: bool,
+                    options: dict) -> dict | None:
+    """The whole table of the levels ``scene.at_level(f_r)`` from the compiled loop,
+    without a scene per level (:func:`fdlab.simulation.jit.dispatch.family_rows`), or
+    None where that does not apply (the caller then runs the levels one scene each)."""
+    law = scene.law
+    if not (fr_list and law.set_valued and law.constant_slip and hasattr(law, "level_forces")):
+        return None
+    kernels = _compiled_kernels(law, len(fr_list), options)
+    if kernels is None:
+        return None
+    fr = np.asarray(fr_list, dtype=float)
+    # every level's law is valid where the lowest and the highest are (the checks are
+    # ranges of the level force; the other parameters do not change): built and checked
+    # here, as the reference builds them, and their errors are its errors
+    lowest, highest = scene.at_level(float(fr.min())), scene.at_level(float(fr.max()))
+    if not np.all(np.isfinite(fr)) or min(lowest.law.static_force, highest.law.static_force) == 0:
+        return None  # (a zero friction force: the reference's error)
+    cols = kernels.family_rows(scene, fr, continuation, *_shooting_settings(law, options))
+    if cols is None:
+        return None
+    gamma = theory_gamma(lowest.law)
+    cols["e_d_theory"] = (np.atleast_1d(theory.coulomb_ed(cols["f_r"], gamma=gamma))
+                          if scene.free_mass and scene.excitation.is_sine else np.full(fr.size, np.nan))
+    return {name: cols[name] for name in CURVE_COLUMNS}

@@ -81,6 +81,22 @@ class FreeMassSlip(ClosedFormSlip):
         self.exc, self.m, self.t0, self.x0, self.v0, self.force = exc, m, t0, x0, v0, force
         self._start(t0, force)
 
+    def energies(self, scene):
+        """Friction energy ``Fd |x(t1) - x0|`` and the input work in closed form (no
+        damper): with ``I = int F`` and ``J = int I`` over the phase (``tau = t1 - t0``),
+        ``v = v0 + (I(t) - force (t - t0)) / m`` gives
+        ``int F v dt = v0 I + I^2 / (2 m) - force (tau I - J) / m`` (``int F I = I^2 / 2``,
+        ``int F (t - t0) = tau I - J``). The Gauss-Legendre quadrature of the other slips
+        agrees to rounding (``tests/test_simulation_coulomb.py``); this is 12 times fewer
+        sines per phase."""
+        t1, tau = self.t_end, self.t_end - self.t0
+        I1 = self.exc.integral_at(self.t0, t1)
+        J1 = self.exc.double_integral_at(self.t0, t1)
+        m = self.m
+        e = float(scene.law.slip_force_at(0.0)) * abs(self.state_at(t1)[0] - self.x0)
+        w = self.v0 * I1 + I1 * I1 / (2.0 * m) - self.force * (tau * I1 - J1) / m
+        return e, w, 0.0
+
     def velocity(self, t):
         """v(t) only (vectorised)."""
         t = np.asarray(t, dtype=float)

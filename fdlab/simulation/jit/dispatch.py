@@ -190,9 +190,7 @@ def curve_rows(scenes: list[Scene], fr_values: np.ndarray, continuation: bool, t
     family (the same mass, spring, damper and excitation; a constant slip force), all in
     one compiled loop; None where that does not apply, or where the kernel leaves a level
     to the reference (status not OK: it raises its own error there)."""
-    from fdlab.normalise import normalised_energy
     from fdlab.simulation.jit import setvalued as k
-    from fdlab.simulation.periodic import START_LIMIT, energy_tolerance
 
     if not scenes or not applies(scenes[0]):
         return None
@@ -213,7 +211,39 @@ def curve_rows(scenes: list[Scene], fr_values: np.ndarray, continuation: bool, t
         PS[:, k.I_FS] = [float(s.law.static_force) for s in scenes]
         PS[:, k.I_FD] = [float(s.law.slip_force_at(0.0)) for s in scenes]
     monotone = np.array([bool(s.law.monotone) for s in scenes])
-    RS = np.zeros((len(scenes), k.N_RESULT))
+    return _rows(s0, PS, monotone, fr_values, continuation, tol, max_iter, use_symmetry, rtol)
+
+
+def family_rows(scene: Scene, fr_values: np.ndarray, continuation: bool, tol: float,
+                max_iter: int, use_symmetry: bool, rtol: float) -> dict[str, np.ndarray] | None:
+    """:func:`curve_rows` for the levels ``scene.at_level(f_r)`` of a constant-slip law,
+    without a scene or a law per level: the friction forces come from the law's
+    ``level_forces`` (the products :meth:`~fdlab.friction.base.FrictionLaw.at_level`
+    forms). Without ``e_d_theory``; None where the kernel does not apply."""
+    from fdlab.simulation.jit import setvalued as k
+
+    law = scene.law
+    if not (law.constant_slip and applies(scene)):
+        return None
+    fr = np.asarray(fr_values, dtype=float)
+    PS = np.repeat(scene_vector(scene, rtol)[None, :], fr.size, axis=0)
+    PS[:, k.I_FS], PS[:, k.I_FD] = law.level_forces(fr * scene.F0)
+    monotone = PS[:, k.I_FD] == PS[:, k.I_FS]
+    return _rows(scene, PS, monotone, fr, continuation, tol, max_iter, use_symmetry, rtol)
+
+
+def _rows(s0: Scene, PS: np.ndarray, monotone: np.ndarray, fr_values: np.ndarray,
+          continuation: bool, tol: float, max_iter: int, use_symmetry: bool,
+          rtol: float) -> dict[str, np.ndarray] | None:
+    """The compiled loop over the levels ``PS`` of the scene family of ``s0``, and its
+    result rows as the table's columns (all but ``e_d_theory``)."""
+    from fdlab.normalise import normalised_energy
+    from fdlab.simulation.jit import setvalued as k
+    from fdlab.simulation.periodic import START_LIMIT, energy_tolerance
+
+    exc0 = s0.excitation
+    n = PS.shape[0]
+    RS = np.zeros((n, k.N_RESULT))
     fr = np.asarray(fr_values, dtype=float)
     k.solve_curve(PS, _excitation_rows(s0), exc0.upward_zero_crossings, _gauss_legendre(), fr,
                   monotone, continuation, use_symmetry, tol, max_iter, energy_tolerance(s0, rtol),
@@ -232,5 +262,5 @@ def curve_rows(scenes: list[Scene], fr_values: np.ndarray, continuation: bool, t
     cols["e_d"] = np.where(cols["converged"], normalised_energy(RS[:, k.R_E], s0.m, s0.w0, F0), np.nan)
     ref = np.maximum(np.abs(cols["W_in"]), 1e-3 * F0 * s0.v0 * s0.period)
     cols["energy_mismatch"] = (cols["W_in"] - cols["E_d"] - cols["E_damper"]) / ref
-    cols["method"] = np.full(len(scenes), s0.law.method_name, dtype=object)
+    cols["method"] = np.full(n, s0.law.method_name, dtype=object)
     return cols

@@ -70,6 +70,8 @@ MSG_CONVERGED, MSG_HALF, MSG_NONFINITE, MSG_NOCONV = 0, 1, 2, 3
 R_X0, R_V0, R_CONV, R_RES, R_IT, R_M00, R_M01, R_M10, R_M11, R_HALF, R_MSG = range(11)
 R_E, R_W, R_C, R_DRIFT, R_FRAC, R_LAG, R_MIRROR, R_NPH, R_STATUS, R_FLOQ = range(11, 21)
 N_RESULT = 21
+#: length of the work rows of :func:`integrate` (event samples: 65 per chunk of 64 h, and more)
+N_WORK = 130
 
 SQRT_EPS = math.sqrt(2.2e-16)
 GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
@@ -376,11 +378,27 @@ def first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs):
         # the samples up to the first non-positive one: all that the dip search and the
         # bracket use (the reference evaluates the whole chunk at once)
         bad = n
-        for k in range(n):
-            gs[k] = g_at(code, P, EX, TR, s, ts[k])
-            if gs[k] <= 0:
-                bad = k
-                break
+        # the closed-form events inline (code 0: stick end, 1: slip), without a call per
+        # sample: each call passed three arrays, and numba counts their references (an
+        # atomic increment and decrement each), 17 % of a Coulomb period map
+        if code == 0:
+            for k in range(n):
+                gs[k] = TR[0] - abs(force_at(P, EX, ts[k]) - TR[1])
+                if gs[k] <= 0:
+                    bad = k
+                    break
+        elif code == 1:
+            for k in range(n):
+                gs[k] = s * traj_velocity(P, EX, TR, ts[k])
+                if gs[k] <= 0:
+                    bad = k
+                    break
+        else:
+            for k in range(n):
+                gs[k] = g_at(code, P, EX, TR, s, ts[k])
+                if gs[k] <= 0:
+                    bad = k
+                    break
         # hidden dip: local minima of the samples before the first non-positive one
         last = min(bad, n) - 2
         if last >= 0:
@@ -803,14 +821,12 @@ def _record(PH, slot, i, kind, t0, t1, d, x, v):
 
 
 @njit(cache=True)
-def integrate(P, EX, PH, NPH, slot, t0, x0, v0, t1):
+def integrate(P, EX, PH, NPH, slot, t0, x0, v0, t1, WK):
     """:func:`fdlab.simulation.event_driven.integrate` (keep=True, with the sensitivity
     ``dv1/dv0`` for scenes without spring): (status, x1, v1, sens, sens_defined).
-    The phases go to ``PH[slot]``, their number to ``NPH[slot]``."""
-    TR = np.empty(16)
-    ts = np.empty(130)
-    gs = np.empty(130)
-    YN = np.empty(6)
+    The phases go to ``PH[slot]``, their number to ``NPH[slot]``. ``WK``: work rows of
+    :data:`N_WORK` values (the caller's, so that a period map allocates nothing)."""
+    TR, ts, gs, YN = WK[0], WK[1], WK[2], WK[3, :6]
     numeric = P[I_NUMERIC] != 0.0
     # the DOP853 step budget of the numerical slip phases over [t0, t1]
     steps_left = int(P[I_STEPS] * max(1.0, (t1 - t0) / P[I_T]))
@@ -896,14 +912,14 @@ def integrate(P, EX, PH, NPH, slot, t0, x0, v0, t1):
 
 
 @njit(cache=True)
-def _pmap(P, EX, PH, NPH, XE, slot, full0, z, t_end, sign, out):
+def _pmap(P, EX, PH, NPH, XE, WK, slot, full0, z, t_end, sign, out):
     """``z -> sign * state(t_end)`` on the shooting components; (status, M defined, M00)."""
     neutral = P[I_NEUTRAL] != 0.0
     if neutral:
         x0, v0 = full0[0], z[0]
     else:
         x0, v0 = z[0], z[1]
-    st, x1, v1, sens, sens_ok = integrate(P, EX, PH, NPH, slot, 0.0, x0, v0, t_end)
+    st, x1, v1, sens, sens_ok = integrate(P, EX, PH, NPH, slot, 0.0, x0, v0, t_end, WK)
     XE[slot, 0], XE[slot, 1] = x1, v1
     if neutral:
         out[0] = sign * v1
@@ -966,7 +982,7 @@ def _newton_step(M, r, n, step):
 
 
 @njit(cache=True)
-def _monodromy(P, EX, PH, NPH, XE, full0, z, Pz, scale, n, fd_step, t_end, sign, M):
+def _monodromy(P, EX, PH, NPH, XE, WK, full0, z, Pz, scale, n, fd_step, t_end, sign, M):
     zp = np.empty(n)
     out = np.empty(n)
     for j in range(n):
@@ -974,7 +990,7 @@ def _monodromy(P, EX, PH, NPH, XE, full0, z, Pz, scale, n, fd_step, t_end, sign,
         for i in range(n):
             zp[i] = z[i]
         zp[j] += hh
-        st, _, _ = _pmap(P, EX, PH, NPH, XE, 2, full0, zp, t_end, sign, out)
+        st, _, _ = _pmap(P, EX, PH, NPH, XE, WK, 2, full0, zp, t_end, sign, out)
         if st != OK:
             return st
         for i in range(n):
@@ -983,7 +999,7 @@ def _monodromy(P, EX, PH, NPH, XE, full0, z, Pz, scale, n, fd_step, t_end, sign,
 
 
 @njit(cache=True)
-def shoot(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end, sign,
+def shoot(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, tol, max_iter, fd_step, t_end, sign,
           use_first, slots, res_out, z_out, M_out):
     """:func:`fdlab.simulation.shooting.shoot`. ``slots[0]`` holds the phases of the
     current iterate (with ``use_first`` they are there already, ``z_out``/``M_out``
@@ -998,7 +1014,7 @@ def shoot(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end
         M_def = res_out[0] != 0.0
         M[0, 0] = M_out[0, 0]
     else:
-        st, M_def, m00 = _pmap(P, EX, PH, NPH, XE, slots[0], full0, z, t_end, sign, Pz)
+        st, M_def, m00 = _pmap(P, EX, PH, NPH, XE, WK, slots[0], full0, z, t_end, sign, Pz)
         if st != OK:
             return st, False, np.inf, 0, MSG_NONFINITE
         M[0, 0] = m00
@@ -1019,7 +1035,7 @@ def shoot(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end
             return OK, False, np.inf, it, MSG_NONFINITE
         res = _resid(Pz, z, scale)
         if not M_def:
-            st = _monodromy(P, EX, PH, NPH, XE, full0, z, Pz, scale, n, fd_step, t_end, sign, M)
+            st = _monodromy(P, EX, PH, NPH, XE, WK, full0, z, Pz, scale, n, fd_step, t_end, sign, M)
             if st != OK:
                 return st, False, np.inf, it, MSG_NONFINITE
             M_def = True
@@ -1040,7 +1056,7 @@ def shoot(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end
             for i in range(n):
                 z_new[i] = Pz[i]
         trial = slots[1]
-        st, Mn_def, mn00 = _pmap(P, EX, PH, NPH, XE, trial, full0, z_new, t_end, sign, P_new)
+        st, Mn_def, mn00 = _pmap(P, EX, PH, NPH, XE, WK, trial, full0, z_new, t_end, sign, P_new)
         if st != OK:
             return st, False, np.inf, it, MSG_NONFINITE
         r_new = _resid(P_new, z_new, scale)
@@ -1049,14 +1065,14 @@ def shoot(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end
             lam *= 0.5
             for i in range(n):
                 z_new[i] = z[i] + lam * step[i]
-            st, Mn_def, mn00 = _pmap(P, EX, PH, NPH, XE, trial, full0, z_new, t_end, sign, P_new)
+            st, Mn_def, mn00 = _pmap(P, EX, PH, NPH, XE, WK, trial, full0, z_new, t_end, sign, P_new)
             if st != OK:
                 return st, False, np.inf, it, MSG_NONFINITE
             r_new = _resid(P_new, z_new, scale)
         if not math.isfinite(r_new) or r_new > 2 * res:
             for i in range(n):
                 z_new[i] = Pz[i]
-            st, Mn_def, mn00 = _pmap(P, EX, PH, NPH, XE, trial, full0, z_new, t_end, sign, P_new)
+            st, Mn_def, mn00 = _pmap(P, EX, PH, NPH, XE, WK, trial, full0, z_new, t_end, sign, P_new)
             if st != OK:
                 return st, False, np.inf, it, MSG_NONFINITE
         for i in range(n):
@@ -1068,7 +1084,7 @@ def shoot(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end
         slots[0], slots[1] = slots[1], slots[0]
     res = _resid(Pz, z, scale)
     if not M_def:
-        st = _monodromy(P, EX, PH, NPH, XE, full0, z, Pz, scale, n, fd_step, t_end, sign, M)
+        st = _monodromy(P, EX, PH, NPH, XE, WK, full0, z, Pz, scale, n, fd_step, t_end, sign, M)
         if st != OK:
             return st, False, np.inf, max_iter, MSG_NONFINITE
     z_out[:n] = z
@@ -1078,14 +1094,14 @@ def shoot(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end
 
 
 @njit(cache=True)
-def shoot_from_start(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end,
+def shoot_from_start(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, tol, max_iter, fd_step, t_end,
                      sign, z_guess, has_guess, direct, slots, res_out, z_out, M_out):
     """:func:`fdlab.simulation.periodic._shoot_from_start`."""
     if direct:
-        return shoot(P, EX, PH, NPH, XE, full0, z_guess, scale, n, tol, max_iter, fd_step, t_end,
+        return shoot(P, EX, PH, NPH, XE, WK, full0, z_guess, scale, n, tol, max_iter, fd_step, t_end,
                      sign, False, slots, res_out, z_out, M_out)
     first = np.empty(n)
-    st, M_def, m00 = _pmap(P, EX, PH, NPH, XE, slots[0], full0, z0, t_end, sign, first)
+    st, M_def, m00 = _pmap(P, EX, PH, NPH, XE, WK, slots[0], full0, z0, t_end, sign, first)
     if st != OK:
         return st, False, np.inf, 0, MSG_NONFINITE
     finite = True
@@ -1097,15 +1113,15 @@ def shoot_from_start(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_
         res_out[0] = 1.0 if M_def else 0.0
         M_out[:, :] = 0.0
         M_out[0, 0] = m00
-        return shoot(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter, fd_step, t_end,
+        return shoot(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, tol, max_iter, fd_step, t_end,
                      sign, True, slots, res_out, z_out, M_out)
     z1 = z_guess if has_guess else first
-    return shoot(P, EX, PH, NPH, XE, full0, z1, scale, n, tol, max_iter, fd_step, t_end,
+    return shoot(P, EX, PH, NPH, XE, WK, full0, z1, scale, n, tol, max_iter, fd_step, t_end,
                  sign, False, slots, res_out, z_out, M_out)
 
 
 @njit(cache=True)
-def solve_from(P, EX, PH, NPH, XE, full0, z_guess, has_guess, direct, use_symmetry, tol,
+def solve_from(P, EX, PH, NPH, XE, WK, full0, z_guess, has_guess, direct, use_symmetry, tol,
                max_iter, slots, z_out, M_out):
     """:func:`fdlab.simulation.periodic._solve_from`: (status, converged, residual,
     iterations, message, half_period); the phases of the solution in ``PH[slots[0]]``."""
@@ -1123,7 +1139,7 @@ def solve_from(P, EX, PH, NPH, XE, full0, z_guess, has_guess, direct, use_symmet
     fd_step = 1e-7
     res_out = np.zeros(1)
     if use_symmetry and P[I_HALFWAVE] != 0.0:
-        st, conv, res, it, msg = shoot_from_start(P, EX, PH, NPH, XE, full0, z0, scale, n, 0.5 * tol,
+        st, conv, res, it, msg = shoot_from_start(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, 0.5 * tol,
                                                   max_iter, fd_step, 0.5 * T, -1.0, z_guess, has_guess,
                                                   direct, slots, res_out, z_out, M_out)
         if st == OK and conv:
@@ -1140,7 +1156,7 @@ def solve_from(P, EX, PH, NPH, XE, full0, z_guess, has_guess, direct, use_symmet
                 return OK, True, res * (1.0 + rho), it, MSG_HALF, True
         # a failed half-period map (status != OK: the reference's FdlabConvergenceError)
         # leaves it to the full period
-    st, conv, res, it, msg = shoot_from_start(P, EX, PH, NPH, XE, full0, z0, scale, n, tol, max_iter,
+    st, conv, res, it, msg = shoot_from_start(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, tol, max_iter,
                                               fd_step, T, 1.0, z_guess, has_guess, direct, slots,
                                               res_out, z_out, M_out)
     return st, conv, res, it, msg, False
@@ -1196,9 +1212,20 @@ def energies(P, EX, GL, PH, slot, nph):
             C += PH[slot, i, C_CE]
             continue
         d = PH[slot, i, C_DIR]
-        traj_init(P, EX, TR, t0, PH[slot, i, C_X], PH[slot, i, C_V], d * Fd)
+        x0, v0 = PH[slot, i, C_X], PH[slot, i, C_V]
+        if P[I_FREE] != 0.0:  # FreeMassSlip.energies: the input work in closed form
+            force = d * Fd
+            tau = t1 - t0
+            I1 = integral_at(P, EX, t0, t1)
+            J1 = double_integral_at(P, EX, t0, t1)
+            m = P[I_M]
+            x_end = x0 + v0 * tau + (J1 - 0.5 * force * tau * tau) / m
+            E += Fd * abs(x_end - x0)
+            W += v0 * I1 + I1 * I1 / (2.0 * m) - force * (tau * I1 - J1) / m
+            continue
+        traj_init(P, EX, TR, t0, x0, v0, d * Fd)
         x_end = traj_state(P, EX, TR, t1)[0]
-        E += Fd * abs(x_end - PH[slot, i, C_X])
+        E += Fd * abs(x_end - x0)
         bp = _gl_pieces(P, t0, t1)
         w_acc = 0.0
         c_acc = 0.0
@@ -1286,10 +1313,11 @@ def solve_level(P, EX, TF, GL, PH, full0, z_guess, has_guess, direct, use_symmet
     returns the slot of ``PH`` that holds its phases."""
     NPH = np.zeros(3, dtype=np.int64)
     XE = np.zeros((3, 2))
+    WK = np.empty((4, N_WORK))
     slots = np.array([0, 1], dtype=np.int64)
     z_out = np.zeros(2)
     M_out = np.zeros((2, 2))
-    st, conv, res, it, msg, half = solve_from(P, EX, PH, NPH, XE, full0, z_guess, has_guess, direct,
+    st, conv, res, it, msg, half = solve_from(P, EX, PH, NPH, XE, WK, full0, z_guess, has_guess, direct,
                                               use_symmetry, tol, max_iter, slots, z_out, M_out)
     R[R_STATUS] = st
     if st != OK:
