@@ -183,16 +183,20 @@ def _stick_slip_stops(f: np.ndarray, fd: np.ndarray) -> np.ndarray:
     idx = np.flatnonzero(todo)  # the levels still iterating
     a, b, t1, d = lo[idx], hi[idx], tau1[idx], fd[idx]  # v(a) > 0 > v(b)
     t = b.copy()
+    last = np.full(t.shape, np.inf)  # the previous step's length
     for _ in range(200):
         with np.errstate(divide="ignore", invalid="ignore"):
             new = t - _slip_velocity(t, t1, d) / (np.sin(t) - d)  # v' = sin tau - fd
         new = np.where((new > a) & (new <= b), new, 0.5 * (a + t))
-        done = np.abs(new - t) <= _XTOL + _RTOL * np.abs(new)
+        step = np.abs(new - t)
+        # converged, or the steps stopped shrinking: v's rounding (near the double zero
+        # of f -> 1, steps of a few ulp that jump back and forth) sets the floor there
+        done = (step <= _XTOL + _RTOL * np.abs(new)) | (step >= last)
         out[idx[done]] = new[done]
         if done.all():
             break
         keep = ~done
-        idx, a, b, t1, d, t = idx[keep], a[keep], b[keep], t1[keep], d[keep], new[keep]
+        idx, a, b, t1, d, t, last = idx[keep], a[keep], b[keep], t1[keep], d[keep], new[keep], step[keep]
     else:
         out[idx] = t
     return out

@@ -72,6 +72,8 @@ R_E, R_W, R_C, R_DRIFT, R_FRAC, R_LAG, R_MIRROR, R_NPH, R_STATUS, R_FLOQ = range
 N_RESULT = 21
 #: length of the work rows of :func:`integrate` (event samples: 65 per chunk of 64 h, and more)
 N_WORK = 130
+#: work rows: integrate's 0-3, shooting's 4-16
+N_WORK_ROWS = 17
 
 SQRT_EPS = math.sqrt(2.2e-16)
 GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
@@ -983,8 +985,7 @@ def _newton_step(M, r, n, step):
 
 @njit(cache=True)
 def _monodromy(P, EX, PH, NPH, XE, WK, full0, z, Pz, scale, n, fd_step, t_end, sign, M):
-    zp = np.empty(n)
-    out = np.empty(n)
+    zp, out = WK[14, :n], WK[15, :n]
     for j in range(n):
         hh = fd_step * scale[j]
         for i in range(n):
@@ -1004,9 +1005,11 @@ def shoot(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, tol, max_iter, fd_step, t
     """:func:`fdlab.simulation.shooting.shoot`. ``slots[0]`` holds the phases of the
     current iterate (with ``use_first`` they are there already, ``z_out``/``M_out``
     holding P(z0) and its monodromy); returns (status, converged, residual, iterations,
-    message code)."""
-    z = z0.copy()
-    Pz = np.empty(n)
+    message code). Its vectors are rows 4-9 of ``WK``."""
+    z = WK[4, :n]
+    for i in range(n):
+        z[i] = z0[i]
+    Pz = WK[5, :n]
     M = np.zeros((2, 2))
     if use_first:
         for i in range(n):
@@ -1018,10 +1021,7 @@ def shoot(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, tol, max_iter, fd_step, t
         if st != OK:
             return st, False, np.inf, 0, MSG_NONFINITE
         M[0, 0] = m00
-    r = np.empty(n)
-    step = np.empty(n)
-    z_new = np.empty(n)
-    P_new = np.empty(n)
+    r, step, z_new, P_new = WK[6, :n], WK[7, :n], WK[8, :n], WK[9, :n]
     res = np.inf
     for it in range(1, max_iter + 1):
         finite = True
@@ -1100,7 +1100,7 @@ def shoot_from_start(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, tol, max_iter,
     if direct:
         return shoot(P, EX, PH, NPH, XE, WK, full0, z_guess, scale, n, tol, max_iter, fd_step, t_end,
                      sign, False, slots, res_out, z_out, M_out)
-    first = np.empty(n)
+    first = WK[10, :n]
     st, M_def, m00 = _pmap(P, EX, PH, NPH, XE, WK, slots[0], full0, z0, t_end, sign, first)
     if st != OK:
         return st, False, np.inf, 0, MSG_NONFINITE
@@ -1128,8 +1128,7 @@ def solve_from(P, EX, PH, NPH, XE, WK, full0, z_guess, has_guess, direct, use_sy
     neutral = P[I_NEUTRAL] != 0.0
     T = P[I_T]
     n = 1 if neutral else 2
-    scale = np.empty(n)
-    z0 = np.empty(n)
+    scale, z0 = WK[11, :n], WK[12, :n]
     if neutral:
         scale[0] = P[I_V0]
         z0[0] = full0[1]
@@ -1137,7 +1136,8 @@ def solve_from(P, EX, PH, NPH, XE, WK, full0, z_guess, has_guess, direct, use_sy
         scale[0], scale[1] = P[I_V0] / P[I_W0], P[I_V0]
         z0[0], z0[1] = full0[0], full0[1]
     fd_step = 1e-7
-    res_out = np.zeros(1)
+    res_out = WK[13, :1]
+    res_out[0] = 0.0
     if use_symmetry and P[I_HALFWAVE] != 0.0:
         st, conv, res, it, msg = shoot_from_start(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, 0.5 * tol,
                                                   max_iter, fd_step, 0.5 * T, -1.0, z_guess, has_guess,
@@ -1311,12 +1311,28 @@ def solve_level(P, EX, TF, GL, PH, full0, z_guess, has_guess, direct, use_symmet
                 max_iter, R):
     """One periodic solution (shooting and finishing) into the result vector ``R``;
     returns the slot of ``PH`` that holds its phases."""
-    NPH = np.zeros(3, dtype=np.int64)
-    XE = np.zeros((3, 2))
-    WK = np.empty((4, N_WORK))
-    slots = np.array([0, 1], dtype=np.int64)
-    z_out = np.zeros(2)
-    M_out = np.zeros((2, 2))
+    return solve_level_in(P, EX, TF, GL, PH, full0, z_guess, has_guess, direct, use_symmetry,
+                          tol, max_iter, R, work_buffers())
+
+
+@njit(cache=True)
+def work_buffers():
+    """The buffers of :func:`solve_level_in`: (NPH, XE, WK, slots, z_out, M_out); a curve
+    allocates them once, not per level."""
+    return (np.zeros(3, dtype=np.int64), np.zeros((3, 2)), np.zeros((N_WORK_ROWS, N_WORK)),
+            np.array([0, 1], dtype=np.int64), np.zeros(2), np.zeros((2, 2)))
+
+
+@njit(cache=True)
+def solve_level_in(P, EX, TF, GL, PH, full0, z_guess, has_guess, direct, use_symmetry, tol,
+                   max_iter, R, buffers):
+    """:func:`solve_level` in the caller's :func:`work_buffers`."""
+    NPH, XE, WK, slots, z_out, M_out = buffers
+    NPH[:] = 0
+    XE[:, :] = 0.0
+    slots[0], slots[1] = 0, 1
+    z_out[:] = 0.0
+    M_out[:, :] = 0.0
     st, conv, res, it, msg, half = solve_from(P, EX, PH, NPH, XE, WK, full0, z_guess, has_guess, direct,
                                               use_symmetry, tol, max_iter, slots, z_out, M_out)
     R[R_STATUS] = st
@@ -1332,7 +1348,8 @@ def solve_level(P, EX, TF, GL, PH, full0, z_guess, has_guess, direct, use_symmet
     R[R_RES], R[R_IT], R[R_MSG], R[R_HALF] = res, it, msg, 1.0 if half else 0.0
     R[R_M00], R[R_M01], R[R_M10], R[R_M11] = M_out[0, 0], M_out[0, 1], M_out[1, 0], M_out[1, 1]
     R[R_FLOQ] = _spectral_radius(M_out, n)
-    full = np.array([R[R_X0], R[R_V0]])
+    full = WK[16, :2]
+    full[0], full[1] = R[R_X0], R[R_V0]
     finish(P, EX, TF, GL, PH, XE, slots[0], NPH, full, half, R)
     return slots[0]
 
@@ -1349,10 +1366,13 @@ def solve_curve(PS, EX, TF, GL, fr, monotone, continuation, use_symmetry, tol, m
     run_f = np.empty(3)
     run_z = np.empty((3, 2))
     n_run = 0
+    buffers = work_buffers()
+    guess = np.zeros(2)
+    zg1, zg2 = np.zeros(1), np.zeros(2)
     for i in range(fr.size):
         P = PS[i]
         f = fr[i]
-        guess = np.zeros(2)
+        guess[0], guess[1] = 0.0, 0.0
         has_guess = False
         if continuation and monotone[i] and n_run > 0:
             new = True
@@ -1377,9 +1397,14 @@ def solve_curve(PS, EX, TF, GL, fr, monotone, continuation, use_symmetry, tol, m
                 n_run = 0
                 continue
         neutral = P[I_NEUTRAL] != 0.0
-        zg = np.array([guess[1]]) if neutral else guess.copy()
-        solve_level(P, EX, TF, GL, PH, full0, zg, has_guess, has_guess and monotone[i],
-                    use_symmetry, tol, max_iter, R)
+        if neutral:
+            zg1[0] = guess[1]
+            zg = zg1
+        else:
+            zg2[0], zg2[1] = guess[0], guess[1]
+            zg = zg2
+        solve_level_in(P, EX, TF, GL, PH, full0, zg, has_guess, has_guess and monotone[i],
+                       use_symmetry, tol, max_iter, R, buffers)
         if R[R_STATUS] != OK:
             n_run = 0
             continue
