@@ -249,11 +249,34 @@ def dg_at(code, P, EX, TR, s, t):
     return s * traj_acceleration(P, EX, TR, t)
 
 
+@njit(cache=True, inline="always")
+def g_event(code, P, EX, TR, s, t):
+    """``g_at`` with the closed-form events (codes 0, 1) written in place: where the
+    event search calls it, no call per evaluation. A call passed three arrays, whose
+    references numba counts (an atomic increment and decrement each): in the Coulomb
+    loop that counting took as long as the sines."""
+    if code == 0:
+        return TR[0] - abs(force_at(P, EX, t) - TR[1])
+    if code == 1:
+        return s * traj_velocity(P, EX, TR, t)
+    return g_at(code, P, EX, TR, s, t)
+
+
+@njit(cache=True, inline="always")
+def dg_event(code, P, EX, TR, s, t):
+    """``dg_at`` as :func:`g_event`."""
+    if code == 0:
+        return -math.copysign(1.0, force_at(P, EX, t) - TR[1]) * dforce_at(P, EX, t)
+    if code == 1:
+        return s * traj_acceleration(P, EX, TR, t)
+    return dg_at(code, P, EX, TR, s, t)
+
+
 @njit(cache=True)
 def _nonpositive_side(code, P, EX, TR, s, t, hi, tol):
     step = tol
     while t < hi:
-        if g_at(code, P, EX, TR, s, t) <= 0:
+        if g_event(code, P, EX, TR, s, t) <= 0:
             return t
         t = min(t + step, hi)
         step *= 2
@@ -265,14 +288,14 @@ def newton_bracketed(code, P, EX, TR, s, lo, hi, xtol, start, has_start):
     """:func:`fdlab.simulation.roots.newton_bracketed` on the event ``code``."""
     t = start if has_start and lo < start < hi else 0.5 * (lo + hi)
     for _ in range(100):
-        ft = g_at(code, P, EX, TR, s, t)
+        ft = g_event(code, P, EX, TR, s, t)
         if ft > 0:
             lo = t
         else:
             hi = t
             if ft == 0:
                 return t
-        d = dg_at(code, P, EX, TR, s, t)
+        d = dg_event(code, P, EX, TR, s, t)
         if d != 0 and math.isfinite(d):
             t_new = t - ft / d
         else:
@@ -380,27 +403,11 @@ def first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs):
         # the samples up to the first non-positive one: all that the dip search and the
         # bracket use (the reference evaluates the whole chunk at once)
         bad = n
-        # the closed-form events inline (code 0: stick end, 1: slip), without a call per
-        # sample: each call passed three arrays, and numba counts their references (an
-        # atomic increment and decrement each), 17 % of a Coulomb period map
-        if code == 0:
-            for k in range(n):
-                gs[k] = TR[0] - abs(force_at(P, EX, ts[k]) - TR[1])
-                if gs[k] <= 0:
-                    bad = k
-                    break
-        elif code == 1:
-            for k in range(n):
-                gs[k] = s * traj_velocity(P, EX, TR, ts[k])
-                if gs[k] <= 0:
-                    bad = k
-                    break
-        else:
-            for k in range(n):
-                gs[k] = g_at(code, P, EX, TR, s, ts[k])
-                if gs[k] <= 0:
-                    bad = k
-                    break
+        for k in range(n):
+            gs[k] = g_event(code, P, EX, TR, s, ts[k])
+            if gs[k] <= 0:
+                bad = k
+                break
         # hidden dip: local minima of the samples before the first non-positive one
         last = min(bad, n) - 2
         if last >= 0:
