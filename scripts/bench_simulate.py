@@ -386,6 +386,17 @@ def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> lis
                         f"{t_ref / t_call:.1f}x), error {err_jit:.1e}",
                "ratio": f"{t_ref / t_jit:.1f}x faster",
                "target": f">= {target:g}x ({'met' if t_ref / t_jit >= target else 'not met'})"}
+        if case.law == "coulomb":
+            # "today's energy_curve" of the issue: the code it measured, in its own process
+            t_old = issue_day_curve_seconds(n, repeat)
+            if t_old is not None:
+                benchkit.print_pair("kernel:", t_jit, t_old,
+                                    f"energy_curve(scene) compiled against energy_curve at "
+                                    f"{ISSUE_COMMIT} (its own process): {t_old / t_jit:.1f}x faster")
+                row["baseline"] += f"; energy_curve at {ISSUE_COMMIT} (timed in its own process) {t_old:.3f} s"
+                row["ratio"] += f" ({t_old / t_jit:.1f}x the issue's day)"
+                ok = min(t_ref, t_old) / t_jit >= target
+                row["target"] = f">= {target:g}x ({'met' if ok else 'not met'})"
         if baseline_levels:
             nb, tr, ts, es = _per_level_baselines(case, baseline_levels)
             tj = t_jit / n
@@ -433,6 +444,45 @@ def _issue_tree(tmp: str):
     with tarfile.open(fileobj=io.BytesIO(tar)) as tf:
         tf.extractall(dest, **({"filter": "data"} if hasattr(tarfile, "data_filter") else {}))
     return dest
+
+
+#: ``energy_curve`` of the Coulomb levels at :data:`ISSUE_COMMIT`, timed inside its own
+#: process (run from the extracted tree): argv[1] the level count, argv[2] the repeats
+_ISSUE_DAY_CURVE = """
+import sys, time
+import numpy as np
+from fdlab.excitation import Excitation
+from fdlab.friction import Coulomb
+from fdlab.scene import Scene
+from fdlab.simulation.curve import energy_curve
+n, repeat = int(sys.argv[1]), int(sys.argv[2])
+fr = np.linspace(1.0 / (n + 1), n / (n + 1.0), n)
+exc = Excitation.sine(F0=1.0, w0=1.0)
+best = float("inf")
+for _ in range(repeat):
+    t0 = time.process_time()
+    energy_curve(lambda f: Scene(m=1.0, law=Coulomb(Fs=f), excitation=exc), fr)
+    best = min(best, time.process_time() - t0)
+print(best)
+"""
+
+
+def issue_day_curve_seconds(n: int, repeat: int) -> float | None:
+    """CPU seconds of ``energy_curve`` over ``n`` Coulomb levels at :data:`ISSUE_COMMIT`
+    (quickest of ``repeat``, in its own process: two versions of the package cannot
+    share one), or None where that tree cannot be extracted."""
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = _issue_tree(tmp)
+        if tree is None:
+            return None
+        env = {k: v for k, v in os.environ.items() if k != "FDLAB_NO_JIT"}
+        env["PYTHONPATH"] = str(tree)
+        out = subprocess.run([sys.executable, "-c", _ISSUE_DAY_CURVE, str(n), str(repeat)],
+                             cwd=str(tree), env=env, capture_output=True, text=True, check=True)
+    return float(out.stdout.split()[-1])
 
 
 def _three_x_row(benchmark: str, baseline: str, t_fdlab: float, t_base: float) -> dict:

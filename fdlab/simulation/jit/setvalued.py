@@ -250,33 +250,32 @@ def dg_at(code, P, EX, TR, s, t):
 
 
 @njit(cache=True, inline="always")
-def g_event(code, P, EX, TR, s, t):
-    """``g_at`` with the closed-form events (codes 0, 1) written in place: where the
-    event search calls it, no call per evaluation. A call passed three arrays, whose
-    references numba counts (an atomic increment and decrement each): in the Coulomb
-    loop that counting took as long as the sines."""
+def g_closed(code, P, EX, TR, s, t):
+    """``g_at`` of the closed-form events (code 0: a stick's end, 1: a slip's), written
+    in place where the event search evaluates them: no call per evaluation. Numba counts
+    the references of the arrays an inlined function receives (an atomic increment and
+    decrement each) unless nothing between could release them; a call in between (such
+    as ``g_at``'s numerical event, code 2) keeps the count, so the event search calls
+    ``g_at`` itself for code 2. In the Coulomb loop that counting took as long as the
+    sines."""
     if code == 0:
         return TR[0] - abs(force_at(P, EX, t) - TR[1])
-    if code == 1:
-        return s * traj_velocity(P, EX, TR, t)
-    return g_at(code, P, EX, TR, s, t)
+    return s * traj_velocity(P, EX, TR, t)
 
 
 @njit(cache=True, inline="always")
-def dg_event(code, P, EX, TR, s, t):
-    """``dg_at`` as :func:`g_event`."""
+def dg_closed(code, P, EX, TR, s, t):
+    """``dg_at`` of the closed-form events, as :func:`g_closed`."""
     if code == 0:
         return -math.copysign(1.0, force_at(P, EX, t) - TR[1]) * dforce_at(P, EX, t)
-    if code == 1:
-        return s * traj_acceleration(P, EX, TR, t)
-    return dg_at(code, P, EX, TR, s, t)
+    return s * traj_acceleration(P, EX, TR, t)
 
 
 @njit(cache=True)
 def _nonpositive_side(code, P, EX, TR, s, t, hi, tol):
     step = tol
     while t < hi:
-        if g_event(code, P, EX, TR, s, t) <= 0:
+        if (g_closed(code, P, EX, TR, s, t) if code != 2 else g_at(code, P, EX, TR, s, t)) <= 0:
             return t
         t = min(t + step, hi)
         step *= 2
@@ -288,14 +287,14 @@ def newton_bracketed(code, P, EX, TR, s, lo, hi, xtol, start, has_start):
     """:func:`fdlab.simulation.roots.newton_bracketed` on the event ``code``."""
     t = start if has_start and lo < start < hi else 0.5 * (lo + hi)
     for _ in range(100):
-        ft = g_event(code, P, EX, TR, s, t)
+        ft = g_closed(code, P, EX, TR, s, t) if code != 2 else g_at(code, P, EX, TR, s, t)
         if ft > 0:
             lo = t
         else:
             hi = t
             if ft == 0:
                 return t
-        d = dg_event(code, P, EX, TR, s, t)
+        d = dg_closed(code, P, EX, TR, s, t) if code != 2 else dg_at(code, P, EX, TR, s, t)
         if d != 0 and math.isfinite(d):
             t_new = t - ft / d
         else:
@@ -404,7 +403,7 @@ def first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs):
         # bracket use (the reference evaluates the whole chunk at once)
         bad = n
         for k in range(n):
-            gs[k] = g_event(code, P, EX, TR, s, ts[k])
+            gs[k] = g_closed(code, P, EX, TR, s, ts[k]) if code != 2 else g_at(code, P, EX, TR, s, ts[k])
             if gs[k] <= 0:
                 bad = k
                 break
