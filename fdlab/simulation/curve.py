@@ -126,14 +126,15 @@ def curve_columns(
     what ``fdlab curve`` writes. Parameters as :func:`energy_curve`."""
     from fdlab.scene import Scene
 
-    fr_list = [float(fr) for fr in fr_values]
     if isinstance(scene_at, Scene):
-        cols = _family_columns(scene_at, fr_list, continuation, solver_options)
+        fr = np.array(fr_values, dtype=float).ravel()
+        cols = _family_columns(scene_at, fr, continuation, solver_options)
         if cols is not None:
-            if progress is not None and fr_list:
-                progress(len(fr_list))
+            if progress is not None and fr.size:
+                progress(fr.size)
             return cols
-        scene_at = scene_at.at_level
+        scene_at, fr_values = scene_at.at_level, fr
+    fr_list = [float(fr) for fr in fr_values]
     scenes = [scene_at(fr) for fr in fr_list]
     cols = _compiled_columns(scenes, fr_list, continuation, solver_options)
     if cols is not None:
@@ -263,18 +264,17 @@ def _compiled_columns(scenes, fr_list, continuation, options) -> dict | None:
                               *_shooting_settings(scenes[0].law, options))
 
 
-def _family_columns(scene: Scene, fr_list: list[float], continuation: bool,
+def _family_columns(scene: Scene, fr: np.ndarray, continuation: bool,
                     options: dict) -> dict | None:
     """The whole table of the levels ``scene.at_level(f_r)`` from the compiled loop,
     without a scene per level (:func:`fdlab.simulation.jit.dispatch.family_rows`), or
     None where that does not apply (the caller then runs the levels one scene each)."""
     law = scene.law
-    if not (fr_list and law.set_valued and law.constant_slip and hasattr(law, "level_forces")):
+    if not (fr.size and law.set_valued and law.constant_slip and hasattr(law, "level_forces")):
         return None
-    kernels = _compiled_kernels(law, len(fr_list), options)
+    kernels = _compiled_kernels(law, fr.size, options)
     if kernels is None:
         return None
-    fr = np.asarray(fr_list, dtype=float)
     # every level's law is valid where the lowest and the highest are (the checks are
     # ranges of the level force; the other parameters do not change): built and checked
     # here, as the reference builds them, and their errors are its errors

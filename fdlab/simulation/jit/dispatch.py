@@ -232,6 +232,11 @@ def family_rows(scene: Scene, fr_values: np.ndarray, continuation: bool, tol: fl
     return _rows(scene, PS, monotone, fr, continuation, tol, max_iter, use_symmetry, rtol)
 
 
+#: the regimes by (stick fraction > 0) + (stick fraction >= 1 - 1e-12), as the reference
+#: names them (fdlab.simulation.periodic._finish)
+_REGIMES = np.array(["continuous", "stick-slip", "stick"], dtype=object)
+
+
 def _rows(s0: Scene, PS: np.ndarray, monotone: np.ndarray, fr_values: np.ndarray,
           continuation: bool, tol: float, max_iter: int, use_symmetry: bool,
           rtol: float) -> dict[str, np.ndarray] | None:
@@ -257,7 +262,7 @@ def _rows(s0: Scene, PS: np.ndarray, monotone: np.ndarray, fr_values: np.ndarray
         "E_damper": RS[:, k.R_C], "stick_fraction": frac, "phase_lag_rad": RS[:, k.R_LAG],
         "converged": RS[:, k.R_CONV] != 0.0, "residual": RS[:, k.R_RES],
         "iterations": RS[:, k.R_IT].astype(int), "floquet_max": RS[:, k.R_FLOQ],
-        "regime": np.where(frac >= 1 - 1e-12, "stick", np.where(frac > 0, "stick-slip", "continuous")).astype(object),
+        "regime": _REGIMES[(frac > 0).astype(np.intp) + (frac >= 1 - 1e-12)],
     }
     cols["e_d"] = np.where(cols["converged"], normalised_energy(RS[:, k.R_E], s0.m, s0.w0, F0), np.nan)
     ref = np.maximum(np.abs(cols["W_in"]), 1e-3 * F0 * s0.v0 * s0.period)
