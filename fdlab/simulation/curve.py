@@ -201,17 +201,19 @@ def _reference_columns(scenes, fr_list, progress, continuation, solver_options) 
 
 #: CPU seconds to load numba and the cached kernels (import ~0.6 s, target set-up and
 #: cache load ~0.8 s, measured on the loaded 2-core machine of issue 13), and the
-#: reference's seconds per level there (closed-form slip: 2000 Coulomb levels in 3.5 s;
+#: reference's seconds per level there (closed-form slip: 2000 free-mass Coulomb levels
+#: in 1.7-1.8 s once their input work was in closed form, 2.7 s before; with a spring or
+#: a damper a level takes longer, its input work by quadrature;
 #: numerical slip: the Fig. 4a Stribeck levels, 4-40 ms; "smooth": the smooth laws with
 #: compiled kernels, arctan 78-120 ms and LuGre 180-510 ms per level in issue 13)
 LOAD_SECONDS = 1.5
-REFERENCE_SECONDS_PER_LEVEL = {True: 1.75e-3, False: 1e-2, "smooth": 8e-2}
+REFERENCE_SECONDS_PER_LEVEL = {True: 0.9e-3, False: 1e-2, "smooth": 8e-2}
 
 
 def worth_loading(n_levels: int, law, loaded: bool) -> bool:
     """Whether a curve of ``n_levels`` levels of ``law`` runs compiled: always once the
     kernels are loaded in this process; otherwise only when the reference would take
-    longer than loading them (about 860 closed-form levels, 150 numerical ones), so a
+    longer than loading them (about 1670 closed-form levels, 150 numerical ones), so a
     short curve (``fdlab curve`` of 50 Coulomb levels: 0.09 s) does not pay numba."""
     key = bool(law.constant_slip) if law.set_valued else "smooth"
     return loaded or n_levels * REFERENCE_SECONDS_PER_LEVEL[key] > LOAD_SECONDS
