@@ -77,3 +77,23 @@ def test_continuation_on_a_smooth_monotone_law():
     assert a["converged"].all() and b["converged"].all()
     # LSODA at rtol 1e-11 and shooting to 1e-10: both ends agree to 1e-8
     assert np.max(np.abs(a["e_d"] - b["e_d"])) < 1e-8
+
+
+@pytest.mark.parametrize("name,params", [
+    ("stribeck", {"Fs": 0.5, "gamma": 0.7, "vs": 0.1}),
+    ("viscous", {"Fd": 0.5}),
+])
+def test_a_scene_gives_the_curve_of_its_levels_for_every_law(name, params, no_jit):
+    """``energy_curve(scene)`` sets the law's level force (Fs, or Fd for a law without a
+    static force) to f_r F0 and keeps its other parameters: the same table as the
+    levels built one by one (the reference path; Coulomb's compiled form is in
+    test_simulation_jit)."""
+    scene = Scene(m=2.0, law=make_law(name, **params), excitation=Excitation.sine(1.5, 1.0))
+    levels = [0.2, 0.6]
+    by_scene = no_jit(energy_curve, scene, levels)
+    by_hand = no_jit(energy_curve, lambda f: Scene(
+        m=2.0, law=make_law(name, **{**params, scene.law.level: f * 1.5}),
+        excitation=Excitation.sine(1.5, 1.0)), levels)
+    assert by_scene["e_d"].tolist() == by_hand["e_d"].tolist()
+    assert by_scene["f_r"].tolist() == pytest.approx(levels, rel=1e-15)
+    assert scene.at_level(0.6).law.describe() == {**scene.law.describe(), scene.law.level: 0.6 * 1.5}
