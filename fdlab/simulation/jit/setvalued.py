@@ -1251,37 +1251,48 @@ def energies(P, EX, GL, PH, slot, nph):
     return E, W, C
 
 
+@njit(cache=True, inline="always")
+def _phase_dir(PH, slot, nph, i):
+    """Direction of phase ``i`` of the period (``i >= nph``: the mirrored half wave)."""
+    return PH[slot, i, C_DIR] if i < nph else -PH[slot, i - nph, C_DIR]
+
+
+@njit(cache=True, inline="always")
+def _is_upward_start(PH, slot, nph, i, m):
+    """Whether phase ``i`` of the ``m`` phases of the period is a slip in +1 after a
+    phase that was not (the velocity crossing zero upwards)."""
+    kind = PH[slot, i, C_KIND] if i < nph else PH[slot, i - nph, C_KIND]
+    prev = _phase_dir(PH, slot, nph, i - 1 if i > 0 else m - 1)
+    return kind == 1.0 and _phase_dir(PH, slot, nph, i) == 1.0 and prev != 1.0
+
+
 @njit(cache=True)
 def event_phase_lag(P, TF, PH, slot, nph, mirror):
-    """:meth:`fdlab.simulation.periodic.PeriodicSolution._event_phase_lag`."""
+    """:meth:`fdlab.simulation.periodic.PeriodicSolution._event_phase_lag`, with two
+    work arrays (the velocity's upward crossings, the lags)."""
     T = P[I_T]
     m = 2 * nph if mirror else nph
-    ts = np.empty(m)
-    kinds = np.empty(m)
-    dirs = np.empty(m)
-    for i in range(nph):
-        ts[i], kinds[i], dirs[i] = PH[slot, i, C_T0], PH[slot, i, C_KIND], PH[slot, i, C_DIR]
-        if mirror:
-            ts[nph + i], kinds[nph + i], dirs[nph + i] = ts[i] + 0.5 * T, kinds[i], -dirs[i]
-    tv = np.empty(2 * m)
     cnt = 0
-    for i in range(m):
-        prev = dirs[i - 1] if i > 0 else dirs[m - 1]
-        if kinds[i] == 1.0 and dirs[i] == 1.0 and prev != 1.0:
-            tv[cnt] = ts[i]
+    for i in range(m):  # first pass: the number of upward crossings
+        if _is_upward_start(PH, slot, nph, i, m):
             cnt += 1
     if cnt == 0 or TF.size == 0:
         return np.nan
-    tvs = np.sort(tv[:cnt])
-    tv2 = np.empty(2 * cnt)
-    tv2[:cnt] = tvs
-    tv2[cnt:] = tvs + T
+    tv2 = np.empty(2 * cnt)  # the crossings, sorted, then the same one period later
+    c = 0
+    for i in range(m):
+        if _is_upward_start(PH, slot, nph, i, m):
+            tv2[c] = PH[slot, i, C_T0] if i < nph else PH[slot, i - nph, C_T0] + 0.5 * T
+            c += 1
+    tv2[:cnt].sort()
+    for i in range(cnt):
+        tv2[cnt + i] = tv2[i] + T
     lags = np.empty(TF.size)
     for j in range(TF.size):
         t = TF[j]
         k = np.searchsorted(tv2, t)  # bisect_left
         lags[j] = (tv2[k] - t) % T  # Python's float modulo (numba keeps its semantics)
-    lags = np.sort(lags)
+    lags.sort()
     q = lags.size
     med = lags[q // 2] if q % 2 == 1 else 0.5 * (lags[q // 2 - 1] + lags[q // 2])
     return 2 * math.pi * med / T
