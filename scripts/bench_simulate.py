@@ -360,7 +360,8 @@ def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> lis
     for case in cases:
         ref_vals, name = reference(case)
         run_curve(case, True)  # load (or compile) the kernels outside the timing
-        t_ref = t_jit = t_call = math.inf
+        t_ref = t_jit = t_call = t_old = math.inf
+        old_day = case.law == "coulomb"  # "today's energy_curve": the issue's own code too
         for _ in range(max(1, repeat)):
             e_ref, t, ok_ref = run_curve(case, False)
             t_ref = min(t_ref, t)
@@ -368,6 +369,10 @@ def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> lis
             t_jit = min(t_jit, t)
             e_call, t, ok_call = run_curve(case, True)
             t_call = min(t_call, t)
+            if old_day:  # interleaved with the rest: this machine's speed drifts
+                t = issue_day_curve_seconds(case.fr.size, 1)
+                old_day = t is not None
+                t_old = min(t_old, t) if old_day else t_old
         err_ref, err_jit = np.max(np.abs(e_ref - ref_vals)), np.max(np.abs(e_jit - ref_vals))
         n = case.fr.size
         print(f"[{case.name}, {n} levels] e_d error against the {name}: compiled {err_jit:.1e}, "
@@ -388,8 +393,7 @@ def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> lis
                "target": f">= {target:g}x ({'met' if t_ref / t_jit >= target else 'not met'})"}
         if case.law == "coulomb":
             # "today's energy_curve" of the issue: the code it measured, in its own process
-            t_old = issue_day_curve_seconds(n, repeat)
-            if t_old is not None:
+            if math.isfinite(t_old):
                 benchkit.print_pair("kernel:", t_jit, t_old,
                                     f"energy_curve(scene) compiled against energy_curve at "
                                     f"{ISSUE_COMMIT} (its own process): {t_old / t_jit:.1f}x faster")
