@@ -68,6 +68,11 @@ def request_stop(signum: int) -> None:
     _stop_requests.append(int(signum))
 
 
+def stop_requested() -> bool:
+    """Whether a signal asked this process to stop (:func:`request_stop`)."""
+    return bool(_stop_requests)
+
+
 def clear_stop_requests() -> None:
     """Forget the recorded signals (a command that ended, in a process that goes on)."""
     _stop_requests.clear()

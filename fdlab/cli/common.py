@@ -68,6 +68,22 @@ def _on_signal(signum, frame):  # noqa: ARG001
     raise _Terminated(128 + signum)
 
 
+def _quiet_swallowed_stop(previous):
+    """``sys.unraisablehook`` while a command runs: a stop that Python swallowed (the
+    exception of :func:`_on_signal` raised inside a weakref callback or a ``__del__``)
+    prints nothing, since it is honoured at the next commit and when the command ends
+    (:func:`fdlab.atomic.raise_if_stopped`); anything else goes to ``previous``."""
+
+    def hook(unraisable) -> None:
+        if isinstance(unraisable.exc_value, (KeyboardInterrupt, _Terminated)):
+            atomic = sys.modules.get("fdlab.atomic")
+            if atomic is not None and atomic.stop_requested():
+                return
+        previous(unraisable)
+
+    return hook
+
+
 def install_cli_handlers(ctx: click.Context) -> None:
     """SIGTERM unwinds like Ctrl-C (temporaries removed), and neither commits an output
     once it came (:func:`_on_signal`); fdlab's notes go to stderr.
@@ -88,12 +104,15 @@ def install_cli_handlers(ctx: click.Context) -> None:
             previous[sig] = signal.signal(sig, _on_signal)
     except ValueError:  # not in the main thread
         pass
+    old_hook = sys.unraisablehook
+    sys.unraisablehook = _quiet_swallowed_stop(old_hook)
 
     def restore() -> None:
         logger.removeHandler(handler)
         logger.setLevel(old_level)
         for sig, old in previous.items():
             signal.signal(sig, old)
+        sys.unraisablehook = old_hook
         atomic = sys.modules.get("fdlab.atomic")
         if atomic is not None:
             atomic.clear_stop_requests()

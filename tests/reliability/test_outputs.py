@@ -476,3 +476,48 @@ def test_a_swallowed_interrupt_stops_a_command_with_no_output(stop_asked):
     # ``simulate`` writes nothing: the command still ends as interrupted, not with 0
     res = _cli("simulate", "--fr", "0.45")
     assert res.exit_code != 0 and isinstance(res.exception, (KeyboardInterrupt, SystemExit))
+
+
+def test_a_swallowed_stop_prints_no_traceback(capsys):
+    """Python reports an exception it swallows (a signal's KeyboardInterrupt raised in a
+    weakref callback, as in h5py's registry mid-ingest) through ``sys.unraisablehook``
+    with a traceback; once a stop was asked for, the command line's hook keeps it quiet
+    (the stop is honoured at the next commit), and passes everything else on."""
+    import sys
+    import weakref
+
+    from fdlab import atomic
+    from fdlab.cli.common import _quiet_swallowed_stop
+
+    class Thing:
+        pass
+
+    def interrupted(_ref):
+        raise KeyboardInterrupt
+
+    def swallow(exc_callback) -> None:
+        thing = Thing()
+        ref = weakref.ref(thing, exc_callback)  # noqa: F841  (the callback runs at the del)
+        del thing
+
+    seen = []
+    old = sys.unraisablehook
+    sys.unraisablehook = _quiet_swallowed_stop(lambda u: seen.append(type(u.exc_value)))
+    try:
+        atomic.request_stop(signal.SIGINT)
+        swallow(interrupted)
+        assert seen == []  # the requested stop: quiet
+        atomic.clear_stop_requests()
+        swallow(interrupted)
+        assert seen == [KeyboardInterrupt]  # no stop asked for: reported as before
+
+        def failing(_ref):
+            raise ValueError("a real fault")
+
+        atomic.request_stop(signal.SIGINT)
+        swallow(failing)
+        assert seen == [KeyboardInterrupt, ValueError]  # other faults are never hidden
+    finally:
+        atomic.clear_stop_requests()
+        sys.unraisablehook = old
+    assert "Traceback" not in capsys.readouterr().err
