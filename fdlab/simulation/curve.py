@@ -154,13 +154,19 @@ def _with_theory(cols: dict, scenes: list[Scene]) -> dict[str, np.ndarray]:
         key = id(sc.excitation)
         if key not in sine:
             sine[key] = sc.excitation.is_sine
-        theory_at.append(theory_gamma(sc.law) if sc.free_mass and sine[key] else None)
+        theory_at.append(_theory_gamma(sc, sine[key]))
     cols["e_d_theory"] = np.full(len(scenes), np.nan)
     f_r = np.asarray(cols["f_r"], dtype=float)
     for gamma in {g for g in theory_at if g is not None}:
         sel = np.array([g == gamma for g in theory_at])
         cols["e_d_theory"][sel] = np.atleast_1d(theory.coulomb_ed(f_r[sel], gamma=gamma))
     return {name: cols[name] for name in CURVE_COLUMNS}
+
+
+def _theory_gamma(scene: Scene, is_sine: bool) -> float | None:
+    """gamma of the closed-form Coulomb curve a level is compared with, or None where
+    the closed form does not apply (a spring, a damper, or not a sine)."""
+    return theory_gamma(scene.law) if scene.free_mass and is_sine else None
 
 
 #: dtypes of the columns that are not float
@@ -286,7 +292,7 @@ def _family_columns(scene: Scene, fr: np.ndarray, continuation: bool,
     cols = kernels.family_rows(scene, fr, continuation, *_shooting_settings(law, options))
     if cols is None:
         return None
-    gamma = theory_gamma(lowest.law)
-    cols["e_d_theory"] = (np.atleast_1d(theory.coulomb_ed(cols["f_r"], gamma=gamma))
-                          if scene.free_mass and scene.excitation.is_sine else np.full(fr.size, np.nan))
+    gamma = _theory_gamma(lowest, scene.excitation.is_sine)  # one gamma for all levels
+    cols["e_d_theory"] = (np.full(fr.size, np.nan) if gamma is None
+                          else np.atleast_1d(theory.coulomb_ed(cols["f_r"], gamma=gamma)))
     return {name: cols[name] for name in CURVE_COLUMNS}

@@ -233,20 +233,16 @@ def traj_acceleration(P, EX, TR, t):
 
 @njit(cache=True)
 def g_at(code, P, EX, TR, s, t):
-    if code == 0:
-        return TR[0] - abs(force_at(P, EX, t) - TR[1])
     if code == 2:
         return _g_numeric(P, EX, TR, s, t)
-    return s * traj_velocity(P, EX, TR, t)
+    return g_closed(code, P, EX, TR, s, t)
 
 
 @njit(cache=True)
 def dg_at(code, P, EX, TR, s, t):
-    if code == 0:
-        return -math.copysign(1.0, force_at(P, EX, t) - TR[1]) * dforce_at(P, EX, t)
     if code == 2:
         return _dg_numeric(P, EX, TR, s, t)
-    return s * traj_acceleration(P, EX, TR, t)
+    return dg_closed(code, P, EX, TR, s, t)
 
 
 @njit(cache=True, inline="always")
