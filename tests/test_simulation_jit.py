@@ -334,3 +334,37 @@ def test_a_curve_of_a_scene_checks_its_levels_as_the_reference_does():
     with pytest.raises(FdlabInputError) as ref:
         energy_curve(scene.at_level, [-0.5])
     assert str(fast.value) == str(ref.value)
+
+
+def _compiled_signatures(dispatcher) -> set:
+    """The signatures a kernel is compiled for: those compiled in this process, and those
+    in its on-disk cache index (a kernel loaded from the cache inside a caller's code
+    lists none of its own; numba's private index reader, so that a change there fails
+    here rather than passing)."""
+    index = dispatcher._cache._cache_file._load_index()
+    return set(dispatcher.signatures) | {key[0] for key in index}
+
+
+def test_the_period_map_and_the_shooting_are_compiled_once():
+    """A constant argument of a call between kernels is typed as a literal, and numba
+    compiles the callee once more for each (a Literal[int](2) slot, a Literal[bool]
+    flag): that once doubled the period map, the shooting and the root search in the
+    first compile (292 s instead of 167 s for the set-valued kernels on the issue-13
+    machine). After closed-form and numerical-slip curves, with and without a spring,
+    each of these kernels has one compiled signature; the event search keeps one copy
+    per event code (0 stick end, 1 closed-form slip, 2 numerical slip) on purpose."""
+    from fdlab.friction import Stribeck
+    from fdlab.simulation.jit import setvalued as k
+
+    levels = np.linspace(0.2, 0.8, 3)
+    for kind in ("free", "spring-damper"):
+        assert _curve(kind, 0.7, levels)["converged"].all()
+        assert _stribeck_curve(kind, Stribeck, dict(gamma=0.7, vs=0.05), levels)["converged"].all()
+    once = ("integrate", "_pmap", "shoot", "shoot_from_start", "solve_from", "_monodromy",
+            "dop_run", "g_at", "dg_at", "_nonpositive_side", "minimize_bounded")
+    counts = {name: len(_compiled_signatures(getattr(k, name))) for name in once}
+    assert counts == dict.fromkeys(once, 1)
+    codes = {name: sorted(str(sig[0]) for sig in _compiled_signatures(getattr(k, name)))
+             for name in ("newton_bracketed", "first_nonpositive")}
+    assert codes == {"newton_bracketed": [f"Literal[int]({c})" for c in (0, 1, 2)],
+                     "first_nonpositive": [f"Literal[int]({c})" for c in (0, 1)]}

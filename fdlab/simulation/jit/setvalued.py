@@ -75,6 +75,19 @@ N_WORK = 130
 #: work rows: integrate's 0-3, shooting's 4-16
 N_WORK_ROWS = 17
 
+#: Flags and slot numbers passed as constants between kernels. numba types a constant
+#: argument as a literal and compiles the callee once more for each (a second copy of
+#: the period map and the shooting: about a minute of the first compile); numpy scalars
+#: are typed as plain runtime values, so every caller shares one compiled callee.
+FALSE, TRUE = np.bool_(False), np.bool_(True)
+#: the phase slot of the finite-difference monodromy's perturbed period maps
+SLOT_FD = np.int64(2)
+# The event code stays a literal in the event search's loops (newton_bracketed,
+# first_nonpositive: one copy per code, the closed-form events written in place without
+# reference counting, a fifth of the Coulomb loop); the helpers they call once per event
+# (g_at, dg_at, _nonpositive_side, minimize_bounded) take it as np.int64(code), one
+# compiled copy for all codes.
+
 SQRT_EPS = math.sqrt(2.2e-16)
 GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
 RTOL_ROOT = 4.0 * 2.220446049250313e-16
@@ -283,14 +296,14 @@ def newton_bracketed(code, P, EX, TR, s, lo, hi, xtol, start, has_start):
     """:func:`fdlab.simulation.roots.newton_bracketed` on the event ``code``."""
     t = start if has_start and lo < start < hi else 0.5 * (lo + hi)
     for _ in range(100):
-        ft = g_closed(code, P, EX, TR, s, t) if code != 2 else g_at(code, P, EX, TR, s, t)
+        ft = g_closed(code, P, EX, TR, s, t) if code != 2 else g_at(np.int64(code), P, EX, TR, s, t)
         if ft > 0:
             lo = t
         else:
             hi = t
             if ft == 0:
                 return t
-        d = dg_closed(code, P, EX, TR, s, t) if code != 2 else dg_at(code, P, EX, TR, s, t)
+        d = dg_closed(code, P, EX, TR, s, t) if code != 2 else dg_at(np.int64(code), P, EX, TR, s, t)
         if d != 0 and math.isfinite(d):
             t_new = t - ft / d
         else:
@@ -299,7 +312,7 @@ def newton_bracketed(code, P, EX, TR, s, lo, hi, xtol, start, has_start):
             t_new = 0.5 * (lo + hi)
         tol = xtol + RTOL_ROOT * abs(t_new)
         if abs(t_new - t) <= tol or hi - lo <= tol:
-            return _nonpositive_side(code, P, EX, TR, s, t_new, hi, tol)
+            return _nonpositive_side(np.int64(code), P, EX, TR, s, t_new, hi, tol)
         t = t_new
     return hi
 
@@ -399,7 +412,7 @@ def first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs):
         # bracket use (the reference evaluates the whole chunk at once)
         bad = n
         for k in range(n):
-            gs[k] = g_closed(code, P, EX, TR, s, ts[k]) if code != 2 else g_at(code, P, EX, TR, s, ts[k])
+            gs[k] = g_closed(code, P, EX, TR, s, ts[k]) if code != 2 else g_at(np.int64(code), P, EX, TR, s, ts[k])
             if gs[k] <= 0:
                 bad = k
                 break
@@ -415,9 +428,9 @@ def first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs):
                     continue
                 lo = ts[i - 1] if i > 0 else a
                 hi = ts[i + 1]
-                xmin, fmin = minimize_bounded(code, P, EX, TR, s, lo, hi, max(xtol, 1e-13 * abs(hi)))
+                xmin, fmin = minimize_bounded(np.int64(code), P, EX, TR, s, lo, hi, max(xtol, 1e-13 * abs(hi)))
                 if fmin <= 0:
-                    return True, newton_bracketed(code, P, EX, TR, s, lo, xmin, xtol, 0.0, False)
+                    return True, newton_bracketed(code, P, EX, TR, s, lo, xmin, xtol, 0.0, FALSE)
         if bad < n:
             j = bad
             hi = ts[j]
@@ -435,13 +448,13 @@ def first_nonpositive(code, P, EX, TR, s, t0, t1, h, xtol, ts, gs):
             lo = 0.0
             for k in range(1, 60):
                 tk = a + (hi - a) * 2.0 ** (-k)
-                if tk > a and g_at(code, P, EX, TR, s, tk) > 0:
+                if tk > a and g_at(np.int64(code), P, EX, TR, s, tk) > 0:
                     lo = tk
                     found = True
                     break
             if not found:
                 return True, a
-            return True, newton_bracketed(code, P, EX, TR, s, lo, hi, xtol, 0.0, False)
+            return True, newton_bracketed(code, P, EX, TR, s, lo, hi, xtol, 0.0, FALSE)
         g_left = gs[n - 1]
         a = b
     return False, t1
@@ -694,7 +707,7 @@ def state_from(P, EX, s, t_a, y_a, t_b, max_steps, out):
     yb = np.empty(6)
     tp = np.empty(1)
     yp = np.empty(6)
-    st, _, _, _ = dop_run(P, EX, s, t_a, ya, t_b, P[I_RTOL], P[I_RTOL], False, max_steps, yb, tp, yp)
+    st, _, _, _ = dop_run(P, EX, s, t_a, ya, t_b, P[I_RTOL], P[I_RTOL], FALSE, max_steps, yb, tp, yp)
     _physical(P, yb, out)
     return st
 
@@ -761,7 +774,7 @@ def numeric_slip(P, EX, s, t0, x0, v0, t_end, max_steps, xtol, y_end):
     ys = np.empty(6)
     tp = np.empty(1)
     yp = np.empty(6)
-    st, t_last, steps, crossed = dop_run(P, EX, s, t0, y0, t_end, rtol, rtol, True, max_steps, ys, tp, yp)
+    st, t_last, steps, crossed = dop_run(P, EX, s, t0, y0, t_end, rtol, rtol, TRUE, max_steps, ys, tp, yp)
     if st != OK:
         return st, False, t0, steps
     if not crossed:
@@ -799,7 +812,7 @@ def numeric_slip(P, EX, s, t0, x0, v0, t_end, max_steps, xtol, y_end):
     h = t_last - t_prev
     start = hermite_root(s * y_prev[1], s * slip_dv_dt(P, EX, s, t_prev, y_prev) * h,
                          s * y_last[1], s * slip_dv_dt(P, EX, s, t_last, y_last) * h)
-    tc = newton_bracketed(2, P, EX, TR, s, t_prev, t_last, xtol, t_prev + h * start, True)
+    tc = newton_bracketed(2, P, EX, TR, s, t_prev, t_last, xtol, t_prev + h * start, TRUE)
     if TR[8] != 0.0:
         return int(TR[8]), False, t0, steps
     if TR[9] != tc:
@@ -993,7 +1006,7 @@ def _monodromy(P, EX, PH, NPH, XE, WK, full0, z, Pz, scale, n, fd_step, t_end, s
         for i in range(n):
             zp[i] = z[i]
         zp[j] += hh
-        st, _, _ = _pmap(P, EX, PH, NPH, XE, WK, 2, full0, zp, t_end, sign, out)
+        st, _, _ = _pmap(P, EX, PH, NPH, XE, WK, SLOT_FD, full0, zp, t_end, sign, out)
         if st != OK:
             return st
         for i in range(n):
@@ -1101,7 +1114,7 @@ def shoot_from_start(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, tol, max_iter,
     """:func:`fdlab.simulation.periodic._shoot_from_start`."""
     if direct:
         return shoot(P, EX, PH, NPH, XE, WK, full0, z_guess, scale, n, tol, max_iter, fd_step, t_end,
-                     sign, False, slots, res_out, z_out, M_out)
+                     sign, FALSE, slots, res_out, z_out, M_out)
     first = WK[10, :n]
     st, M_def, m00 = _pmap(P, EX, PH, NPH, XE, WK, slots[0], full0, z0, t_end, sign, first)
     if st != OK:
@@ -1116,10 +1129,10 @@ def shoot_from_start(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, tol, max_iter,
         M_out[:, :] = 0.0
         M_out[0, 0] = m00
         return shoot(P, EX, PH, NPH, XE, WK, full0, z0, scale, n, tol, max_iter, fd_step, t_end,
-                     sign, True, slots, res_out, z_out, M_out)
+                     sign, TRUE, slots, res_out, z_out, M_out)
     z1 = z_guess if has_guess else first
     return shoot(P, EX, PH, NPH, XE, WK, full0, z1, scale, n, tol, max_iter, fd_step, t_end,
-                 sign, False, slots, res_out, z_out, M_out)
+                 sign, FALSE, slots, res_out, z_out, M_out)
 
 
 @njit(cache=True)
