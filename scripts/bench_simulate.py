@@ -648,10 +648,11 @@ def _smooth_costs(law: str, fr: float) -> dict[str, float]:
 
 def smooth_report(repeat: int, n_levels: int | None) -> None:
     """The smooth laws (issue 13 targets: arctan 100 levels, LuGre 20, >= 30x): today's
-    path (``FDLAB_NO_JIT=1``: LSODA at rtol 1e-11) against the compiled Radau IIA (its
-    default rtol 1e-9), ``energy_curve`` in process, CPU, the quickest of ``repeat``; the
-    e_d error of both against the compiled Radau at rtol 1e-12 (its own error estimated by
-    the difference to 1e-11), and what the parts of one solution cost."""
+    path (``FDLAB_NO_JIT=1``: LSODA at rtol 1e-11) against the compiled Radau IIA (at its
+    default, the law's ``solver_rtol``: 1e-10), ``energy_curve`` in process, CPU, the
+    quickest of ``repeat``; the e_d error of both against the compiled Radau at rtol 1e-12
+    (its own error estimated by the difference to 1e-11); the compiled curve at today's
+    error (:func:`equal_error`); and what the parts of one solution cost."""
     from fdlab.simulation.jit import smoothlaws
 
     smoothlaws.load()
@@ -675,6 +676,8 @@ def smooth_report(repeat: int, n_levels: int | None) -> None:
               f"{np.max(np.abs(jit['e_d'].to_numpy() - e_ref)):>9.1e} "
               f"{np.max(np.abs(ref11['e_d'].to_numpy() - e_ref)):>8.1e}  (converged: {ok}; "
               f"methods {py['method'].iloc[0]} / {jit['method'].iloc[0]})", flush=True)
+        err_py = float(np.max(np.abs(py["e_d"].to_numpy() - e_ref)))
+        equal_error(law, fr, e_ref, err_py, t_py, repeat)
     print()
     print("parts of one compiled solution (CPU ms, quickest of 5):")
     for law in SMOOTH_CASES:
@@ -682,6 +685,36 @@ def smooth_report(repeat: int, n_levels: int | None) -> None:
             costs = _smooth_costs(law, f)
             print(f"  {law} f_r={f}: " + ", ".join(f"{k} {1e3 * v:.2f}" for k, v in costs.items()),
                   flush=True)
+
+
+#: the compiled rtols tried for the row at today's error, tightest first
+EQUAL_ERROR_RTOLS = (1e-10, 3e-10, 1e-9, 3e-9, 1e-8)
+
+
+def equal_error(law: str, fr: np.ndarray, e_ref: np.ndarray, err_today: float, t_today: float,
+                repeat: int) -> None:
+    """The issue's "at the same error": the compiled curve at the loosest rtol of
+    :data:`EQUAL_ERROR_RTOLS` whose e_d error (against the same reference) is no larger
+    than today's, timed as the default row (quickest of ``repeat``). The compiled default
+    (the law's ``solver_rtol``) stays as it is: this row answers how fast the compiled
+    path is at today's accuracy, not what a user gets by default."""
+    best = None
+    for rtol in EQUAL_ERROR_RTOLS:
+        table, _ = _smooth_curve(law, fr, True, rtol=rtol)
+        err = float(np.max(np.abs(table["e_d"].to_numpy() - e_ref)))
+        if not (table["converged"].all() and err <= err_today):
+            break
+        best = (rtol, err, table["method"].iloc[0])
+    if best is None:
+        print(f"{'  at equal error':<22} no compiled rtol in {EQUAL_ERROR_RTOLS} reaches today's "
+              f"error {err_today:.1e}", flush=True)
+        return
+    rtol, err, method = best
+    t = min(_smooth_curve(law, fr, True, rtol=rtol)[1] for _ in range(max(1, repeat)))
+    print(f"{'  at equal error':<22} {fr.size:>4} {t_today:>9.3f} {t:>11.4f} {t_today / t:>7.1f} "
+          f"{err_today:>10.1e} {err:>9.1e}           (compiled {method} at rtol {rtol:g}, the "
+          f"loosest of {', '.join(f'{r:g}' for r in EQUAL_ERROR_RTOLS)} within today's error)",
+          flush=True)
 
 
 def reference(case: Case) -> tuple[np.ndarray, str]:
