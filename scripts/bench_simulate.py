@@ -693,28 +693,34 @@ EQUAL_ERROR_RTOLS = (1e-10, 3e-10, 1e-9, 3e-9, 1e-8)
 
 def equal_error(law: str, fr: np.ndarray, e_ref: np.ndarray, err_today: float, t_today: float,
                 repeat: int) -> None:
-    """The issue's "at the same error": the compiled curve at the loosest rtol of
-    :data:`EQUAL_ERROR_RTOLS` whose e_d error (against the same reference) is no larger
-    than today's, timed as the default row (quickest of ``repeat``). The compiled default
-    (the law's ``solver_rtol``) stays as it is: this row answers how fast the compiled
-    path is at today's accuracy, not what a user gets by default."""
+    """The issue's "at the same error": the compiled curve at an rtol whose e_d error
+    (against the same reference) is no larger than today's, timed as the default row
+    (quickest of ``repeat``). :data:`EQUAL_ERROR_RTOLS` are tried from the tightest and
+    the search stops at the first that misses today's error (or does not converge): the
+    row takes the loosest rtol of that unbroken run, so an rtol past a miss is never
+    taken. Every rtol tried is printed with its error and CPU time (one run each). The
+    compiled default (the law's ``solver_rtol``) stays as it is: this row answers how fast
+    the compiled path is at today's accuracy, not what a user gets by default."""
     best = None
     for rtol in EQUAL_ERROR_RTOLS:
-        table, _ = _smooth_curve(law, fr, True, rtol=rtol)
+        table, t = _smooth_curve(law, fr, True, rtol=rtol)
         err = float(np.max(np.abs(table["e_d"].to_numpy() - e_ref)))
-        if not (table["converged"].all() and err <= err_today):
+        ok = bool(table["converged"].all()) and err <= err_today
+        print(f"{'    compiled rtol ' + format(rtol, 'g'):<22} {fr.size:>4} {'':>9} {t:>11.4f} "
+              f"{'':>7} {'':>10} {err:>9.1e}  ({'within' if ok else 'misses'} today's error"
+              f"{'' if table['converged'].all() else '; not all converged'})", flush=True)
+        if not ok:
             break
         best = (rtol, err, table["method"].iloc[0])
     if best is None:
-        print(f"{'  at equal error':<22} no compiled rtol in {EQUAL_ERROR_RTOLS} reaches today's "
-              f"error {err_today:.1e}", flush=True)
+        print(f"{'  at equal error':<22} the tightest compiled rtol tried, "
+              f"{EQUAL_ERROR_RTOLS[0]:g}, already misses today's error {err_today:.1e}", flush=True)
         return
     rtol, err, method = best
     t = min(_smooth_curve(law, fr, True, rtol=rtol)[1] for _ in range(max(1, repeat)))
     print(f"{'  at equal error':<22} {fr.size:>4} {t_today:>9.3f} {t:>11.4f} {t_today / t:>7.1f} "
-          f"{err_today:>10.1e} {err:>9.1e}           (compiled {method} at rtol {rtol:g}, the "
-          f"loosest of {', '.join(f'{r:g}' for r in EQUAL_ERROR_RTOLS)} within today's error)",
-          flush=True)
+          f"{err_today:>10.1e} {err:>9.1e}           (compiled {method} at rtol {rtol:g}: from "
+          f"{EQUAL_ERROR_RTOLS[0]:g} up, the loosest before the first miss)", flush=True)
 
 
 def reference(case: Case) -> tuple[np.ndarray, str]:

@@ -1,16 +1,18 @@
 """What the first numba compile costs, kernel by kernel.
 
 Runs a Coulomb curve (which compiles every set-valued kernel: the closed-form and the
-numerical slip share the period map), then one curve of each smooth law with compiled
-kernels, in an empty ``NUMBA_CACHE_DIR`` of its own, and prints for each stage its CPU
-seconds and the kernels that took longest to compile: exclusive seconds (a caller's
-time without that of the kernels it compiled on the way) from numba's
-``numba:compile`` events, and how many signatures each was compiled for. A kernel
-compiled for several signatures is compiled that many times; ``x1`` is what the period
-map and the shooting should show
+numerical slip share the period map), then an arctan curve (which compiles the Radau
+IIA integrator and its dense output; every smooth law runs on that one compiled copy,
+the law chosen at run time by an integer, so no other law compiles anything more), in an
+empty ``NUMBA_CACHE_DIR`` of its own, and prints for each stage its CPU seconds and the
+kernels that took longest to compile: exclusive seconds (a caller's time without that
+of the kernels it compiled on the way) from numba's ``numba:compile`` events, and how
+many times each was compiled (once per signature). ``x1`` is what the period map and
+the shooting should show
 (``tests/test_simulation_jit.py::test_the_period_map_and_the_shooting_are_compiled_once``).
+Writing the cache files happens outside the events and is counted in the stage only.
 
-    python scripts/compile_profile.py            # about 3-4 min CPU on a 2-core machine
+    python scripts/compile_profile.py            # about 3 min CPU on a 2-core machine
     python scripts/compile_profile.py --top 40
 """
 
@@ -53,9 +55,8 @@ def _profile(top: int) -> None:
     event.register("numba:compile", Listener())
     dispatch.load()
     smoothlaws.load()
-    stages = [("set-valued kernels (Coulomb curve)", paper_scene("coulomb", 0.5), 2000)]
-    stages += [(f"{law} curve", paper_scene(law, 0.5), 25)
-               for law in ("arctan", "lugre", "tanh", "viscous")]
+    stages = [("set-valued kernels (Coulomb curve)", paper_scene("coulomb", 0.5), 2000),
+              ("smooth-law integrator (arctan curve)", paper_scene("arctan", 0.5), 25)]
     for label, scene, n in stages:
         exclusive.clear()
         count.clear()

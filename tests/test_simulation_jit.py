@@ -349,22 +349,32 @@ def test_the_period_map_and_the_shooting_are_compiled_once():
     """A constant argument of a call between kernels is typed as a literal, and numba
     compiles the callee once more for each (a Literal[int](2) slot, a Literal[bool]
     flag): that once doubled the period map, the shooting and the root search in the
-    first compile (292 s instead of 167 s for the set-valued kernels on the issue-13
-    machine). After closed-form and numerical-slip curves, with and without a spring,
-    each of these kernels has one compiled signature; the event search keeps one copy
-    per event code (0 stick end, 1 closed-form slip, 2 numerical slip) on purpose."""
+    first compile (292 s instead of 153-167 s for the set-valued kernels on the issue-13
+    machine). After closed-form and numerical-slip curves, with and without a spring, no
+    signature of these kernels holds a literal, and each has one; the event search's
+    loops keep one copy per event code on purpose: ``newton_bracketed`` 0 (stick end),
+    1 (closed-form slip) and 2 (numerical slip), ``first_nonpositive`` 0 and 1, and no
+    other literal."""
+    from numba.core import types
+
     from fdlab.friction import Stribeck
     from fdlab.simulation.jit import setvalued as k
 
+    if not jit.enabled():
+        pytest.skip("FDLAB_NO_JIT is set: no kernel runs compiled")
     levels = np.linspace(0.2, 0.8, 3)
     for kind in ("free", "spring-damper"):
         assert _curve(kind, 0.7, levels)["converged"].all()
         assert _stribeck_curve(kind, Stribeck, dict(gamma=0.7, vs=0.05), levels)["converged"].all()
+
+    def literals(name):
+        return sorted({str(t) for sig in _compiled_signatures(getattr(k, name))
+                       for t in sig if isinstance(t, types.Literal)})
+
     once = ("integrate", "_pmap", "shoot", "shoot_from_start", "solve_from", "_monodromy",
             "dop_run", "g_at", "dg_at", "_nonpositive_side", "minimize_bounded")
-    counts = {name: len(_compiled_signatures(getattr(k, name))) for name in once}
-    assert counts == dict.fromkeys(once, 1)
-    codes = {name: sorted(str(sig[0]) for sig in _compiled_signatures(getattr(k, name)))
-             for name in ("newton_bracketed", "first_nonpositive")}
-    assert codes == {"newton_bracketed": [f"Literal[int]({c})" for c in (0, 1, 2)],
-                     "first_nonpositive": [f"Literal[int]({c})" for c in (0, 1)]}
+    assert {name: literals(name) for name in once} == {name: [] for name in once}
+    assert {name: len(_compiled_signatures(getattr(k, name))) for name in once} == dict.fromkeys(once, 1)
+    assert {name: literals(name) for name in ("newton_bracketed", "first_nonpositive")} == {
+        "newton_bracketed": [f"Literal[int]({c})" for c in (0, 1, 2)],
+        "first_nonpositive": [f"Literal[int]({c})" for c in (0, 1)]}
