@@ -354,6 +354,17 @@ def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> lis
     process, and per level against both baselines (run from rest; shooting on the
     half-period map), run on ``baseline_levels`` of the case's levels. Prints the kernel
     lines; returns the README rows."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        # the issue's code, extracted once for every round that times it
+        tree = _issue_tree(tmp) if any(c.law == "coulomb" for c in cases) else None
+        return _compiled_rows(cases, repeat, baseline_levels, tree)
+
+
+def _compiled_rows(cases: list[Case], repeat: int, baseline_levels: int, tree) -> list[dict]:
+    """:func:`compiled_report` with the package at :data:`ISSUE_COMMIT` extracted at
+    ``tree`` (None: not available)."""
     import benchkit
 
     rows = []
@@ -361,7 +372,7 @@ def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> lis
         ref_vals, name = reference(case)
         run_curve(case, True)  # load (or compile) the kernels outside the timing
         t_ref = t_jit = t_call = t_old = math.inf
-        old_day = case.law == "coulomb"  # "today's energy_curve": the issue's own code too
+        old_day = case.law == "coulomb" and tree is not None  # the issue's own code too
         for _ in range(max(1, repeat)):
             e_ref, t, ok_ref = run_curve(case, False)
             t_ref = min(t_ref, t)
@@ -370,9 +381,7 @@ def compiled_report(cases: list[Case], repeat: int, baseline_levels: int) -> lis
             e_call, t, ok_call = run_curve(case, True)
             t_call = min(t_call, t)
             if old_day:  # interleaved with the rest: this machine's speed drifts
-                t = issue_day_curve_seconds(case.fr.size, 1)
-                old_day = t is not None
-                t_old = min(t_old, t) if old_day else t_old
+                t_old = min(t_old, issue_day_curve_seconds(tree, case.fr.size, 1))
         err_ref, err_jit = np.max(np.abs(e_ref - ref_vals)), np.max(np.abs(e_jit - ref_vals))
         n = case.fr.size
         print(f"[{case.name}, {n} levels] e_d error against the {name}: compiled {err_jit:.1e}, "
@@ -471,21 +480,16 @@ print(best)
 """
 
 
-def issue_day_curve_seconds(n: int, repeat: int) -> float | None:
+def issue_day_curve_seconds(tree, n: int, repeat: int) -> float:
     """CPU seconds of ``energy_curve`` over ``n`` Coulomb levels at :data:`ISSUE_COMMIT`
-    (quickest of ``repeat``, in its own process: two versions of the package cannot
-    share one), or None where that tree cannot be extracted."""
+    (extracted at ``tree`` by :func:`_issue_tree`; quickest of ``repeat``, in its own
+    process: two versions of the package cannot share one)."""
     import subprocess
-    import tempfile
 
-    with tempfile.TemporaryDirectory() as tmp:
-        tree = _issue_tree(tmp)
-        if tree is None:
-            return None
-        env = {k: v for k, v in os.environ.items() if k != "FDLAB_NO_JIT"}
-        env["PYTHONPATH"] = str(tree)
-        out = subprocess.run([sys.executable, "-c", _ISSUE_DAY_CURVE, str(n), str(repeat)],
-                             cwd=str(tree), env=env, capture_output=True, text=True, check=True)
+    env = {k: v for k, v in os.environ.items() if k != "FDLAB_NO_JIT"}
+    env["PYTHONPATH"] = str(tree)
+    out = subprocess.run([sys.executable, "-c", _ISSUE_DAY_CURVE, str(n), str(repeat)],
+                         cwd=str(tree), env=env, capture_output=True, text=True, check=True)
     return float(out.stdout.split()[-1])
 
 
@@ -672,12 +676,10 @@ def smooth_report(repeat: int, n_levels: int | None) -> None:
         e_ref = ref["e_d"].to_numpy()
         ok = bool(py["converged"].all() and jit["converged"].all() and ref["converged"].all())
         print(f"{law + ' e_d curve':<22} {fr.size:>4} {t_py:>9.3f} {t_jit:>11.4f} {t_py / t_jit:>7.1f} "
-              f"{np.max(np.abs(py['e_d'].to_numpy() - e_ref)):>10.1e} "
-              f"{np.max(np.abs(jit['e_d'].to_numpy() - e_ref)):>9.1e} "
-              f"{np.max(np.abs(ref11['e_d'].to_numpy() - e_ref)):>8.1e}  (converged: {ok}; "
+              f"{_e_d_error(py, e_ref):>10.1e} {_e_d_error(jit, e_ref):>9.1e} "
+              f"{_e_d_error(ref11, e_ref):>8.1e}  (converged: {ok}; "
               f"methods {py['method'].iloc[0]} / {jit['method'].iloc[0]})", flush=True)
-        err_py = float(np.max(np.abs(py["e_d"].to_numpy() - e_ref)))
-        equal_error(law, fr, e_ref, err_py, t_py, repeat)
+        equal_error(law, fr, e_ref, _e_d_error(py, e_ref), t_py, repeat)
     print()
     print("parts of one compiled solution (CPU ms, quickest of 5):")
     for law in SMOOTH_CASES:
@@ -685,6 +687,11 @@ def smooth_report(repeat: int, n_levels: int | None) -> None:
             costs = _smooth_costs(law, f)
             print(f"  {law} f_r={f}: " + ", ".join(f"{k} {1e3 * v:.2f}" for k, v in costs.items()),
                   flush=True)
+
+
+def _e_d_error(table, e_ref: np.ndarray) -> float:
+    """The largest |e_d - reference| of a curve table."""
+    return float(np.max(np.abs(table["e_d"].to_numpy() - e_ref)))
 
 
 #: the compiled rtols tried for the row at today's error, tightest first
@@ -704,7 +711,7 @@ def equal_error(law: str, fr: np.ndarray, e_ref: np.ndarray, err_today: float, t
     best = None
     for rtol in EQUAL_ERROR_RTOLS:
         table, t = _smooth_curve(law, fr, True, rtol=rtol)
-        err = float(np.max(np.abs(table["e_d"].to_numpy() - e_ref)))
+        err = _e_d_error(table, e_ref)
         ok = bool(table["converged"].all()) and err <= err_today
         print(f"{'    compiled rtol ' + format(rtol, 'g'):<22} {fr.size:>4} {'':>9} {t:>11.4f} "
               f"{'':>7} {'':>10} {err:>9.1e}  ({'within' if ok else 'misses'} today's error"

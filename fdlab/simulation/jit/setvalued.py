@@ -284,7 +284,7 @@ def dg_closed(code, P, EX, TR, s, t):
 def _nonpositive_side(code, P, EX, TR, s, t, hi, tol):
     step = tol
     while t < hi:
-        if (g_closed(code, P, EX, TR, s, t) if code != 2 else g_at(code, P, EX, TR, s, t)) <= 0:
+        if g_at(code, P, EX, TR, s, t) <= 0:
             return t
         t = min(t + step, hi)
         step *= 2
@@ -1261,16 +1261,25 @@ def energies(P, EX, GL, PH, slot, nph):
 
 
 @njit(cache=True, inline="always")
+def _period_phase(PH, slot, nph, i, col):
+    """Column ``col`` of the record of phase ``i`` of the period: ``i >= nph`` is the
+    mirrored half wave's, recorded as phase ``i - nph`` (its direction and start time
+    the caller mirrors)."""
+    return PH[slot, i if i < nph else i - nph, col]
+
+
+@njit(cache=True, inline="always")
 def _phase_dir(PH, slot, nph, i):
     """Direction of phase ``i`` of the period (``i >= nph``: the mirrored half wave)."""
-    return PH[slot, i, C_DIR] if i < nph else -PH[slot, i - nph, C_DIR]
+    d = _period_phase(PH, slot, nph, i, C_DIR)
+    return d if i < nph else -d
 
 
 @njit(cache=True, inline="always")
 def _is_upward_start(PH, slot, nph, i, m):
     """Whether phase ``i`` of the ``m`` phases of the period is a slip in +1 after a
     phase that was not (the velocity crossing zero upwards)."""
-    kind = PH[slot, i, C_KIND] if i < nph else PH[slot, i - nph, C_KIND]
+    kind = _period_phase(PH, slot, nph, i, C_KIND)
     prev = _phase_dir(PH, slot, nph, i - 1 if i > 0 else m - 1)
     return kind == 1.0 and _phase_dir(PH, slot, nph, i) == 1.0 and prev != 1.0
 
@@ -1291,7 +1300,8 @@ def event_phase_lag(P, TF, PH, slot, nph, mirror):
     c = 0
     for i in range(m):
         if _is_upward_start(PH, slot, nph, i, m):
-            tv2[c] = PH[slot, i, C_T0] if i < nph else PH[slot, i - nph, C_T0] + 0.5 * T
+            t0 = _period_phase(PH, slot, nph, i, C_T0)
+            tv2[c] = t0 if i < nph else t0 + 0.5 * T
             c += 1
     tv2[:cnt].sort()
     for i in range(cnt):
