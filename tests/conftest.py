@@ -307,7 +307,9 @@ fr = "0.2:0.8:{n}"
 def sweepkit():
     """Sweep-test helpers: the maps above, ``env()`` for subprocesses (this checkout on
     PYTHONPATH), ``serial(folder, text, name, points_per_task)`` -> (spec, store,
-    outcome), a sweep run in process."""
+    outcome), a sweep run in process, and ``done_markers(store)``: the committed
+    ``chunk_done`` chunk files of a running sweep (zarr writes each under a temporary
+    ``<chunk>.<hex>.partial`` in the same folder first, which a poll must not count)."""
     import os
     from types import SimpleNamespace
 
@@ -329,8 +331,14 @@ def sweepkit():
         outcome = run_sweep(spec, out, plan_sweep(spec, out, points_per_task=points_per_task))
         return spec, out, outcome
 
+    def done_markers(store: Path) -> list[Path]:
+        from fdlab.sweep.store import PARTIAL
+
+        folder = store / "chunk_done" / "c"
+        return sorted(p for p in folder.iterdir() if not p.match(PARTIAL)) if folder.is_dir() else []
+
     return SimpleNamespace(coulomb=SWEEP_COULOMB, arctan=SWEEP_ARCTAN.format, env=env,
-                           serial=serial)
+                           serial=serial, done_markers=done_markers)
 
 
 # ---- simulator (issue 13): the compiled kernels against the pure-Python reference --------

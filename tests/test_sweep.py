@@ -219,10 +219,9 @@ def test_cli_sigint_then_rerun_computes_only_the_missing_chunks(tmp_path, sweepk
     proc = subprocess.Popen([sys.executable, "-m", "fdlab", "sweep", str(sweep), "--serial",
                              "--points-per-task", "1", "--no-progress"], env=sweepkit.env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    done_dir = out / "chunk_done" / "c"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if done_dir.is_dir() and len(list(done_dir.iterdir())) >= 2:
+        if len(sweepkit.done_markers(out)) >= 2:
             break
         time.sleep(0.01)
     assert proc.poll() is None, "the sweep ended before it could be interrupted"
@@ -233,7 +232,7 @@ def test_cli_sigint_then_rerun_computes_only_the_missing_chunks(tmp_path, sweepk
     state = read_state(out)
     assert 2 <= state.n_done < 8
     assert not list(out.rglob("*.partial"))  # no temporary of a write cut short
-    done_files = sorted(done_dir.iterdir())
+    done_files = sweepkit.done_markers(out)
     stamps = {p.name: p.stat().st_mtime_ns for p in done_files}
 
     # the same command again (in this process: the subprocess's imports cost seconds)

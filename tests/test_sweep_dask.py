@@ -127,7 +127,6 @@ def test_a_worker_killed_mid_sweep_costs_only_its_tasks(tmp_path, sweepkit, clus
     sweep = tmp_path / "m.toml"
     sweep.write_text(sweepkit.arctan(n=6))
     out = tmp_path / "m.zarr"
-    done_dir = out / "chunk_done" / "c"
     address, workers = cluster
     alive = [w for w in workers if w.poll() is None]
     assert len(alive) == 2
@@ -137,7 +136,7 @@ def test_a_worker_killed_mid_sweep_costs_only_its_tasks(tmp_path, sweepkit, clus
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 180
     while time.monotonic() < deadline and proc.poll() is None:
-        if done_dir.is_dir() and any(done_dir.iterdir()):
+        if sweepkit.done_markers(out):
             break
         time.sleep(0.01)
     from distributed import Client
@@ -147,7 +146,7 @@ def test_a_worker_killed_mid_sweep_costs_only_its_tasks(tmp_path, sweepkit, clus
         pids = client.run(os.getpid)
         busy = [w for w, tasks in client.processing().items()
                 if any(str(t).startswith("fdlab-sweep-") for t in tasks)]
-        n_done = len(list(done_dir.iterdir())) if done_dir.is_dir() else 0
+        n_done = len(sweepkit.done_markers(out))
         assert proc.poll() is None and n_done < 6 and busy, "the sweep ended before the kill"
         victim = next(w for w in alive if w.pid == pids[busy[0]])
         victim.send_signal(signal.SIGKILL)
