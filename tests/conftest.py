@@ -32,32 +32,29 @@ signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 # run finds the cache cold:
 # - the test files that run the kernels (_KERNEL_FILES) are moved to the end of the run,
 #   in their own order (a file stays whole, so its module fixtures are unchanged);
-# - the same files run at the start in a background process, output discarded, on the
-#   second core: it compiles the kernels in the order the suite will need them, and
-#   numba caches each function as soon as it is compiled (under a temporary name, then
+# - tests/kernel_warmup.py runs at the start in a background process, output discarded,
+#   on the second core: it calls every compiled entry point once and exits, and numba
+#   caches each function as soon as it is compiled (under a temporary name, then
 #   renamed: the two processes never see a half-written file), so that the suite loads
 #   them from the cache when it gets there instead of compiling them itself.
-# The tests run, and are judged, in the main process as always; the background run is
-# stopped at the end. A simulation uses the kernels once any test of the process has
-# loaded them (fdlab.simulation.jit.dispatch.loaded), so a test file must not load them at
-# import (pytest imports every file at collection): test_simulation_jit.py did, and a
-# clean-clone run compiled them in its first synth fixture, in the main process (171-238 s
-# in that fixture, 645 s in all).
+# The tests run, and are judged, in the main process as always; the background process is
+# stopped at the end if it is still running. (It used to run the kernel test files
+# themselves: after compiling it went on running their 4 min of tests, against the main
+# process and its subprocesses, for nothing.) A simulation uses the kernels once any test
+# of the process has loaded them (fdlab.simulation.jit.dispatch.loaded), so a test file
+# must not load them at import (pytest imports every file at collection).
 # _KERNEL_FILES was found by running the suite with a plugin that noted, after each test,
 # whether a kernel module had been imported and then removed it from sys.modules; a file
-# missing from the list costs time on a cold cache, never a wrong result.
+# missing from the list, or an entry point the warm-up misses, costs time on a cold cache,
+# never a wrong result.
 
 _KERNEL_FILES = (
-    # the compiled-kernel tests first: they compile every kernel, so the background run
-    # has compiled all of them before the suite reaches the files after them (a
-    # subprocess of test_sweep.py compiled the numerical-slip kernels once more itself)
     "test_simulation_jit.py", "test_simulation_jit_smooth.py",
     "reliability/test_campaign_faults.py", "reliability/test_simulate_faults.py",
     "test_cli_simulate.py", "test_continuation.py", "test_extreme_cases.py",
     "test_friction_tanh.py", "test_simulation_curve.py", "test_simulation_laws.py",
     "test_simulation_symmetry.py", "test_sweep.py", "test_sweep_dask.py",
 )
-_WARM_ENV = "FDLAB_TESTS_WARMING_CACHE"
 _TESTS = Path(__file__).resolve().parent
 _warming: list[subprocess.Popen] = []
 _kernel_files: list[Path] = []  # the kernel files of this run, when it warms the cache
@@ -84,7 +81,7 @@ def pytest_collection_modifyitems(session, config, items) -> None:  # noqa: ARG0
         if path not in ranks:
             ranks[path] = _kernel_rank(path)
     kernel = sorted((p for p, r in ranks.items() if r is not None), key=ranks.get)
-    if (os.environ.get(_WARM_ENV) or not kernel or len(kernel) == len(ranks)
+    if (not kernel or len(kernel) == len(ranks)
             or os.environ.get("FDLAB_NO_JIT", "") not in ("", "0") or not _cache_cold()):
         return
     _kernel_files.extend(kernel)
@@ -96,9 +93,8 @@ def pytest_collection_finish(session) -> None:  # noqa: ARG001
     if not _kernel_files:
         return
     _warming.append(subprocess.Popen(
-        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
-         *map(str, _kernel_files)], env={**os.environ, _WARM_ENV: "1"},
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+        [sys.executable, str(_TESTS / "kernel_warmup.py")], stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL, start_new_session=True))
 
 
 def pytest_sessionfinish(session, exitstatus) -> None:  # noqa: ARG001
