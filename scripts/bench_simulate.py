@@ -505,6 +505,50 @@ def _three_x_row(benchmark: str, baseline: str, t_fdlab: float, t_base: float) -
             "target": ">= 3x (" + ("met" if ratio >= 3 else "not met") + ")"}
 
 
+#: The imports ``fdlab curve`` cannot do without, and nothing else: python, numpy and
+#: click, numba with its CPU target set up (the first call of a cached one-line kernel
+#: sets it up as fdlab's first kernel call does, and imports scipy.linalg for numba's
+#: BLAS check), matplotlib's Figure and Agg canvas. argv[1]: the folder of the kernel.
+_IMPORT_FLOOR = """
+import sys
+sys.path.insert(0, sys.argv[1])
+import click, numpy
+import floor_kernel
+floor_kernel.one(1.0)
+import matplotlib.figure, matplotlib.backends.backend_agg
+"""
+
+
+def import_floor_command(tmp: str) -> list[str]:
+    """The command of :data:`_IMPORT_FLOOR`, its cached kernel written into ``tmp`` and
+    compiled once here (so that every timed run loads it from the cache)."""
+    import subprocess
+
+    with open(os.path.join(tmp, "floor_kernel.py"), "w") as fh:
+        fh.write("import numba\n\n\n@numba.njit(cache=True)\ndef one(x):\n    return x + 1.0\n")
+    argv = [sys.executable, "-c", _IMPORT_FLOOR, tmp]
+    subprocess.run(argv, check=True, capture_output=True)
+    return argv
+
+
+def _floor_row(t_floor: float, t_old: float, t_fdlab: float) -> dict:
+    """The import floor beside a third of the issue-day command: where the floor is above
+    that third, no change inside fdlab reaches 3x with numba and matplotlib loaded."""
+    import benchkit
+
+    third = t_old / 3
+    benchkit.print_pair("import floor:", t_floor, third,
+                        f"python, numpy, click, numba's target, matplotlib's Figure and Agg, "
+                        f"nothing computed, against a third of the issue-day command; "
+                        f"fdlab curve is {t_fdlab - t_floor:.2f} s above the floor")
+    return {"benchmark": "import floor of `fdlab curve` (python, numpy, click, numba's CPU "
+                         "target, matplotlib's Figure and Agg; nothing computed)",
+            "baseline": f"a third of the issue-day command: {third:.2f} s",
+            "fdlab": f"{t_floor:.2f} s (fdlab curve {t_fdlab:.2f} s)",
+            "ratio": f"{t_floor / third:.2f}x the third",
+            "target": "3x needs the floor below the third"}
+
+
 def whole_commands(repeat: int, n_curve: int, n_baseline: int) -> list[dict]:
     """The commands a user runs, process start to exit, CPU of the child (benchkit):
     ``fdlab curve`` (warm numba cache) against FDLAB_NO_JIT=1 (the reference) with and
@@ -530,6 +574,7 @@ def whole_commands(repeat: int, n_curve: int, n_baseline: int) -> list[dict]:
                 "the same with FDLAB_NO_JIT=1 (pure Python)", t_jit, t_ref))
             issue_tree = _issue_tree(tmp) if plot else None
             if issue_tree is not None:
+                t_floor = best(import_floor_command(tmp))
                 # the issue's own baseline: "today's whole command", the code it measured
                 # run from the tree, so that ``python -m fdlab`` finds the old package
                 # first (the current directory comes before PYTHONPATH on sys.path)
@@ -539,6 +584,7 @@ def whole_commands(repeat: int, n_curve: int, n_baseline: int) -> list[dict]:
                     f"`fdlab curve --fr 0.01:0.99:{n_curve}` (Coulomb), whole command, warm numba "
                     "cache, against the issue's day",
                     f"the same command at {ISSUE_COMMIT[:7]}, the code issue 13 measured:", t_jit, t_old))
+                rows.append(_floor_row(t_floor, t_old, t_jit))
         argv = benchkit.fdlab_command("curve", "--fr", _fr_flag(n_baseline), "--no-progress",
                                       "-o", os.path.join(tmp, "f2.csv"))
         t_jit = best(argv)
