@@ -194,6 +194,47 @@ def test_compiled_radau_is_the_reference_radau(law, no_jit):
     np.testing.assert_allclose(np.abs(fast.floquet), np.abs(ref.floquet), rtol=0, atol=1e-4)
 
 
+class _PlainDense:
+    """A dense output without the compiled crossings: the numpy code path on the same
+    pieces."""
+
+    def __init__(self, dense):
+        self.dense, self.ts = dense, dense.ts
+
+    def __call__(self, t):
+        return self.dense(t)
+
+
+@pytest.mark.parametrize("law,kind", [(Arctan(Fd=0.3, eps=1e3), "free"),
+                                      (Arctan(Fd=0.8, eps=1e3), "free"),
+                                      (LuGre(Fs=0.4, gamma=0.8, vs=0.01), "spring-damper-odd")],
+                         ids=["arctan-continuous", "arctan-stick-slip", "lugre-odd"])
+def test_compiled_velocity_crossings_are_the_numpy_ones(law, kind):
+    """The phase lag's velocity crossings, compiled on the compiled Radau's dense output,
+    against the numpy code on the same dense output: the same grid, brackets and
+    Illinois steps, so the same roots (to 1e-15 of the period: a rounding difference in
+    one secant step; measured identical). Each is a root of that dense output, by brentq
+    to 1e-15 s."""
+    from scipy.optimize import brentq
+
+    from fdlab.simulation.trajectory import DenseSegment
+
+    _loaded()
+    sol = find_periodic_solution(_scene(law, kind, law.static_force))
+    assert sol.method == "Radau" and sol.converged
+    for seg in sol.trajectory.segments:
+        assert isinstance(seg.solution, RadauDense)
+        up, down = seg.velocity_crossings()
+        plain = DenseSegment(seg.t_start, seg.t_end, _PlainDense(seg.solution), seg.n)
+        want_up, want_down = plain.velocity_crossings()
+        assert len(up) == len(want_up) >= 1 and len(down) == len(want_down)
+        np.testing.assert_allclose(up + down, want_up + want_down, rtol=0,
+                                   atol=1e-15 * sol.period)
+        v = lambda t, seg=seg: float(seg.solution(np.array([t]))[1][0])  # noqa: E731
+        for r in up + down:
+            assert r == pytest.approx(brentq(v, r - 1e-4, r + 1e-4, xtol=1e-15), abs=1e-12)
+
+
 def test_curve_runs_compiled_and_matches_reference(no_jit):
     """``energy_curve`` of arctan on the loaded kernels: every level meets the reference's
     (continuation along f_r for the monotone arctan on both paths); bound as in

@@ -211,7 +211,13 @@ class DenseSegment(Segment):
         a polynomial per step, so this resolves two crossings a fraction of a step
         apart), and each sign change is refined on the dense output (:meth:`_refine`),
         not interpolated linearly between samples (an error of second order in their
-        spacing: 3e-6 rad of phase lag at 8192 samples per period on arctan)."""
+        spacing: 3e-6 rad of phase lag at 8192 samples per period on arctan). The
+        compiled Radau's dense output does the same compiled
+        (:meth:`fdlab.simulation.jit.dense.RadauDense.velocity_crossings`)."""
+        tol = 1e-13 * max(self.t_end - self.t_start, abs(self.t_end))
+        compiled = getattr(self.solution, "velocity_crossings", None)
+        if compiled is not None:
+            return compiled(self.t_start, self.t_end, per_step, tol)
         ts = np.asarray(getattr(self.solution, "ts", (self.t_start, self.t_end)), dtype=float)
         ts = np.unique(np.clip(ts, self.t_start, self.t_end))
         if ts.size < 2:
@@ -221,10 +227,10 @@ class DenseSegment(Segment):
         v = self.solution(grid)[1]
         up, down = upward_indices(v), upward_indices(-v)
         i = np.concatenate([up, down])  # refined together: one dense call per iteration
-        roots = self._refine(grid[i], grid[i + 1], v[i], v[i + 1])
+        roots = self._refine(grid[i], grid[i + 1], v[i], v[i + 1], tol)
         return roots[: up.size], roots[up.size:]
 
-    def _refine(self, a, b, fa, fb) -> list[float]:
+    def _refine(self, a, b, fa, fb, tol: float) -> list[float]:
         """Roots of the velocity in the brackets ``[a, b]`` (``fa <= 0 < fb`` or
         ``fa >= 0 > fb``), all brackets at once: regula falsi with the Illinois
         modification, until no root moves by more than 1e-13 of the segment. The
@@ -233,7 +239,6 @@ class DenseSegment(Segment):
         a, b, fa, fb = (np.array(x, dtype=float) for x in (a, b, fa, fb))
         if a.size == 0:
             return []
-        tol = 1e-13 * max(self.t_end - self.t_start, abs(self.t_end))
 
         def secant(a, b, fa, fb):
             c = np.where(fb != fa, a - fa * (b - a) / np.where(fb != fa, fb - fa, 1.0), a)
@@ -263,10 +268,21 @@ class DenseSegment(Segment):
         from fdlab.friction.base import STICK_A
 
         t = self.t_start + (np.arange(8192) + 0.5) * self.duration / 8192
-        x, v, fr = self.sample(scene, t)
-        a = (scene.excitation.force(t) - scene.damping * v - scene.stiffness * x - fr) / scene.m
-        stuck = (np.abs(v) <= scene.law.stick_velocity(scene)) & (np.abs(a) <= STICK_A * scene.F0 / scene.m)
-        return float(np.mean(stuck)) * self.duration
+        # the acceleration only where the velocity is slow enough (a few samples in
+        # continuous sliding): the states, the force and the friction law at 8192
+        # samples cost more than the velocity alone, and each sample's value is the same
+        # either way (the compiled Radau's dense output walks the sorted samples)
+        speed = getattr(self.solution, "velocity_sorted", None)
+        v = speed(t) if speed is not None else self.solution(t)[1]
+        slow = np.flatnonzero(np.abs(v) <= scene.law.stick_velocity(scene))
+        if slow.size == 0:
+            return 0.0
+        t = t[slow]
+        y = self.solution(t)
+        x, v, z = y[0], y[1], y[2 : self.n]
+        applied = scene.excitation.force(t) - scene.damping * v - scene.stiffness * x
+        a = (applied - scene.law.force(v, applied, z)) / scene.m
+        return np.count_nonzero(np.abs(a) <= STICK_A * scene.F0 / scene.m) / 8192 * self.duration
 
 
 class Trajectory:
