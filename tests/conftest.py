@@ -81,7 +81,8 @@ def pytest_collection_modifyitems(session, config, items) -> None:  # noqa: ARG0
         if path not in ranks:
             ranks[path] = _kernel_rank(path)
     kernel = sorted((p for p, r in ranks.items() if r is not None), key=ranks.get)
-    if (not kernel or len(kernel) == len(ranks)
+    # (under pytest-xdist every worker would start one: not there)
+    if (not kernel or len(kernel) == len(ranks) or os.environ.get("PYTEST_XDIST_WORKER")
             or os.environ.get("FDLAB_NO_JIT", "") not in ("", "0") or not _cache_cold()):
         return
     _kernel_files.extend(kernel)
@@ -92,16 +93,24 @@ def pytest_collection_modifyitems(session, config, items) -> None:  # noqa: ARG0
 def pytest_collection_finish(session) -> None:  # noqa: ARG001
     if not _kernel_files:
         return
+    # the checkout under test first on its path, whatever fdlab is installed (the
+    # script's own folder, tests/, is what python puts there)
+    root = str(_TESTS.parent)
+    env = {**os.environ, "PYTHONPATH": root + os.pathsep + os.environ.get("PYTHONPATH", "")}
     _warming.append(subprocess.Popen(
-        [sys.executable, str(_TESTS / "kernel_warmup.py")], stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL, start_new_session=True))
+        [sys.executable, str(_TESTS / "kernel_warmup.py")], cwd=root, env=env,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
 
 
 def pytest_sessionfinish(session, exitstatus) -> None:  # noqa: ARG001
     for proc in _warming:
         if proc.poll() is None:
             proc.terminate()
-        proc.wait()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:  # (SIGTERM ignored where the run was started)
+            proc.kill()
+            proc.wait()
 
 
 # ---- raw data (issue 3): SigLab records and campaign folders -----------------------------

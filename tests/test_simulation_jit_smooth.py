@@ -212,9 +212,8 @@ class _PlainDense:
 def test_compiled_velocity_crossings_are_the_numpy_ones(law, kind):
     """The phase lag's velocity crossings, compiled on the compiled Radau's dense output,
     against the numpy code on the same dense output: the same grid, brackets and
-    Illinois steps, so the same roots (to 1e-15 of the period: a rounding difference in
-    one secant step; measured identical). Each is a root of that dense output, by brentq
-    to 1e-15 s."""
+    Illinois steps, so the same roots, to the last bit. Each is a root of that dense
+    output, by brentq to 1e-15 s."""
     from scipy.optimize import brentq
 
     from fdlab.simulation.trajectory import DenseSegment
@@ -228,11 +227,47 @@ def test_compiled_velocity_crossings_are_the_numpy_ones(law, kind):
         plain = DenseSegment(seg.t_start, seg.t_end, _PlainDense(seg.solution), seg.n)
         want_up, want_down = plain.velocity_crossings()
         assert len(up) == len(want_up) >= 1 and len(down) == len(want_down)
-        np.testing.assert_allclose(up + down, want_up + want_down, rtol=0,
-                                   atol=1e-15 * sol.period)
+        assert up + down == want_up + want_down
         v = lambda t, seg=seg: float(seg.solution(np.array([t]))[1][0])  # noqa: E731
         for r in up + down:
             assert r == pytest.approx(brentq(v, r - 1e-4, r + 1e-4, xtol=1e-15), abs=1e-12)
+
+
+def _stuck_time_at_every_sample(seg, scene) -> float:
+    """The stick time as it was computed before the law was evaluated only at the slow
+    samples: states, force and law at all 8192 samples (section 4.2's criterion)."""
+    from fdlab.friction.base import STICK_A
+    from fdlab.simulation.smooth import friction_force
+
+    t = seg.t_start + (np.arange(8192) + 0.5) * seg.duration / 8192
+    y = seg.solution(t)
+    x, v = y[0], y[1]
+    fr = friction_force(scene, t, x, v, y[2 : seg.n])
+    a = (scene.excitation.force(t) - scene.damping * v - scene.stiffness * x - fr) / scene.m
+    stuck = (np.abs(v) <= scene.law.stick_velocity(scene)) & (np.abs(a) <= STICK_A * scene.F0 / scene.m)
+    return float(np.mean(stuck)) * seg.duration
+
+
+@pytest.mark.parametrize("law,kind,sticks", [(Arctan(Fd=0.3, eps=1e3), "free", False),
+                                             (Arctan(Fd=0.8, eps=1e3), "free", True),
+                                             (Arctan(Fd=0.8, eps=1e3), "spring-damper-odd", True),
+                                             (LuGre(Fs=0.8, gamma=0.8, vs=0.01), "free", True)],
+                         ids=["arctan-continuous", "arctan-stick-slip", "arctan-spring-damper",
+                              "lugre-stick-slip"])
+def test_stick_time_is_the_every_sample_criterion(law, kind, sticks, no_jit):
+    """The stick time evaluates the law only where the velocity is within the stick band:
+    the same samples, so exactly the stick time of the criterion at all 8192, on the
+    compiled Radau's dense output and on the reference's (scipy's); a stick-slip case
+    sticks for a good part of the period, a continuous one never."""
+    _loaded()
+    scene = _scene(law, kind, law.static_force)
+    for sol in (find_periodic_solution(scene), no_jit(find_periodic_solution, scene)):
+        assert sol.converged
+        for seg in sol.trajectory.segments:
+            assert seg.stuck_time(scene) == _stuck_time_at_every_sample(seg, scene)
+        # above the free mass's Coulomb threshold (Eq. 6, 0.537) it sticks, below never
+        # (with the spring and damper: 13 % of the period, measured)
+        assert (sol.stick_fraction > 0.1) if sticks else (sol.stick_fraction == 0.0)
 
 
 def test_curve_runs_compiled_and_matches_reference(no_jit):

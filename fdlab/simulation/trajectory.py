@@ -272,13 +272,16 @@ class DenseSegment(Segment):
         # continuous sliding): the states, the force and the friction law at 8192
         # samples cost more than the velocity alone, and each sample's value is the same
         # either way (the compiled Radau's dense output walks the sorted samples)
+        # (another dense output, scipy's, is evaluated once at all samples: at a subset
+        # its rounding can differ in the last bit)
         speed = getattr(self.solution, "velocity_sorted", None)
-        v = speed(t) if speed is not None else self.solution(t)[1]
+        y = None if speed is not None else self.solution(t)
+        v = speed(t) if y is None else y[1]
         slow = np.flatnonzero(np.abs(v) <= scene.law.stick_velocity(scene))
         if slow.size == 0:
             return 0.0
         t = t[slow]
-        y = self.solution(t)
+        y = self.solution(t) if y is None else y[:, slow]
         x, v, z = y[0], y[1], y[2 : self.n]
         applied = scene.excitation.force(t) - scene.damping * v - scene.stiffness * x
         a = (applied - scene.law.force(v, applied, z)) / scene.m

@@ -44,7 +44,8 @@ def dense_eval(TS, YS, QS, t):
 def velocity_sorted(TS, YS, QS, t):
     """The velocity (state 1) at the increasing instants ``t``: :func:`dense_eval`'s
     row 1, each piece found by walking along ``t`` instead of a binary search per
-    instant (the same piece: the walk stops where ``searchsorted`` would)."""
+    instant (the same piece: the walk stops where ``searchsorted`` would, for instants
+    that never decrease, which the callers' grids are)."""
     v = np.empty(t.shape[0])
     seg = 0
     for i in range(t.shape[0]):
@@ -73,7 +74,7 @@ def velocity_crossings(TS, YS, QS, t_start, t_end, per_step, tol):
     :meth:`fdlab.simulation.trajectory.DenseSegment.velocity_crossings` step for step
     (each solver step sampled ``per_step`` times, every bracket refined together by the
     Illinois regula falsi until no root moves by more than ``tol``), on this dense
-    output. Returns (roots, number of upward ones first)."""
+    output, for ``t_start <= t_end``. Returns (roots, number of upward ones first)."""
     ts = np.unique(np.minimum(np.maximum(TS, t_start), t_end))
     if ts.size < 2:
         ts = np.array([t_start, t_end])
