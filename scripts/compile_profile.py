@@ -1,7 +1,8 @@
 """What the first numba compile costs, kernel by kernel.
 
-Runs a Coulomb curve (which compiles every set-valued kernel: the closed-form and the
-numerical slip share the period map), then an arctan curve (which compiles the Radau
+Runs a Coulomb curve (which compiles the set-valued kernels of a curve: the closed-form
+and the numerical slip share the period map; a single solution's entry point adds its
+own, see ``tests/kernel_warmup.py``), then an arctan curve (which compiles the Radau
 IIA integrator and its dense output; every smooth law runs on that one compiled copy,
 the law chosen at run time by an integer, so no other law compiles anything more), in an
 empty ``NUMBA_CACHE_DIR`` of its own, and prints for each stage its CPU seconds and the

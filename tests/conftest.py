@@ -60,6 +60,13 @@ _warming: list[subprocess.Popen] = []
 _kernel_files: list[Path] = []  # the kernel files of this run, when it warms the cache
 
 
+def checkout_env() -> dict:
+    """This process's environment with the checkout under test first on PYTHONPATH
+    (whatever fdlab is installed), for the subprocesses of the tests."""
+    root = str(_TESTS.parent)
+    return {**os.environ, "PYTHONPATH": root + os.pathsep + os.environ.get("PYTHONPATH", "")}
+
+
 def _cache_cold() -> bool:
     from fdlab.simulation import jit
 
@@ -95,10 +102,8 @@ def pytest_collection_finish(session) -> None:  # noqa: ARG001
         return
     # the checkout under test first on its path, whatever fdlab is installed (the
     # script's own folder, tests/, is what python puts there)
-    root = str(_TESTS.parent)
-    env = {**os.environ, "PYTHONPATH": root + os.pathsep + os.environ.get("PYTHONPATH", "")}
     _warming.append(subprocess.Popen(
-        [sys.executable, str(_TESTS / "kernel_warmup.py")], cwd=root, env=env,
+        [sys.executable, str(_TESTS / "kernel_warmup.py")], cwd=_TESTS.parent, env=checkout_env(),
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
 
 
@@ -315,18 +320,10 @@ def sweepkit():
     outcome), a sweep run in process, and ``done_markers(store)``: the committed
     ``chunk_done`` chunk files of a running sweep (zarr writes each under a temporary
     ``<chunk>.<hex>.partial`` in the same folder first, which a poll must not count)."""
-    import os
     from types import SimpleNamespace
 
     from fdlab.sweep.execute import plan_sweep, run_sweep
     from fdlab.sweep.spec import load_sweep
-
-    root = Path(__file__).resolve().parents[1]
-
-    def env() -> dict:
-        out = dict(os.environ)
-        out["PYTHONPATH"] = str(root) + os.pathsep + out.get("PYTHONPATH", "")
-        return out
 
     def serial(folder: Path, text: str, name: str = "s.toml", points_per_task: int = 3):
         sweep = folder / name
@@ -342,7 +339,7 @@ def sweepkit():
         folder = store / "chunk_done" / "c"
         return sorted(p for p in folder.iterdir() if not p.match(PARTIAL)) if folder.is_dir() else []
 
-    return SimpleNamespace(coulomb=SWEEP_COULOMB, arctan=SWEEP_ARCTAN.format, env=env,
+    return SimpleNamespace(coulomb=SWEEP_COULOMB, arctan=SWEEP_ARCTAN.format, env=checkout_env,
                            serial=serial, done_markers=done_markers)
 
 

@@ -266,6 +266,7 @@ class DenseSegment(Segment):
         """The paper's criterion (section 4.2) on 8192 samples: ``|v|`` below the law's
         stick velocity while ``|a| <= STICK_A F0 / m``."""
         from fdlab.friction.base import STICK_A
+        from fdlab.simulation import smooth
 
         t = self.t_start + (np.arange(8192) + 0.5) * self.duration / 8192
         # the acceleration only where the velocity is slow enough (a few samples in
@@ -282,9 +283,9 @@ class DenseSegment(Segment):
             return 0.0
         t = t[slow]
         y = self.solution(t) if y is None else y[:, slow]
-        x, v, z = y[0], y[1], y[2 : self.n]
-        applied = scene.excitation.force(t) - scene.damping * v - scene.stiffness * x
-        a = (applied - scene.law.force(v, applied, z)) / scene.m
+        x, v = y[0], y[1]
+        fr = smooth.friction_force(scene, t, x, v, y[2 : self.n])
+        a = (scene.excitation.force(t) - scene.damping * v - scene.stiffness * x - fr) / scene.m
         return np.count_nonzero(np.abs(a) <= STICK_A * scene.F0 / scene.m) / 8192 * self.duration
 
 
